@@ -1,0 +1,67 @@
+# NMD: a C++17 engine for recurrent motion models and the Neutral Motion
+# Disentanglement style-transfer model. Folders are targets; see docs/architecture.md.
+cmake_minimum_required(VERSION 3.20)
+project(nmd VERSION 0.1.0 LANGUAGES C CXX)
+
+option(NMD_OPENMP "Use OpenMP for the two-thread kernels" ON)
+option(NMD_NATIVE "Compile for this machine's CPU (-march=native)" ON)
+option(NMD_BUILD_TESTS "Build the Catch2 tests" ON)
+option(NMD_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(NMD_BUILD_TOOLS "Build the nmd command-line program" ON)
+option(NMD_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(NMD_WERROR "Treat warnings as errors" OFF)
+option(NMD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+if(NMD_OPENMP)
+  find_package(OpenMP REQUIRED COMPONENTS CXX)
+endif()
+if(NMD_BUILD_TOOLS OR NMD_BUILD_BENCHMARKS OR NMD_BUILD_TESTS)
+  find_package(spdlog REQUIRED)
+  find_package(cxxopts REQUIRED)
+endif()
+
+# Flags shared by every project target (not forced on projects that embed us).
+add_library(nmd_options INTERFACE)
+add_library(nmd::options ALIAS nmd_options)
+target_compile_options(nmd_options INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor>)
+if(NMD_WERROR)
+  target_compile_options(nmd_options INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-Werror>)
+endif()
+if(NMD_NATIVE)
+  target_compile_options(nmd_options INTERFACE -march=native)
+endif()
+if(NMD_SANITIZE)
+  target_compile_options(nmd_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+                         -fno-sanitize-recover=undefined)
+  target_link_options(nmd_options INTERFACE -fsanitize=address,undefined)
+endif()
+# The project owns its threads: Eigen's own OpenMP parallelism stays off.
+target_compile_definitions(nmd_options INTERFACE EIGEN_DONT_PARALLELIZE)
+
+add_subdirectory(core)
+add_subdirectory(autograd)
+add_subdirectory(layers)
+add_subdirectory(io)
+add_subdirectory(nmd)
+if(NMD_BUILD_TOOLS)
+  add_subdirectory(tools)
+endif()
+if(NMD_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(NMD_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

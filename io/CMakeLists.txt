@@ -1,0 +1,8 @@
+# nmd::io: BVH, quaternions and skeletons, data sets, checkpoint files.
+add_library(nmd_io
+  src/placeholder.cpp
+)
+add_library(nmd::io ALIAS nmd_io)
+target_include_directories(nmd_io PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+target_link_libraries(nmd_io PUBLIC nmd::core PRIVATE nmd::options)

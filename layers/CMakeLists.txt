@@ -1,0 +1,1 @@
+# nmd::layers: Linear, LSTM and GRU modules (added with the kernels).

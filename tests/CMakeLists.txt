@@ -1,0 +1,32 @@
+# Catch2 (v2) tests, one executable per source folder, registered with CTest
+# test case by test case. Test cases tagged [slow] are skipped in sanitizer builds.
+find_package(Catch2 REQUIRED)
+include(Catch)
+
+add_library(nmd_catch_main OBJECT catch_main.cpp)
+target_link_libraries(nmd_catch_main PUBLIC Catch2::Catch2)
+
+# Where tests find committed fixtures and the real data.
+set(NMD_FIXTURE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/fixtures)
+get_filename_component(NMD_DEFAULT_DATA_DIR ${PROJECT_SOURCE_DIR}/../shared/data ABSOLUTE)
+
+function(nmd_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES} $<TARGET_OBJECTS:nmd_catch_main>)
+  target_link_libraries(${name} PRIVATE Catch2::Catch2 ${ARG_LIBS} nmd::options)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+  target_compile_definitions(${name} PRIVATE
+    NMD_FIXTURE_DIR="${NMD_FIXTURE_DIR}" NMD_DEFAULT_DATA_DIR="${NMD_DEFAULT_DATA_DIR}")
+  set(spec "")
+  if(NMD_SANITIZE)
+    set(spec "~[slow]")
+  endif()
+  catch_discover_tests(${name} TEST_SPEC ${spec} TEST_PREFIX "${name}:"
+    PROPERTIES ENVIRONMENT "NMD_TEST_DATA=${NMD_DEFAULT_DATA_DIR}")
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(autograd)
+add_subdirectory(layers)
+add_subdirectory(io)
+add_subdirectory(nmd)

@@ -1,0 +1,1 @@
+# Tests of nmd::io (added with the folder's first test).

@@ -1,0 +1,1 @@
+# Tests of nmd::layers (added with the folder's first test).

@@ -1,0 +1,1 @@
+# Tests of nmd::nmd (added with the folder's first test).

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Builds and runs the whole test suite: a Release build with warnings as errors,
+# then an AddressSanitizer + UndefinedBehaviorSanitizer build (tests tagged [slow]
+# are left out there). Usage: bash tools/run-tests.sh   (from anywhere)
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$root"
+bash tools/install-deps.sh
+jobs="$(nproc)"
+
+echo "== release build (warnings are errors)"
+cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DNMD_WERROR=ON >/dev/null
+cmake --build build/release -j "$jobs"
+ctest --test-dir build/release --output-on-failure -j "$jobs"
+
+echo "== sanitizer build (address, undefined)"
+cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNMD_SANITIZE=ON -DNMD_WERROR=ON \
+  -DNMD_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build/sanitize -j "$jobs"
+ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+  ctest --test-dir build/sanitize --output-on-failure -j "$jobs"

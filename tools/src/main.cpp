@@ -1,0 +1,54 @@
+// Entry point of the `nmd` program: dispatches to a sub-command and turns every
+// error into one clear line and an exit code (0 done, 1 runtime error, 2 usage).
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "commands.hpp"
+#include "nmd/core/error.hpp"
+
+namespace nmd::tools {
+// Each sub-command's entry point (declared here, defined in cmd_<name>.cpp).
+}  // namespace nmd::tools
+
+namespace {
+
+using nmd::tools::Command;
+
+const Command kCommands[] = {
+    {"version", "print the version", [](int, char**) {
+       std::printf("nmd 0.1.0\n");
+       return 0;
+     }},
+};
+
+void print_usage() {
+  std::printf("nmd: Neutral Motion Disentanglement, motion style transfer on the CPU\n\n");
+  std::printf("usage: nmd <command> [options]   (nmd <command> --help for its options)\n\n");
+  std::printf("commands:\n");
+  for (const Command& c : kCommands) std::printf("  %-10s %s\n", c.name, c.summary);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
+    print_usage();
+    return argc < 2 ? 2 : 0;
+  }
+  for (const Command& c : kCommands) {
+    if (std::strcmp(argv[1], c.name) != 0) continue;
+    try {
+      return c.run(argc - 1, argv + 1);
+    } catch (const nmd::UsageError& e) {
+      std::fprintf(stderr, "nmd %s: %s\n", c.name, e.what());
+      return 2;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "nmd %s: error: %s\n", c.name, e.what());
+      return 1;
+    }
+  }
+  std::fprintf(stderr, "nmd: unknown command '%s' (try nmd --help)\n", argv[1]);
+  return 2;
+}
