@@ -9,8 +9,14 @@ namespace nmd {
 
 using Index = Eigen::Index;
 
-// float32 by default; kernels are templated on the scalar so tests can run in double.
+// float32 by default; kernels are templated on the scalar so tests can run in
+// double. NMD_SCALAR_DOUBLE builds the tape and its ops in double: the autograd
+// tests link such a build so every op's gradient is checked at tight tolerance.
+#ifdef NMD_SCALAR_DOUBLE
+using Scalar = double;
+#else
 using Scalar = float;
+#endif
 
 template <typename S>
 using MatrixT = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>;
