@@ -1,0 +1,113 @@
+#!/usr/bin/python3
+"""Writes the fixtures of whole NMD training iterations (tests/fixtures/nmd/) that
+tests/nmd/train_step_test.cpp replays in the C++ engine: a tiny model in float64,
+its initial weights, two iterations' batches, eps and triplets (our layout),
+every loss term, every pre-clip gradient of the first iteration, the pre-clip
+gradient norms and the parameters after each iteration.
+
+  /usr/bin/python3 tests/reference/gen_nmd_step.py [--out-dir tests/fixtures/nmd]
+
+Files: step_tiny.txt (the full model, two iterations, both phases clipped, the
+clamp of the adversarial term not active), step_tiny_no_neutral.txt (ablation
+without G_N), step_tiny_no_clustering.txt (ablation without L_sty/L_cont, with
+tau small enough that the clamp is active and the adversarial term sends no
+gradient). The ablations start from step_tiny.txt's initial weights.
+"""
+import argparse
+import dataclasses
+import os
+import sys
+
+import torch
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fixture_io import write_fixture  # noqa: E402
+from nmd_reference import (Nmd, NmdConfig, make_optimizers, random_triplets,  # noqa: E402
+                           to_columns, train_iteration)
+
+# Odd, distinct sizes so a swapped dimension cannot pass unnoticed.
+TINY = dict(features=12, frames=8, hidden=8, content_dim=10, style_dim=6, triplets=2)
+BATCH = 8
+# A 2 styles x 2 contents grid, two windows per cell (what the batch sampler yields).
+STYLES = [0, 0, 1, 1, 0, 0, 1, 1]
+CONTENTS = [0, 1, 0, 1, 1, 0, 1, 0]
+LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "total"]
+CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "triplets", "w_kl",
+               "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
+               "use_neutral_decoder", "use_clustering"]
+
+
+def make_case(cfg, seed, iterations, full):
+    torch.manual_seed(seed)
+    model = Nmd(cfg).double()
+    # Non-zero biases everywhere (PyTorch's init already draws them uniform).
+    opt_n, opt_r = make_optimizers(model, cfg)
+    gen = torch.Generator().manual_seed(seed + 1)
+    t = {}
+    for k in CONFIG_KEYS:
+        t["config." + k] = float(getattr(cfg, k))
+    t["config.batch"] = float(BATCH)
+    if full:
+        for name, p in model.state_dict().items():
+            t["param." + name] = p.clone()
+
+    for it in range(1, iterations + 1):
+        # Data on the scale of z-scored features, shrunk so L_neutral stays under tau = 1.
+        batch = 0.6 * torch.randn(cfg.frames, BATCH, cfg.features, generator=gen, dtype=torch.float64)
+        eps = torch.randn(BATCH, cfg.content_dim, generator=gen, dtype=torch.float64)
+        trip = random_triplets(STYLES, CONTENTS, cfg.triplets, gen)
+        res = train_iteration(model, opt_n, opt_r, batch, eps, trip, cfg)
+        p = f"it{it}."
+        t[p + "batch"] = to_columns(batch)  # D x (T*B)
+        t[p + "eps"] = eps.t()              # C x B
+        for k, v in trip.items():
+            t[p + k] = v.double()           # K x B, row k, column = anchor
+        for k in LOSS_KEYS:
+            if k in res:
+                t[p + "loss." + k] = res[k]
+        if "neutral_coupled" in res:
+            t[p + "loss.neutral_coupled"] = res["neutral_coupled"]
+        for k in ("norm_neutral", "norm_rest"):
+            if k in res:
+                t[p + k] = res[k]
+        if it == 1:
+            for name, g in res["grads"].items():
+                t[p + "grad." + name] = g
+        if full:
+            for name, v in model.state_dict().items():
+                t[p + "after." + name] = v.clone()
+    return t
+
+
+def describe(name, t):
+    losses = {k: float(v) for k, v in t.items() if ".loss." in k or ".norm_" in k}
+    return f"{name}: " + ", ".join(f"{k}={v:.6g}" for k, v in losses.items())
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    here = os.path.dirname(os.path.abspath(__file__))
+    ap.add_argument("--out-dir", default=os.path.join(here, "..", "fixtures", "nmd"))
+    args = ap.parse_args()
+    torch.set_default_dtype(torch.float64)
+    # The full case clips both phases (their norms are about 0.2 to 0.5) and runs two
+    # iterations, so Adam's second step and the reuse of the tape are covered. The
+    # ablations start from the same weights (same seed; they are not repeated in
+    # their files, which hold one iteration's data, losses and gradients) and keep
+    # the default clip, which is then inactive.
+    seed = 5
+    cases = {
+        "step_tiny": (NmdConfig(**TINY, clip_norm=0.1), 2, True),
+        "step_tiny_no_neutral": (NmdConfig(**TINY, use_neutral_decoder=False), 1, False),
+        "step_tiny_no_clustering": (NmdConfig(**TINY, tau=0.3, use_clustering=False), 1, False),
+    }
+    for name, (cfg, iterations, full) in cases.items():
+        t = make_case(cfg, seed, iterations, full)
+        comment = (f"{name}: generated by tests/reference/gen_nmd_step.py (torch {torch.__version__},"
+                   f" float64, seed {seed})\nconfig {dataclasses.asdict(cfg)}, batch {BATCH}")
+        write_fixture(os.path.join(args.out_dir, name + ".txt"), t, comment)
+        print(describe(name, t))
+
+
+if __name__ == "__main__":
+    main()

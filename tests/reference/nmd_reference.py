@@ -1,0 +1,211 @@
+"""The NMD model and its two-phase training iteration in PyTorch: the outside
+reference the C++ engine is checked against (tests/reference/gen_nmd_step.py)
+and timed against (benchmarks/torch_nmd_iteration.py). Never a runtime dependency.
+
+Dimensions: D features, T frames, B batch, H hidden, C content code, S style
+code, K triplets per anchor. Torch sequences are (T, B, D); the project's layout
+is D x (T*B) with step t in columns [t*B, (t+1)*B) (to_columns / from_columns).
+The module tree is built so that model.state_dict() keys are the checkpoint
+names: content_encoder.lstm.weight_ih_l0, ..., neutral_decoder.out.bias.
+"""
+import dataclasses
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+
+@dataclasses.dataclass
+class NmdConfig:
+    """Every size and choice of the model and the iteration (docs/model.md)."""
+    features: int = 84          # D = 4 J (set 2: J = 21)
+    frames: int = 32            # T
+    hidden: int = 128           # H of every LSTM / GRU
+    content_dim: int = 128      # C
+    style_dim: int = 128        # S
+    triplets: int = 4           # K partners per anchor and loss
+    w_kl: float = 1e-3
+    lambda_adv: float = 1.0
+    tau: float = 1.0            # clamp of the adversarial term
+    beta: float = 1.0           # weight of L_sty + L_cont
+    lr: float = 1e-3            # encoders + main decoder
+    lr_neutral: float = 5e-3    # neutral decoder
+    clip_norm: float = 1.0      # global-norm clip, per phase
+    use_neutral_decoder: bool = True
+    use_clustering: bool = True
+
+
+class ContentEncoder(nn.Module):
+    """LSTM over the clip; its last hidden state -> mu, logvar heads."""
+
+    def __init__(self, cfg):
+        super().__init__()
+        self.lstm = nn.LSTM(cfg.features, cfg.hidden)
+        self.mu = nn.Linear(cfg.hidden, cfg.content_dim)
+        self.logvar = nn.Linear(cfg.hidden, cfg.content_dim)
+
+    def forward(self, x):  # x: (T, B, D) -> mu, logvar: (B, C)
+        _, (h, _) = self.lstm(x)
+        return self.mu(h[-1]), self.logvar(h[-1])
+
+
+class StyleEncoder(nn.Module):
+    """LSTM over the clip; last hidden state -> linear -> unit style code."""
+
+    def __init__(self, cfg):
+        super().__init__()
+        self.lstm = nn.LSTM(cfg.features, cfg.hidden)
+        self.out = nn.Linear(cfg.hidden, cfg.style_dim)
+
+    def forward(self, x):  # x: (T, B, D) -> z_s: (B, S), unit rows
+        _, (h, _) = self.lstm(x)
+        return F.normalize(self.out(h[-1]), dim=1)
+
+
+class Decoder(nn.Module):
+    """GRU whose input is the code at every step, h0 = tanh(init(code)),
+    then a linear layer on every step's output."""
+
+    def __init__(self, code_dim, cfg):
+        super().__init__()
+        self.init = nn.Linear(code_dim, cfg.hidden)
+        self.gru = nn.GRU(code_dim, cfg.hidden)
+        self.out = nn.Linear(cfg.hidden, cfg.features)
+
+    def forward(self, code, frames):  # code: (B, I) -> (T, B, D)
+        h0 = torch.tanh(self.init(code)).unsqueeze(0)
+        y, _ = self.gru(code.unsqueeze(0).expand(frames, -1, -1), h0)
+        return self.out(y)
+
+
+class Nmd(nn.Module):
+    def __init__(self, cfg):
+        super().__init__()
+        self.cfg = cfg
+        self.content_encoder = ContentEncoder(cfg)
+        self.style_encoder = StyleEncoder(cfg)
+        self.main_decoder = Decoder(cfg.content_dim + cfg.style_dim, cfg)
+        self.neutral_decoder = Decoder(cfg.content_dim, cfg)
+
+    def neutral_params(self):
+        return list(self.neutral_decoder.parameters())
+
+    def rest_params(self):
+        return (list(self.content_encoder.parameters()) + list(self.style_encoder.parameters())
+                + list(self.main_decoder.parameters()))
+
+
+def make_optimizers(model, cfg):
+    """Adam for G_N (lr_neutral) and for the rest (lr); Adam keeps its state per
+    parameter, so two optimisers equal one with two param groups stepped apart."""
+    return (torch.optim.Adam(model.neutral_params(), lr=cfg.lr_neutral),
+            torch.optim.Adam(model.rest_params(), lr=cfg.lr))
+
+
+def to_columns(x):
+    """(T, B, D) -> D x (T*B), column t*B + b = x[t, b]."""
+    t, b, d = x.shape
+    return x.reshape(t * b, d).t().contiguous()
+
+
+def from_columns(m, frames):
+    """D x (T*B) -> (T, B, D)."""
+    d, tb = m.shape
+    return m.t().reshape(frames, tb // frames, d).contiguous()
+
+
+def kl_normal(mu, logvar):
+    """KL(N(mu, exp(logvar)) || N(0, I)), summed over the code, mean over the batch."""
+    return (-0.5 * (1 + logvar - mu.pow(2) - logvar.exp()).sum(dim=1)).mean()
+
+
+def clustering_loss(z, pos, neg):
+    """mean over anchors a and k of -cos(z_a, z_pos[k,a]) + cos(z_a, z_neg[k,a]).
+    z: (B, C); pos, neg: (K, B) batch indices (row k, column a)."""
+    k, b = pos.shape
+    anchor = z.repeat(k, 1)  # row k*B + a is z[a]
+    cp = F.cosine_similarity(anchor, z[pos.reshape(-1)], dim=1)
+    cn = F.cosine_similarity(anchor, z[neg.reshape(-1)], dim=1)
+    return (-cp + cn).mean()
+
+
+def _grads(params_by_name, names):
+    return {n: params_by_name[n].grad.detach().clone() for n in names}
+
+
+def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
+    """One iteration: the neutral phase then the coupled phase on one batch.
+
+    batch: (T, B, D); eps: (B, C); trip: dict of (K, B) long tensors
+    sty_pos, sty_neg, cont_pos, cont_neg. Returns a dict with every loss term,
+    the pre-clip gradient norms, and the pre-clip gradients of each phase."""
+    frames = batch.shape[0]
+    named = dict(model.named_parameters())
+    neutral_names = ["neutral_decoder." + n for n, _ in model.neutral_decoder.named_parameters()]
+    rest_names = [n for n in named if n not in neutral_names]
+    out = {"grads": {}}
+
+    # Phase 1: G_N alone, E_C's sample a constant.
+    if cfg.use_neutral_decoder:
+        with torch.no_grad():
+            mu, logvar = model.content_encoder(batch)
+            zc = mu + eps * torch.exp(0.5 * logvar)
+        opt_neutral.zero_grad(set_to_none=False)
+        loss_n = F.mse_loss(model.neutral_decoder(zc, frames), batch)
+        loss_n.backward()
+        out["grads"].update(_grads(named, neutral_names))
+        out["norm_neutral"] = nn.utils.clip_grad_norm_(model.neutral_params(), cfg.clip_norm)
+        opt_neutral.step()
+        out["neutral"] = loss_n.detach()
+
+    # Phase 2: encoders and G_M; G_N frozen after its update.
+    for p in model.neutral_params():
+        p.requires_grad_(False)
+    opt_rest.zero_grad(set_to_none=False)
+    mu, logvar = model.content_encoder(batch)
+    zc = mu + eps * torch.exp(0.5 * logvar)
+    zs = model.style_encoder(batch)
+    rec = F.mse_loss(model.main_decoder(torch.cat([zc, zs], dim=1), frames), batch)
+    kl = kl_normal(mu, logvar)
+    total = rec + cfg.w_kl * kl
+    zero = torch.zeros((), dtype=batch.dtype)
+    adv, sty, cont = zero, zero, zero
+    if cfg.use_neutral_decoder:
+        loss_n2 = F.mse_loss(model.neutral_decoder(zc, frames), batch)
+        adv = -cfg.lambda_adv * torch.clamp(loss_n2, max=cfg.tau)
+        total = total + adv
+        out["neutral_coupled"] = loss_n2.detach()
+    if cfg.use_clustering:
+        sty = clustering_loss(zs, trip["sty_pos"], trip["sty_neg"])
+        cont = clustering_loss(F.normalize(mu, dim=1), trip["cont_pos"], trip["cont_neg"])
+        total = total + cfg.beta * (sty + cont)
+    total.backward()
+    out["grads"].update(_grads(named, rest_names))
+    out["norm_rest"] = nn.utils.clip_grad_norm_(model.rest_params(), cfg.clip_norm)
+    opt_rest.step()
+    for p in model.neutral_params():
+        p.requires_grad_(True)
+    out.update(rec=rec.detach(), kl=kl.detach(), adv=adv.detach(), sty=sty.detach(),
+               cont=cont.detach(), total=total.detach())
+    return out
+
+
+def random_triplets(styles, contents, k, gen):
+    """Partners for every anchor, uniform among valid batch members (as the C++
+    batch sampler draws them): sty_pos / cont_neg same style, other content;
+    sty_neg / cont_pos same content, other style. styles, contents: (B,) labels."""
+    b = len(styles)
+    same_style = [[j for j in range(b) if styles[j] == styles[a] and contents[j] != contents[a]]
+                  for a in range(b)]
+    same_content = [[j for j in range(b) if contents[j] == contents[a] and styles[j] != styles[a]]
+                    for a in range(b)]
+
+    def draw(cands):
+        m = torch.empty(k, b, dtype=torch.long)
+        for a in range(b):
+            idx = torch.randint(len(cands[a]), (k,), generator=gen)
+            m[:, a] = torch.tensor([cands[a][i] for i in idx.tolist()])
+        return m
+
+    return {"sty_pos": draw(same_style), "sty_neg": draw(same_content),
+            "cont_pos": draw(same_content), "cont_neg": draw(same_style)}
