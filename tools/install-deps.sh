@@ -3,7 +3,8 @@
 # Runs as root (or through sudo when it is available).
 set -euo pipefail
 packages=(cmake g++ make libeigen3-dev catch2 libcxxopts-dev libspdlog-dev libstb-dev
-          python3-torch python3-numpy xz-utils clang)
+          python3-torch python3-numpy xz-utils clang
+          libopenblas0-pthread)  # PyTorch (reference and benchmark only) at its real speed, not netlib BLAS
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
