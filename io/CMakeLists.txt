@@ -1,6 +1,7 @@
 # nmd::io: BVH, quaternions and skeletons, data sets, checkpoint files.
 add_library(nmd_io
   src/placeholder.cpp
+  src/safetensors.cpp
 )
 add_library(nmd::io ALIAS nmd_io)
 target_include_directories(nmd_io PUBLIC
