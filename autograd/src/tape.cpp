@@ -7,6 +7,7 @@ namespace nmd::ag {
 
 const Matrix& Var::value() const {
   if (!valid()) throw ValueError("Var: use of an empty handle");
+  tape->check(*this, "Var::value");  // a handle from before clear() must not read a reused node
   return tape->value(id);
 }
 
@@ -37,15 +38,14 @@ void Tape::check(Var v, const char* op) const {
     throw ValueError(cat(op, ": input does not belong to this tape (or the tape was cleared)"));
 }
 
-Node& Tape::append(const char* op, Index rows, Index cols, std::initializer_list<Var> inputs) {
-  if (inputs.size() > static_cast<std::size_t>(Node::kMaxInputs))
-    throw ValueError(cat(op, ": too many inputs (", inputs.size(), ")"));
-  for (const Var& v : inputs) check(v, op);
+Node& Tape::append(const char* op, Index rows, Index cols, const Var* inputs, std::size_t count) {
+  for (std::size_t k = 0; k < count; ++k) check(inputs[k], op);
   if (static_cast<std::size_t>(count_) == nodes_.size()) nodes_.emplace_back();
   Node& n = nodes_[static_cast<std::size_t>(count_++)];
   n.value.resize(rows, cols);  // no allocation when the shape repeats
   n.param = nullptr;
   n.num_inputs = 0;
+  n.more_inputs.clear();  // keeps its capacity
   n.backward = nullptr;
   n.custom = nullptr;
   n.extra = nullptr;
@@ -53,9 +53,15 @@ Node& Tape::append(const char* op, Index rows, Index cols, std::initializer_list
   n.iattr[0] = n.iattr[1] = 0;
   n.op = op;
   n.needs_grad = false;
-  for (const Var& v : inputs) {
-    n.inputs[n.num_inputs++] = v.id;
-    n.needs_grad = n.needs_grad || node(v.id).needs_grad;
+  for (std::size_t k = 0; k < count; ++k) {
+    const int id = inputs[k].id;
+    if (n.num_inputs < Node::kMaxInputs) {
+      n.inputs[n.num_inputs] = id;
+    } else {
+      n.more_inputs.push_back(id);
+    }
+    ++n.num_inputs;
+    n.needs_grad = n.needs_grad || node(id).needs_grad;
   }
   n.needs_grad = n.needs_grad && grad_enabled_;
   return n;
@@ -63,26 +69,38 @@ Node& Tape::append(const char* op, Index rows, Index cols, std::initializer_list
 
 Var Tape::push(const char* op, Index rows, Index cols, std::initializer_list<Var> inputs,
                BackwardFn backward_fn) {
-  Node& n = append(op, rows, cols, inputs);
+  // Fixed-arity ops keep their inputs in the node itself; push_many is for the others.
+  if (inputs.size() > static_cast<std::size_t>(Node::kMaxInputs))
+    throw ValueError(cat(op, ": too many inputs (", inputs.size(), "), use push_many"));
+  Node& n = append(op, rows, cols, inputs.begin(), inputs.size());
+  if (n.needs_grad) n.backward = backward_fn;
+  return Var{this, count_ - 1};
+}
+
+Var Tape::push_many(const char* op, Index rows, Index cols, const std::vector<Var>& inputs,
+                    BackwardFn backward_fn) {
+  Node& n = append(op, rows, cols, inputs.data(), inputs.size());
   if (n.needs_grad) n.backward = backward_fn;
   return Var{this, count_ - 1};
 }
 
 Var Tape::push_custom(const char* op, Index rows, Index cols, std::initializer_list<Var> inputs,
                       CustomOp* custom) {
-  Node& n = append(op, rows, cols, inputs);
+  if (inputs.size() > static_cast<std::size_t>(Node::kMaxInputs))
+    throw ValueError(cat(op, ": too many inputs (", inputs.size(), ")"));
+  Node& n = append(op, rows, cols, inputs.begin(), inputs.size());
   if (n.needs_grad) n.custom = custom;
   return Var{this, count_ - 1};
 }
 
 Var Tape::constant(const Eigen::Ref<const Matrix>& value) {
-  Node& n = append("constant", value.rows(), value.cols(), {});
+  Node& n = append("constant", value.rows(), value.cols(), nullptr, 0);
   n.value = value;
   return Var{this, count_ - 1};
 }
 
 Var Tape::param(Param& p) {
-  Node& n = append("param", 0, 0, {});
+  Node& n = append("param", 0, 0, nullptr, 0);
   n.param = &p;
   n.needs_grad = p.requires_grad && grad_enabled_;
   if (p.grad.rows() != p.value.rows() || p.grad.cols() != p.value.cols())
@@ -119,6 +137,8 @@ void Tape::backward(Var loss) {
   }
 }
 
-void Tape::clear() { count_ = 0; }
+void Tape::clear() {
+  count_ = 0;
+}
 
 }  // namespace nmd::ag

@@ -19,7 +19,7 @@ Var matmul(Var a, Var b);  // (M x K) (K x N) -> M x N
 // is the sum over the broadcast axis.
 Var add(Var a, Var b);
 Var sub(Var a, Var b);
-Var mul(Var a, Var b);  // Hadamard product
+Var mul(Var a, Var b);            // Hadamard product
 Var scale(Var a, Scalar s);       // s * a
 Var add_scalar(Var a, Scalar s);  // a + s
 
@@ -28,18 +28,19 @@ Var tanh(Var a);
 Var exp(Var a);
 Var log(Var a);  // throws ValueError on a non-positive entry
 Var square(Var a);
-// min(max(a, lo), hi); the gradient is 1 where lo < a < hi... (strictly inside or
-// equal to neither bound) and 0 where a bound is active, as torch.clamp.
+// min(max(a, lo), hi); the gradient is 1 where lo <= a <= hi (bounds included)
+// and 0 outside, as torch.clamp (checked with torch 1.13: clamp(x, 0, 1) at
+// x = 0 and x = 1 passes the gradient). Throws ValueError unless lo <= hi.
 Var clamp(Var a, Scalar lo, Scalar hi);
 
 // ---- reductions -------------------------------------------------------------
-Var sum_all(Var a);        // -> 1 x 1
-Var mean_all(Var a);       // -> 1 x 1
-Var sum_rows(Var a);       // sum over rows: R x C -> 1 x C
-Var sum_cols(Var a);       // sum over columns: R x C -> R x 1
-Var mean_rows(Var a);      // 1 x C
-Var mean_cols(Var a);      // R x 1
-Var dot(Var a, Var b);     // sum of a .* b over all entries -> 1 x 1
+Var sum_all(Var a);     // -> 1 x 1
+Var mean_all(Var a);    // -> 1 x 1
+Var sum_rows(Var a);    // sum over rows: R x C -> 1 x C
+Var sum_cols(Var a);    // sum over columns: R x C -> R x 1
+Var mean_rows(Var a);   // 1 x C
+Var mean_cols(Var a);   // R x 1
+Var dot(Var a, Var b);  // sum of a .* b over all entries -> 1 x 1
 
 // ---- structure ----------------------------------------------------------------
 Var concat_rows(const std::vector<Var>& parts);  // stack vertically (same cols)
@@ -52,6 +53,8 @@ Var slice_cols(Var a, Index start, Index count);
 Var l2_normalize_cols(Var a, Scalar eps = 1e-12f);
 // Cosine similarity of matching columns: (D x B, D x B) -> 1 x B, as
 // torch.nn.functional.cosine_similarity(dim=0, eps=1e-8) (norms clamped below by eps).
+// As in torch 1.13 the clamp is invisible to the gradient: below eps the backward
+// uses the clamped norm in the usual formula (see ops.cpp).
 Var cosine_similarity_cols(Var a, Var b, Scalar eps = 1e-8f);
 
 // ---- losses ---------------------------------------------------------------------
@@ -67,7 +70,7 @@ Var log_softmax_cols(Var logits);
 Var cross_entropy(Var logits, const std::vector<int>& labels);
 
 // ---- gradient control --------------------------------------------------------------
-Var stop_gradient(Var a);                  // identity forward, no gradient back
+Var stop_gradient(Var a);                         // identity forward, no gradient back
 Var gradient_reversal(Var a, Scalar lambda = 1);  // identity forward, -lambda * g back
 
 }  // namespace nmd::ag

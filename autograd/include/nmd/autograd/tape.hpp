@@ -13,6 +13,7 @@
 #error "autograd is not part of the inference-only build"
 #endif
 
+#include <initializer_list>
 #include <string>
 #include <vector>
 
@@ -30,16 +31,18 @@ class Param {
  public:
   Param() = default;
   Param(std::string param_name, Index rows, Index cols)
-      : name(std::move(param_name)), value(Matrix::Zero(rows, cols)), grad(Matrix::Zero(rows, cols)) {}
+      : name(std::move(param_name)),
+        value(Matrix::Zero(rows, cols)),
+        grad(Matrix::Zero(rows, cols)) {}
 
   void zero_grad() { grad.setZero(); }
   Index rows() const { return value.rows(); }
   Index cols() const { return value.cols(); }
   Index size() const { return value.size(); }
 
-  std::string name;          // PyTorch-style, e.g. "content_encoder.lstm.weight_ih_l0"
-  Matrix value;              // rows x cols
-  Matrix grad;               // rows x cols, same shape as value
+  std::string name;           // PyTorch-style, e.g. "content_encoder.lstm.weight_ih_l0"
+  Matrix value;               // rows x cols
+  Matrix grad;                // rows x cols, same shape as value
   bool requires_grad = true;  // false freezes it (no gradient flows into it)
 };
 
@@ -72,11 +75,14 @@ class CustomOp {
 struct Node {
   static constexpr int kMaxInputs = 4;
 
-  Matrix value;               // the forward result (unused for Param leaves)
-  Matrix grad;                // dE/d(value), sized lazily by backward()
-  Param* param = nullptr;     // set for leaves bound to a Param
+  Matrix value;            // the forward result (unused for Param leaves)
+  Matrix grad;             // dE/d(value), sized lazily by backward()
+  Param* param = nullptr;  // set for leaves bound to a Param
   int inputs[kMaxInputs] = {-1, -1, -1, -1};
   int num_inputs = 0;
+  // Inputs beyond the first kMaxInputs, for ops with any number of inputs
+  // (concat_rows/cols of T steps); kept across clear() like the matrices.
+  std::vector<int> more_inputs;
   BackwardFn backward = nullptr;  // null for leaves and no-grad nodes
   CustomOp* custom = nullptr;     // for fused ops; backward calls custom->backward
   const void* extra = nullptr;    // borrowed data an op needs in backward (e.g. labels)
@@ -84,6 +90,11 @@ struct Node {
   Index iattr[2] = {0, 0};        // small integer op parameters (slice start, ...)
   const char* op = "";            // the op's name, for error messages
   bool needs_grad = false;        // a gradient must flow into this node
+
+  // The id of input k, 0 <= k < num_inputs.
+  int input(int k) const {
+    return k < kMaxInputs ? inputs[k] : more_inputs[static_cast<std::size_t>(k - kMaxInputs)];
+  }
 };
 
 class Tape {
@@ -122,6 +133,9 @@ class Tape {
   // the backward recorded. Returns the new node's handle.
   Var push(const char* op, Index rows, Index cols, std::initializer_list<Var> inputs,
            BackwardFn backward_fn);
+  // The same for an op with any number of inputs (concat of many parts).
+  Var push_many(const char* op, Index rows, Index cols, const std::vector<Var>& inputs,
+                BackwardFn backward_fn);
   // The same for a fused op with state of its own.
   Var push_custom(const char* op, Index rows, Index cols, std::initializer_list<Var> inputs,
                   CustomOp* custom);
@@ -132,7 +146,7 @@ class Tape {
   void check(Var v, const char* op) const;
 
  private:
-  Node& append(const char* op, Index rows, Index cols, std::initializer_list<Var> inputs);
+  Node& append(const char* op, Index rows, Index cols, const Var* inputs, std::size_t count);
 
   std::vector<Node> nodes_;  // nodes_[0, count_) are live; the rest keep storage
   int count_ = 0;
