@@ -57,11 +57,17 @@ void accumulate_broadcast(Matrix& gb, const G& g, Index mode) {
   }
 }
 
-// Numerically stable log(sum(exp(c))) of one column.
+// log softmax of one column split as (c - m) - s with m = max(c) and
+// s = log(sum(exp(c - m))), evaluated in that order (as torch does) so the top
+// class keeps full precision: log_softmax_i = (c_i - m) - s.
+struct ShiftedLse {
+  Scalar max;
+  Scalar log_sum;  // log(sum(exp(c - max)))
+};
 template <typename Col>
-Scalar log_sum_exp(const Col& c) {
+ShiftedLse shifted_lse(const Col& c) {
   const Scalar m = c.maxCoeff();
-  return m + std::log((c.array() - m).exp().sum());
+  return {m, std::log((c.array() - m).exp().sum())};
 }
 
 }  // namespace
@@ -616,7 +622,10 @@ Var log_softmax_cols(Var logits) {
                    &log_softmax_cols_backward);
   Matrix& y = t.mutable_value(out);
   const Matrix& x = t.value(logits.id);
-  for (Index j = 0; j < x.cols(); ++j) y.col(j).array() = x.col(j).array() - log_sum_exp(x.col(j));
+  for (Index j = 0; j < x.cols(); ++j) {
+    const ShiftedLse l = shifted_lse(x.col(j));
+    y.col(j).array() = (x.col(j).array() - l.max) - l.log_sum;
+  }
   return out;
 }
 
@@ -630,9 +639,9 @@ static void cross_entropy_backward(Tape& t, const Node& self) {
   Matrix& ga = t.grad(ia);
   const Scalar c = self.grad(0, 0) / static_cast<Scalar>(x.cols());
   for (Index j = 0; j < x.cols(); ++j) {
-    const Scalar lse = log_sum_exp(x.col(j));
-    ga.col(j).array() +=
-        c * (x.col(j).array() - lse).exp();  // dy/da_kb = (softmax_kb - [k = l_b]) / B
+    const ShiftedLse l = shifted_lse(x.col(j));
+    // dy/da_kb = (softmax_kb - [k = l_b]) / B
+    ga.col(j).array() += c * ((x.col(j).array() - l.max) - l.log_sum).exp();
     ga(static_cast<Index>(labels(0, j)), j) -= c;
   }
 }
@@ -655,8 +664,11 @@ Var cross_entropy(Var logits, const std::vector<int>& labels) {
   Var out = t.push("cross_entropy", 1, 1, {logits, label_node}, &cross_entropy_backward);
   const Matrix& x = t.value(logits.id);
   Scalar total = 0;
-  for (Index j = 0; j < B; ++j)
-    total += log_sum_exp(x.col(j)) - x(labels[static_cast<std::size_t>(j)], j);
+  for (Index j = 0; j < B; ++j) {
+    const ShiftedLse l = shifted_lse(x.col(j));
+    total += l.log_sum -
+             (x(labels[static_cast<std::size_t>(j)], j) - l.max);  // -log_softmax at the label
+  }
   t.mutable_value(out)(0, 0) = total / static_cast<Scalar>(B);
   return out;
 }
