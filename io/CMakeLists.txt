@@ -1,6 +1,12 @@
 # nmd::io: BVH, quaternions and skeletons, data sets, checkpoint files.
 add_library(nmd_io
-  src/placeholder.cpp
+  src/bvh.cpp
+  src/features.cpp
+  src/kinematics.cpp
+  src/mirror.cpp
+  src/resample.cpp
+  src/rotation.cpp
+  src/skeleton.cpp
   src/safetensors.cpp
 )
 add_library(nmd::io ALIAS nmd_io)

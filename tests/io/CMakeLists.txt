@@ -6,6 +6,12 @@ target_include_directories(nmd_io_noexcept_tu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR
 target_compile_options(nmd_io_noexcept_tu PRIVATE -fno-exceptions -fno-rtti)
 nmd_add_test(test_io
   SOURCES
+    bvh_test.cpp
+    features_test.cpp
+    kinematics_test.cpp
+    mirror_test.cpp
+    resample_test.cpp
+    rotation_test.cpp
     safetensors_test.cpp
     $<TARGET_OBJECTS:nmd_io_noexcept_tu>
   LIBS nmd::io

@@ -1,0 +1,132 @@
+// Motion <-> quaternion features. Dimensions: F frames, J rotating joints,
+// D = 4 J features, C channels.
+#include "nmd/io/features.hpp"
+
+#include <cmath>
+
+#include "nmd/core/error.hpp"
+#include "nmd/io/kinematics.hpp"
+
+namespace nmd::io {
+namespace {
+
+// Names, parents and channels agree (offsets may differ: one hierarchy, several actors).
+void check_hierarchy(const Skeleton& expected, const Skeleton& got, const char* what) {
+  bool same = expected.num_joints() == got.num_joints();
+  for (int j = 0; same && j < expected.num_joints(); ++j)
+    same = expected.joint(j).name == got.joint(j).name &&
+           expected.joint(j).parent == got.joint(j).parent &&
+           expected.joint(j).channels == got.joint(j).channels;
+  if (!same)
+    throw ValueError(cat(what, ": the motion's hierarchy (", got.num_joints(), " joints, ",
+                         got.num_channels(), " channels) differs from the layout's (",
+                         expected.num_joints(), " joints, ", expected.num_channels(),
+                         " channels)"));
+}
+
+}  // namespace
+
+FeatureLayout make_feature_layout(const std::vector<const Motion*>& motions, double tolerance) {
+  if (motions.empty()) throw ValueError("make_feature_layout: no motions");
+  FeatureLayout layout;
+  layout.skeleton = motions[0]->skeleton;
+  const Skeleton& sk = layout.skeleton;
+  const Index C = sk.num_channels();
+  Eigen::RowVectorXd lo = Eigen::RowVectorXd::Constant(C, INFINITY), hi = -lo;
+  Eigen::RowVectorXd first = Eigen::RowVectorXd::Zero(C);
+  bool have_first = false;
+  for (const Motion* m : motions) {
+    check_hierarchy(sk, m->skeleton, "make_feature_layout");
+    if (m->num_frames() == 0) continue;
+    if (!have_first) first = m->values.row(0), have_first = true;
+    lo = lo.cwiseMin(m->values.colwise().minCoeff());
+    hi = hi.cwiseMax(m->values.colwise().maxCoeff());
+  }
+  if (!have_first) throw ValueError("make_feature_layout: every motion is empty");
+  std::vector<bool> constant(static_cast<std::size_t>(C));
+  for (Index c = 0; c < C; ++c) {
+    constant[static_cast<std::size_t>(c)] = hi[c] - lo[c] <= tolerance;
+    if (constant[static_cast<std::size_t>(c)]) {
+      layout.constant_columns.push_back(static_cast<int>(c));
+      layout.constant_values.push_back(first[c]);
+    }
+  }
+  for (int j = 0; j < sk.num_joints(); ++j) {
+    const Joint& joint = sk.joint(j);
+    bool moves = false;
+    for (int r = 0; r < joint.num_rotations; ++r)
+      moves =
+          moves ||
+          !constant[static_cast<std::size_t>(joint.rotation_column[static_cast<std::size_t>(r)])];
+    if (joint.num_rotations > 0 && !moves) layout.static_joints.push_back(j);
+    if (moves) {
+      if (joint.num_rotations != 3)
+        throw ValueError(cat("make_feature_layout: joint '", joint.name, "' moves with ",
+                             joint.num_rotations, " rotation channels; features need three"));
+      layout.rotating.push_back(j);
+    }
+    bool translates = false;
+    for (int col : joint.position_column)
+      translates = translates || (col >= 0 && !constant[static_cast<std::size_t>(col)]);
+    if (translates && layout.root < 0) layout.root = j;
+  }
+  return layout;
+}
+
+MatrixD motion_to_features(const Motion& motion, const FeatureLayout& layout) {
+  check_hierarchy(layout.skeleton, motion.skeleton, "motion_to_features");
+  const Index F = motion.num_frames();
+  MatrixD out(layout.dim(), F);
+  std::vector<Eigen::Quaterniond> seq(static_cast<std::size_t>(F));
+  for (std::size_t k = 0; k < layout.rotating.size(); ++k) {
+    const Joint& joint = motion.skeleton.joint(layout.rotating[k]);
+    for (Index f = 0; f < F; ++f)
+      seq[static_cast<std::size_t>(f)] = local_rotation(joint, motion.frame(f));
+    make_sign_continuous(seq);
+    const Index r = 4 * static_cast<Index>(k);
+    for (Index f = 0; f < F; ++f) {
+      const Eigen::Quaterniond& q = seq[static_cast<std::size_t>(f)];
+      out(r, f) = q.w();
+      out(r + 1, f) = q.x();
+      out(r + 2, f) = q.y();
+      out(r + 3, f) = q.z();
+    }
+  }
+  return out;
+}
+
+Motion features_to_motion(const MatrixD& features, const FeatureLayout& layout,
+                          const Motion& trajectory) {
+  check_hierarchy(layout.skeleton, trajectory.skeleton, "features_to_motion");
+  if (features.rows() != layout.dim())
+    throw ShapeError(cat("features_to_motion: features are ", shape_str(features), ", expected ",
+                         layout.dim(), " rows (4 x ", layout.rotating.size(), " rotating joints)"));
+  const Index F = features.cols();
+  if (trajectory.num_frames() < F)
+    throw ShapeError(cat("features_to_motion: ", F,
+                         " frames of features but the trajectory motion has only ",
+                         trajectory.num_frames()));
+  Motion out;
+  out.skeleton = trajectory.skeleton;
+  out.frame_time = trajectory.frame_time;
+  out.values = trajectory.values.topRows(F);
+  for (std::size_t i = 0; i < layout.constant_columns.size(); ++i)
+    out.values.col(layout.constant_columns[i]).setConstant(layout.constant_values[i]);
+  for (std::size_t k = 0; k < layout.rotating.size(); ++k) {
+    const Joint& joint = out.skeleton.joint(layout.rotating[k]);
+    const Index r = 4 * static_cast<Index>(k);
+    Eigen::Vector3d near;
+    for (int a = 0; a < 3; ++a)
+      near[a] = F > 0 ? out.values(0, joint.rotation_column[static_cast<std::size_t>(a)]) : 0.0;
+    for (Index f = 0; f < F; ++f) {
+      const Eigen::Quaterniond q = normalized(Eigen::Quaterniond(
+          features(r, f), features(r + 1, f), features(r + 2, f), features(r + 3, f)));
+      near = quat_to_euler_near(q, joint.euler_order(), near);
+      for (int a = 0; a < 3; ++a)
+        out.values(f, joint.rotation_column[static_cast<std::size_t>(a)]) = near[a];
+    }
+  }
+  return out;
+}
+
+}  // namespace nmd::io
