@@ -1,0 +1,248 @@
+// nmd_bench_kernels: times the fused LSTM(124 -> 128) and GRU(256 -> 128) layers
+// over T = 32 steps, forward and forward+backward, at several batch sizes on 1
+// and 2 threads; reports median and minimum time, GFLOP/s of the matrix
+// products, and the share of the machine's matrix-product peak measured at start
+// (Eigen GEMMs on 1 and 2 threads). Dimensions: I input, H hidden, B batch, T steps.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <cxxopts.hpp>
+
+#include "nmd/core/error.hpp"
+#include "nmd/layers/gru.hpp"
+#include "nmd/layers/lstm.hpp"
+
+namespace {
+
+using nmd::Index;
+using nmd::Matrix;
+
+struct Config {
+  std::vector<std::string> ops{"lstm", "gru"};
+  std::vector<Index> batches{1, 16, 32, 64, 256};
+  std::vector<int> threads{1, 2};
+  int reps = 50;
+  Index steps = 32;
+  bool json = false;
+};
+
+template <typename T>
+std::vector<T> parse_list(const std::string& text, const char* option) {
+  std::vector<T> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    std::stringstream one(item);
+    T v{};
+    if (!(one >> v) || !one.eof())
+      throw nmd::UsageError(nmd::cat("--", option, ": bad value '", item, "'"));
+    out.push_back(v);
+  }
+  if (out.empty()) throw nmd::UsageError(nmd::cat("--", option, ": empty list"));
+  return out;
+}
+
+Config parse_args(int argc, char** argv) {
+  cxxopts::Options opts("nmd_bench_kernels", "Times the fused LSTM and GRU kernels");
+  opts.add_options()("op", "lstm, gru or all", cxxopts::value<std::string>()->default_value("all"))(
+      "batch", "comma-separated batch sizes",
+      cxxopts::value<std::string>()->default_value("1,16,32,64,256"))(
+      "threads", "comma-separated thread counts",
+      cxxopts::value<std::string>()->default_value("1,2"))(
+      "reps", "timed repetitions per case", cxxopts::value<int>()->default_value("50"))(
+      "steps", "sequence length T", cxxopts::value<Index>()->default_value("32"))(
+      "json", "print one JSON array instead of a table")("h,help", "show this help");
+  const auto r = opts.parse(argc, argv);
+  if (r.count("help")) {
+    std::cout << opts.help() << "\n";
+    std::exit(0);
+  }
+  Config c;
+  const std::string op = r["op"].as<std::string>();
+  if (op == "lstm" || op == "gru")
+    c.ops = {op};
+  else if (op != "all")
+    throw nmd::UsageError("--op: expected lstm, gru or all, got '" + op + "'");
+  c.batches = parse_list<Index>(r["batch"].as<std::string>(), "batch");
+  c.threads = parse_list<int>(r["threads"].as<std::string>(), "threads");
+  c.reps = r["reps"].as<int>();
+  c.steps = r["steps"].as<Index>();
+  c.json = r.count("json") != 0;
+  for (Index b : c.batches)
+    if (b < 1) throw nmd::UsageError("--batch: sizes must be >= 1");
+  for (int t : c.threads)
+    if (t < 1) throw nmd::UsageError("--threads: counts must be >= 1");
+  if (c.reps < 1 || c.steps < 1) throw nmd::UsageError("--reps and --steps must be >= 1");
+  return c;
+}
+
+double now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// The matrix-product peak: each of n threads runs its own 512 x 256 x 1024 Eigen
+// GEMM (the shape of an LSTM input projection at B = 32) repeatedly; the best
+// aggregate GFLOP/s of several trials.
+double measure_peak(int n) {
+  const Index M = 512, K = 256, N = 1024, reps = 20;
+  std::vector<Matrix> a(n, Matrix::Random(M, K)), b(n, Matrix::Random(K, N)), c(n, Matrix(M, N));
+  double best = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    std::atomic<int> ready{0};
+    std::vector<std::thread> pool;
+    double t0 = 0;
+    auto work = [&](int k) {
+      ready.fetch_add(1);
+      while (ready.load() < n) {
+      }
+      for (Index r = 0; r < reps; ++r) c[k].noalias() = a[k] * b[k];
+    };
+    t0 = now_s();
+    for (int k = 1; k < n; ++k) pool.emplace_back(work, k);
+    work(0);
+    for (auto& t : pool) t.join();
+    const double dt = now_s() - t0;
+    best = std::max(best, 2.0 * M * N * K * reps * n / dt * 1e-9);
+  }
+  return best;
+}
+
+// L = sum(y .* w): the benchmark's loss, a node of its own (no generic ops needed).
+class WeightedSum final : public nmd::ag::CustomOp {
+ public:
+  explicit WeightedSum(const Matrix& w) : w_(w) {}
+  nmd::ag::Var apply(nmd::ag::Var y) {
+    const nmd::ag::Var out = y.tape->push_custom("bench.wsum", 1, 1, {y}, this);
+    y.tape->mutable_value(out)(0, 0) = (y.value().array() * w_.array()).sum();
+    return out;
+  }
+  void backward(nmd::ag::Tape& tape, const nmd::ag::Node& self) override {
+    tape.grad(self.inputs[0]) += self.grad(0, 0) * w_;  // dL/dy = g * w
+  }
+
+ private:
+  const Matrix& w_;
+};
+
+struct Result {
+  std::string op, pass;
+  Index B, T, I, H;
+  int threads;
+  double median_ms, min_ms, gflops, peak_gflops;
+};
+
+// GEMM FLOPs (2 M N K per product) of one pass over T steps without initial
+// state and with an input that needs no gradient (as the PyTorch comparison):
+// forward W_ih x (all steps) + W_hh h (T-1 steps); backward dW_ih, dW_hh and
+// W_hh^T dgates (T-1 steps each).
+double gemm_flops(Index G, Index I, Index H, Index B, Index T, bool backward) {
+  const double fwd = 2.0 * G * I * T * B + 2.0 * G * H * (T - 1) * B;
+  const double bwd = 2.0 * G * I * T * B + 2.0 * G * H * (T - 1) * B + 2.0 * H * G * (T - 1) * B;
+  return backward ? fwd + bwd : fwd;
+}
+
+template <class Layer>
+void run_case(const char* op, Index I, Index H, Index G, Index B, int threads, const Config& cfg,
+              double peak, std::vector<Result>& out) {
+  const Index T = cfg.steps;
+  nmd::Rng rng(1);
+  Layer layer("bench", I, H, rng);
+  layer.set_num_threads(threads);
+  nmd::ag::Param x("x", I, T * B);  // bound without a copy; needs no gradient
+  x.requires_grad = false;
+  rng.fill_uniform(x.value, -1, 1);
+  Matrix w(H, T * B);
+  rng.fill_uniform(w, -1, 1);
+  WeightedSum loss(w);
+  nmd::ag::Tape tape;
+  for (int pass = 0; pass < 2; ++pass) {
+    const bool bwd = pass == 1;
+    auto step = [&] {
+      tape.clear();
+      if (bwd) {
+        for (auto* p : layer.params()) p->zero_grad();
+        tape.backward(loss.apply(layer.forward(tape.param(x), B).y));
+      } else {
+        nmd::ag::NoGradGuard guard(tape);
+        layer.forward(tape.param(x), B);
+      }
+    };
+    for (int i = 0; i < 3; ++i) step();  // sizes every buffer
+    std::vector<double> ms;
+    for (int i = 0; i < cfg.reps; ++i) {
+      const double t0 = now_s();
+      step();
+      ms.push_back((now_s() - t0) * 1e3);
+    }
+    std::sort(ms.begin(), ms.end());
+    const double median = ms[ms.size() / 2];
+    out.push_back({op, bwd ? "fwd_bwd" : "fwd", B, T, I, H, threads, median, ms.front(),
+                   gemm_flops(G, I, H, B, T, bwd) / (median * 1e-3) * 1e-9, peak});
+  }
+}
+
+int run(int argc, char** argv) {
+  const Config cfg = parse_args(argc, argv);
+  std::vector<double> peak(1 + *std::max_element(cfg.threads.begin(), cfg.threads.end()), 0.0);
+  for (int t : cfg.threads) peak[static_cast<std::size_t>(t)] = measure_peak(t);
+  std::vector<Result> results;
+  for (const std::string& op : cfg.ops)
+    for (Index B : cfg.batches)
+      for (int t : cfg.threads) {
+        const double pk = peak[static_cast<std::size_t>(t)];
+        if (op == "lstm")
+          run_case<nmd::layers::LSTM>("lstm", 124, 128, 4 * 128, B, t, cfg, pk, results);
+        else
+          run_case<nmd::layers::GRU>("gru", 256, 128, 3 * 128, B, t, cfg, pk, results);
+      }
+  if (cfg.json) {
+    std::printf("[\n");
+    for (std::size_t k = 0; k < results.size(); ++k) {
+      const Result& r = results[k];
+      std::printf(
+          "  {\"op\": \"%s\", \"pass\": \"%s\", \"B\": %ld, \"T\": %ld, \"I\": %ld, \"H\": %ld, "
+          "\"threads\": %d, \"median_ms\": %.4f, \"min_ms\": %.4f, \"gflops\": %.2f, "
+          "\"peak_gflops\": %.2f, \"peak_share\": %.4f}%s\n",
+          r.op.c_str(), r.pass.c_str(), static_cast<long>(r.B), static_cast<long>(r.T),
+          static_cast<long>(r.I), static_cast<long>(r.H), r.threads, r.median_ms, r.min_ms,
+          r.gflops, r.peak_gflops, r.gflops / r.peak_gflops, k + 1 < results.size() ? "," : "");
+    }
+    std::printf("]\n");
+    return 0;
+  }
+  for (int t : cfg.threads)
+    std::printf("matrix-product peak (Eigen GEMM 512x256x1024), %d thread(s): %.1f GFLOP/s\n", t,
+                peak[static_cast<std::size_t>(t)]);
+  std::printf("\n%-5s %-8s %5s %4s %4s %4s %8s %11s %9s %9s %7s\n", "op", "pass", "B", "T", "I",
+              "H", "threads", "median_ms", "min_ms", "GFLOP/s", "%peak");
+  for (const Result& r : results)
+    std::printf("%-5s %-8s %5ld %4ld %4ld %4ld %8d %11.3f %9.3f %9.1f %6.1f%%\n", r.op.c_str(),
+                r.pass.c_str(), static_cast<long>(r.B), static_cast<long>(r.T),
+                static_cast<long>(r.I), static_cast<long>(r.H), r.threads, r.median_ms, r.min_ms,
+                r.gflops, 100.0 * r.gflops / r.peak_gflops);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const nmd::UsageError& e) {
+    std::fprintf(stderr, "nmd_bench_kernels: %s\n", e.what());
+    return 2;
+  } catch (const cxxopts::exceptions::exception& e) {
+    std::fprintf(stderr, "nmd_bench_kernels: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "nmd_bench_kernels: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,213 @@
+// The pure kernels (core/kernels): tuned versions against the plain reference
+// versions, and finite-difference gradient checks in double (central
+// differences, reduced through asymmetric random weights).
+#include <catch2/catch.hpp>
+
+#include <functional>
+
+#include "common/fixture.hpp"
+#include "nmd/core/kernels/gru.hpp"
+#include "nmd/core/kernels/linear.hpp"
+#include "nmd/core/kernels/lstm.hpp"
+#include "nmd/core/random.hpp"
+
+namespace k = nmd::kernels;
+using nmd::Index;
+using nmd::MatrixD;
+using nmd::test::max_rel_error;
+
+namespace {
+
+MatrixD randu(nmd::Rng& rng, Index r, Index c, double a = 0.5) {
+  MatrixD m(r, c);
+  rng.fill_uniform(m, -a, a);
+  return m;
+}
+
+// Central-difference gradient of loss() with respect to every entry of m,
+// compared with the analytic gradient; returns the worst relative error.
+double fd_check(MatrixD& m, const MatrixD& analytic, const std::function<double()>& loss) {
+  const double eps = 1e-6;
+  MatrixD numeric(m.rows(), m.cols());
+  for (Index j = 0; j < m.cols(); ++j)
+    for (Index i = 0; i < m.rows(); ++i) {
+      const double keep = m(i, j);
+      m(i, j) = keep + eps;
+      const double up = loss();
+      m(i, j) = keep - eps;
+      const double down = loss();
+      m(i, j) = keep;
+      numeric(i, j) = (up - down) / (2 * eps);
+    }
+  return max_rel_error(analytic, numeric, 1e-2);
+}
+
+struct RnnCase {
+  Index I, H, B, T;
+  bool state, constant;
+};
+
+// Everything one recurrent kernel test needs, in double.
+struct RnnData {
+  k::SeqShape s;
+  MatrixD w_ih, w_hh, b_ih, b_hh, x, h0, c0, wy, wc;
+  RnnData(const RnnCase& c, Index gates, std::uint64_t seed) {
+    nmd::Rng rng(seed);
+    s = {c.I, c.H, c.B, c.T, c.constant};
+    w_ih = randu(rng, gates * c.H, c.I);
+    w_hh = randu(rng, gates * c.H, c.H);
+    b_ih = randu(rng, gates * c.H, 1);
+    b_hh = randu(rng, gates * c.H, 1);
+    x = randu(rng, c.I, s.x_cols(), 1.0);
+    h0 = c.state ? randu(rng, c.H, c.B) : MatrixD();
+    c0 = c.state ? randu(rng, c.H, c.B) : MatrixD();
+    wy = randu(rng, c.H, c.T * c.B, 1.0);  // asymmetric weights of the reduction
+    wc = randu(rng, c.H, c.B, 1.0);
+  }
+  const double* h0p() const { return h0.size() ? h0.data() : nullptr; }
+  const double* c0p() const { return c0.size() ? c0.data() : nullptr; }
+};
+
+const RnnCase kCases[] = {{3, 4, 2, 3, true, false},
+                          {5, 7, 1, 1, false, false},
+                          {2, 3, 3, 5, true, true},
+                          {4, 5, 2, 4, false, true}};
+
+}  // namespace
+
+TEST_CASE("LSTM kernel matches the plain reference", "[layers][lstm_kernel]") {
+  const RnnCase c = GENERATE(RnnCase{3, 4, 2, 3, true, false}, RnnCase{5, 7, 1, 1, false, false},
+                             RnnCase{6, 9, 5, 7, true, true}, RnnCase{8, 16, 3, 6, false, false});
+  RnnData d(c, 4, 7);
+  const k::LstmParams<double> p{d.w_ih, d.w_hh, d.b_ih, d.b_hh};
+  k::LstmWorkspace<double> ws;
+  MatrixD y(c.H, c.T * c.B), c_last(c.H, c.B), y_ref, c_ref;
+  k::lstm_forward<double>(p, d.x, d.s, d.h0p(), d.c0p(), y, c_last, ws);
+  k::reference::lstm_forward<double>(p, d.x, d.s, d.h0, d.c0, y_ref, c_ref);
+  CHECK(max_rel_error(y, y_ref) < 1e-12);
+  CHECK(max_rel_error(c_last, c_ref) < 1e-12);
+
+  MatrixD g[4], gr[4];
+  for (int j = 0; j < 4; ++j) {
+    const MatrixD& w = j == 0 ? d.w_ih : j == 1 ? d.w_hh : j == 2 ? d.b_ih : d.b_hh;
+    g[j] = MatrixD::Zero(w.rows(), w.cols());
+    gr[j] = g[j];
+  }
+  k::LstmGrads<double> grads{g[0], g[1], g[2], g[3]}, grads_ref{gr[0], gr[1], gr[2], gr[3]};
+  MatrixD dx(c.I, d.s.x_cols()), dh0(c.H, c.B), dc0(c.H, c.B), dx_r, dh0_r, dc0_r;
+  k::lstm_backward<double>(p, d.x, d.s, d.h0p(), d.c0p(), y, d.wy, d.wc.data(), grads, dx.data(),
+                           dh0.data(), dc0.data(), ws);
+  k::reference::lstm_backward<double>(p, d.x, d.s, d.h0, d.c0, d.wy, d.wc, grads_ref, dx_r, dh0_r,
+                                      dc0_r);
+  for (int j = 0; j < 4; ++j) CHECK(max_rel_error(g[j], gr[j]) < 1e-12);
+  CHECK(max_rel_error(dx, dx_r) < 1e-12);
+  CHECK(max_rel_error(dh0, dh0_r) < 1e-12);
+  CHECK(max_rel_error(dc0, dc0_r) < 1e-12);
+}
+
+TEST_CASE("GRU kernel matches the plain reference", "[layers][gru_kernel]") {
+  const RnnCase c = GENERATE(RnnCase{3, 4, 2, 3, true, false}, RnnCase{5, 7, 1, 1, false, false},
+                             RnnCase{6, 9, 5, 7, true, true}, RnnCase{8, 16, 3, 6, false, false});
+  RnnData d(c, 3, 8);
+  const k::GruParams<double> p{d.w_ih, d.w_hh, d.b_ih, d.b_hh};
+  k::GruWorkspace<double> ws;
+  MatrixD y(c.H, c.T * c.B), y_ref;
+  k::gru_forward<double>(p, d.x, d.s, d.h0p(), y, ws);
+  k::reference::gru_forward<double>(p, d.x, d.s, d.h0, y_ref);
+  CHECK(max_rel_error(y, y_ref) < 1e-12);
+
+  MatrixD g[4], gr[4];
+  for (int j = 0; j < 4; ++j) {
+    const MatrixD& w = j == 0 ? d.w_ih : j == 1 ? d.w_hh : j == 2 ? d.b_ih : d.b_hh;
+    g[j] = MatrixD::Zero(w.rows(), w.cols());
+    gr[j] = g[j];
+  }
+  k::GruGrads<double> grads{g[0], g[1], g[2], g[3]}, grads_ref{gr[0], gr[1], gr[2], gr[3]};
+  MatrixD dx(c.I, d.s.x_cols()), dh0(c.H, c.B), dx_r, dh0_r;
+  k::gru_backward<double>(p, d.x, d.s, d.h0p(), y, d.wy, grads, dx.data(), dh0.data(), ws);
+  k::reference::gru_backward<double>(p, d.x, d.s, d.h0, d.wy, grads_ref, dx_r, dh0_r);
+  for (int j = 0; j < 4; ++j) CHECK(max_rel_error(g[j], gr[j]) < 1e-12);
+  CHECK(max_rel_error(dx, dx_r) < 1e-12);
+  CHECK(max_rel_error(dh0, dh0_r) < 1e-12);
+}
+
+TEST_CASE("LSTM kernel gradients match central differences", "[layers][lstm_kernel]") {
+  for (const RnnCase& c : kCases) {
+    RnnData d(c, 4, 11);
+    k::LstmWorkspace<double> ws;
+    MatrixD y(c.H, c.T * c.B), c_last(c.H, c.B);
+    auto loss = [&] {  // L = sum(wy .* y) + sum(wc .* c_T)
+      const k::LstmParams<double> p{d.w_ih, d.w_hh, d.b_ih, d.b_hh};
+      k::lstm_forward<double>(p, d.x, d.s, d.h0p(), d.c0p(), y, c_last, ws);
+      return (d.wy.array() * y.array()).sum() + (d.wc.array() * c_last.array()).sum();
+    };
+    loss();
+    MatrixD g[4] = {MatrixD::Zero(d.w_ih.rows(), d.w_ih.cols()),
+                    MatrixD::Zero(d.w_hh.rows(), d.w_hh.cols()), MatrixD::Zero(d.b_ih.rows(), 1),
+                    MatrixD::Zero(d.b_hh.rows(), 1)};
+    k::LstmGrads<double> grads{g[0], g[1], g[2], g[3]};
+    MatrixD dx(c.I, d.s.x_cols()), dh0(c.H, c.B), dc0(c.H, c.B);
+    const k::LstmParams<double> p{d.w_ih, d.w_hh, d.b_ih, d.b_hh};
+    k::lstm_backward<double>(p, d.x, d.s, d.h0p(), d.c0p(), y, d.wy, d.wc.data(), grads, dx.data(),
+                             c.state ? dh0.data() : nullptr, c.state ? dc0.data() : nullptr, ws);
+    INFO("I=" << c.I << " H=" << c.H << " B=" << c.B << " T=" << c.T << " constant=" << c.constant);
+    CHECK(fd_check(d.w_ih, g[0], loss) < 1e-6);
+    CHECK(fd_check(d.w_hh, g[1], loss) < 1e-6);
+    CHECK(fd_check(d.b_ih, g[2], loss) < 1e-6);
+    CHECK(fd_check(d.b_hh, g[3], loss) < 1e-6);
+    CHECK(fd_check(d.x, dx, loss) < 1e-6);
+    if (c.state) {
+      CHECK(fd_check(d.h0, dh0, loss) < 1e-6);
+      CHECK(fd_check(d.c0, dc0, loss) < 1e-6);
+    }
+  }
+}
+
+TEST_CASE("GRU kernel gradients match central differences", "[layers][gru_kernel]") {
+  for (const RnnCase& c : kCases) {
+    RnnData d(c, 3, 12);
+    k::GruWorkspace<double> ws;
+    MatrixD y(c.H, c.T * c.B);
+    auto loss = [&] {  // L = sum(wy .* y)
+      const k::GruParams<double> p{d.w_ih, d.w_hh, d.b_ih, d.b_hh};
+      k::gru_forward<double>(p, d.x, d.s, d.h0p(), y, ws);
+      return (d.wy.array() * y.array()).sum();
+    };
+    loss();
+    MatrixD g[4] = {MatrixD::Zero(d.w_ih.rows(), d.w_ih.cols()),
+                    MatrixD::Zero(d.w_hh.rows(), d.w_hh.cols()), MatrixD::Zero(d.b_ih.rows(), 1),
+                    MatrixD::Zero(d.b_hh.rows(), 1)};
+    k::GruGrads<double> grads{g[0], g[1], g[2], g[3]};
+    MatrixD dx(c.I, d.s.x_cols()), dh0(c.H, c.B);
+    const k::GruParams<double> p{d.w_ih, d.w_hh, d.b_ih, d.b_hh};
+    k::gru_backward<double>(p, d.x, d.s, d.h0p(), y, d.wy, grads, dx.data(),
+                            c.state ? dh0.data() : nullptr, ws);
+    INFO("I=" << c.I << " H=" << c.H << " B=" << c.B << " T=" << c.T << " constant=" << c.constant);
+    CHECK(fd_check(d.w_ih, g[0], loss) < 1e-6);
+    CHECK(fd_check(d.w_hh, g[1], loss) < 1e-6);
+    CHECK(fd_check(d.b_ih, g[2], loss) < 1e-6);
+    CHECK(fd_check(d.b_hh, g[3], loss) < 1e-6);
+    CHECK(fd_check(d.x, dx, loss) < 1e-6);
+    if (c.state) CHECK(fd_check(d.h0, dh0, loss) < 1e-6);
+  }
+}
+
+TEST_CASE("Linear kernel: reference agreement and central differences", "[layers][linear_kernel]") {
+  const Index I = GENERATE(1, 3, 8), O = 5, N = GENERATE(1, 4);
+  nmd::Rng rng(5);
+  MatrixD w = randu(rng, O, I), b = randu(rng, O, 1), x = randu(rng, I, N, 1.0),
+          wy = randu(rng, O, N, 1.0);
+  MatrixD y(O, N);
+  k::linear_forward<double>(w, b, x, y);
+  CHECK(max_rel_error(y, k::reference::linear_forward<double>(w, b, x)) < 1e-12);
+  MatrixD dw = MatrixD::Zero(O, I), db = MatrixD::Zero(O, 1), dx = MatrixD::Zero(I, N);
+  k::linear_backward_weights<double>(x, wy, dw, db);
+  k::linear_backward_input<double>(w, wy, dx);
+  auto loss = [&] {
+    k::linear_forward<double>(w, b, x, y);
+    return (wy.array() * y.array()).sum();
+  };
+  CHECK(fd_check(w, dw, loss) < 1e-7);
+  CHECK(fd_check(b, db, loss) < 1e-7);
+  CHECK(fd_check(x, dx, loss) < 1e-7);
+}
