@@ -1,6 +1,8 @@
 # The `nmd` command-line program: one executable, one source file per sub-command.
 add_executable(nmd
   src/main.cpp
+  src/cmd_convert.cpp
+  src/cmd_data.cpp
 )
-target_link_libraries(nmd PRIVATE nmd::autograd spdlog::spdlog cxxopts::cxxopts nmd::options)
+target_link_libraries(nmd PRIVATE nmd::autograd nmd::io spdlog::spdlog cxxopts::cxxopts nmd::options)
 set_target_properties(nmd PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

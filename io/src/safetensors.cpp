@@ -83,6 +83,11 @@ Vector Checkpoint::vector(const std::string& name, Index n) const {
   return v;
 }
 
+void Checkpoint::read_flat(const std::string& name, float* dst, std::size_t count) const {
+  const Status s = file_->view().copy_float(info(name), dst, count, false);
+  if (!s) fail(s.message);
+}
+
 std::vector<std::int64_t> Checkpoint::int64s(const std::string& name, Index n) const {
   const TensorInfo& t = info(name);
   if (n >= 0 && t.numel() != static_cast<std::uint64_t>(n))

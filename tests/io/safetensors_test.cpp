@@ -13,6 +13,7 @@
 
 #include "common/fixture.hpp"
 #include "io/safetensors_noexcept.hpp"
+#include "io/scratch.hpp"
 #include "nmd/core/random.hpp"
 #include "nmd/io/safetensors.hpp"
 
@@ -24,14 +25,7 @@ using nmd::io::SafetensorsWriter;
 
 namespace {
 
-// A fresh scratch directory per test case, below the build tree's temp area.
-std::string scratch_dir(const std::string& name) {
-  const char* base = std::getenv("TMPDIR");
-  std::string dir =
-      std::string(base ? base : "/tmp") + "/nmd_test_io_" + std::to_string(::getpid()) + "_" + name;
-  std::system(("rm -rf '" + dir + "' && mkdir -p '" + dir + "'").c_str());
-  return dir;
-}
+using nmd::test::scratch_dir;
 
 std::vector<unsigned char> read_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

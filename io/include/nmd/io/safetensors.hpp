@@ -38,6 +38,9 @@ class Checkpoint {
   MatrixD matrix_f64(const std::string& name, Index rows, Index cols) const;
   // A 1-D tensor of shape [n].
   Vector vector(const std::string& name, Index n) const;
+  // A float tensor of any shape copied in file (row-major) order into dst of
+  // count elements: [N, D] lands as a column-major D x N matrix, uncopied.
+  void read_flat(const std::string& name, float* dst, std::size_t count) const;
   // An integer tensor of any shape whose element count is n (n < 0: any).
   std::vector<std::int64_t> int64s(const std::string& name, Index n = -1) const;
 

@@ -587,9 +587,23 @@ inline Status read_file_bytes(const std::string& path, std::vector<unsigned char
   bytes.clear();
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return Status::failure("cannot open for reading");
-  unsigned char buf[1 << 16];
-  std::size_t got;
-  while ((got = std::fread(buf, 1, sizeof buf, f)) > 0) bytes.insert(bytes.end(), buf, buf + got);
+  // Sized once from the file length (checkpoints and caches reach hundreds of
+  // MB); the loop still reads to the real end should the file change meanwhile.
+  std::size_t capacity = 1u << 16;
+  if (std::fseek(f, 0, SEEK_END) == 0) {
+    const long len = std::ftell(f);
+    if (len >= 0) capacity = static_cast<std::size_t>(len) + 1;  // +1: the end shows without growing
+    std::fseek(f, 0, SEEK_SET);
+  }
+  bytes.resize(capacity);
+  std::size_t size = 0;
+  for (;;) {
+    if (size == bytes.size()) bytes.resize(2 * bytes.size());
+    const std::size_t got = std::fread(bytes.data() + size, 1, bytes.size() - size, f);
+    size += got;
+    if (got == 0) break;
+  }
+  bytes.resize(size);
   const bool failed = std::ferror(f) != 0;
   std::fclose(f);
   if (failed) return Status::failure("read error");
