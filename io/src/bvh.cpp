@@ -9,7 +9,6 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
-#include <sstream>
 
 #include "nmd/core/error.hpp"
 
@@ -339,12 +338,16 @@ Motion parse_bvh(std::string_view text, const std::string& source) {
 }
 
 Motion read_bvh(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw IoError(cat(path, ": cannot open for reading"));
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  if (in.bad()) throw IoError(cat(path, ": read error"));
-  return parse_bvh(buf.str(), path);
+  // One read into a buffer of the file's size (no stream copies).
+  const std::streamoff size = in.tellg();
+  if (size < 0) throw IoError(cat(path, ": cannot read (not a regular file?)"));
+  std::string text(static_cast<std::size_t>(size), '\0');
+  in.seekg(0);
+  in.read(text.data(), static_cast<std::streamsize>(size));
+  if (in.gcount() != static_cast<std::streamsize>(size)) throw IoError(cat(path, ": read error"));
+  return parse_bvh(text, path);
 }
 
 std::string format_bvh(const Motion& motion) {

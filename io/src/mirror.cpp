@@ -154,10 +154,24 @@ MirrorMap make_mirror_map(const Skeleton& sk, const std::vector<const Motion*>& 
   std::vector<Pose> poses;
   std::vector<std::vector<Eigen::Matrix3d>> frame_mirror;
   Eigen::Vector3d axis_votes = Eigen::Vector3d::Zero();
+  // At most kMaxFrames evenly spaced reference frames: plenty for choosing
+  // among 24 matrices, and a whole data set as reference stays fast.
+  constexpr Index kMaxFrames = 20000;
+  Index total = 0;
+  for (const Motion* m : refs) total += m->num_frames();
+  const Index stride = std::max<Index>(1, (total + kMaxFrames - 1) / kMaxFrames);
+  Index seen = 0;
   for (const Motion* m : refs) {
     if (m->skeleton.num_joints() != J || m->skeleton.num_channels() != sk.num_channels())
       throw ValueError("mirror: a reference motion has another skeleton");
-    poses.push_back(forward_kinematics(*m));
+    Motion picked;
+    picked.skeleton = m->skeleton;
+    picked.values.resize((m->num_frames() + (seen % stride)) / stride + 1, sk.num_channels());
+    Index n_picked = 0;
+    for (Index f = 0; f < m->num_frames(); ++f, ++seen)
+      if (seen % stride == 0) picked.values.row(n_picked++) = m->values.row(f);
+    picked.values.conservativeResize(n_picked, sk.num_channels());
+    poses.push_back(forward_kinematics(picked));
     const Pose& pose = poses.back();
     std::vector<Eigen::Matrix3d> ms;
     for (Index f = 0; f < pose.frames; ++f) {
