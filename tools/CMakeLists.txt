@@ -2,6 +2,7 @@
 add_executable(nmd
   src/main.cpp
   src/cmd_convert.cpp
+  src/cmd_data.cpp
 )
 target_link_libraries(nmd PRIVATE nmd::autograd nmd::io spdlog::spdlog cxxopts::cxxopts nmd::options)
 set_target_properties(nmd PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -11,6 +11,7 @@
 namespace nmd::tools {
 // Each sub-command's entry point (declared here, defined in cmd_<name>.cpp).
 int cmd_convert(int argc, char** argv);
+int cmd_data(int argc, char** argv);
 }  // namespace nmd::tools
 
 namespace {
@@ -20,6 +21,8 @@ using nmd::tools::Command;
 const Command kCommands[] = {
     {"convert", "read a BVH file, optionally resample (--fps) and mirror (--mirror), write it",
      nmd::tools::cmd_convert},
+    {"data", "summarise a motion data folder (takes, skeleton, labels, clips, splits)",
+     nmd::tools::cmd_data},
     {"version", "print the version", [](int, char**) {
        std::printf("nmd 0.1.0\n");
        return 0;
