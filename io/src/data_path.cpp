@@ -69,6 +69,10 @@ bool has_bvh(const fs::path& dir) {
 
 std::string find_set_dir(const std::string& dir, const DataSetName& set) {
   const fs::path d(dir);
+  std::error_code ec;
+  // A folder that does not exist is a mistake in --data or $NMD_DATA, not a
+  // reason to fall back silently to the checkout's data/.
+  if (!fs::is_directory(d, ec)) throw IoError("data folder " + dir + " does not exist");
   const std::vector<fs::path> candidates = {d, d / set.folder / "data", d / set.folder,
                                             fs::path(repo_data_dir()) / set.folder / "data"};
   std::string looked;
@@ -77,7 +81,6 @@ std::string find_set_dir(const std::string& dir, const DataSetName& set) {
     looked += (looked.empty() ? "" : ", ") + c.lexically_normal().string();
   }
   std::string hint;
-  std::error_code ec;
   if (fs::exists(d / (set.folder + ".tar.xz"), ec))
     hint = "; " + (d / (set.folder + ".tar.xz")).string() +
            " is not extracted: run tools/extract-data.sh";

@@ -167,6 +167,8 @@ TEST_CASE("data location: option, then NMD_DATA, then beside the checkout", "[io
   } catch (const nmd::IoError& e) {
     REQUIRE_THAT(e.what(), Contains("run tools/extract-data.sh"));
   }
+  REQUIRE_THROWS_WITH(find_set_dir(empty + "/missing", data_set_by_key("xia")),
+                      Contains("does not exist"));
   REQUIRE(list_bvh_files(data_dir() + "/xia-test").size() == 17);
 }
 
