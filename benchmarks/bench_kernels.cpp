@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -14,6 +15,10 @@
 #include <vector>
 
 #include <cxxopts.hpp>
+
+#ifdef __linux__
+#include <unistd.h>
+#endif
 
 #include "nmd/core/error.hpp"
 #include "nmd/layers/gru.hpp"
@@ -217,6 +222,8 @@ int run(int argc, char** argv) {
     std::printf("]\n");
     return 0;
   }
+  const char* policy = std::getenv("OMP_WAIT_POLICY");
+  std::printf("OMP_WAIT_POLICY=%s\n", policy ? policy : "(unset)");
   for (int t : cfg.threads)
     std::printf("matrix-product peak (Eigen GEMM 512x256x1024), %d thread(s): %.1f GFLOP/s\n", t,
                 peak[static_cast<std::size_t>(t)]);
@@ -233,6 +240,16 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+#ifdef __linux__
+  // The machine is shared: OpenMP threads that spin while they wait take the CPU
+  // from the thread they wait for (measured: 2-thread runs 3x slower than 1-thread
+  // under load). libgomp reads the policy at start-up, so re-run ourselves with
+  // OMP_WAIT_POLICY=passive unless the caller chose a policy.
+  if (std::getenv("OMP_WAIT_POLICY") == nullptr) {
+    setenv("OMP_WAIT_POLICY", "passive", 1);
+    execv("/proc/self/exe", argv);  // returns only on failure: run as we are
+  }
+#endif
   try {
     return run(argc, argv);
   } catch (const nmd::UsageError& e) {

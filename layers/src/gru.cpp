@@ -53,8 +53,8 @@ GruResult GRU::forward_constant(ag::Var x, Index steps, ag::Var h0) {
 
 GruResult GRU::run(ag::Var x, const kernels::SeqShape& s, ag::Var h0) {
   auto& op = detail::acquire(pool_, *x.tape, *this, "gru");
-  const std::vector<ag::Var> out = op.apply(x, s, h0, {});
-  return {out[0], out[1]};
+  const detail::RecurrentVars out = op.apply(x, s, h0, {});
+  return {out.y, out.h};
 }
 
 }  // namespace nmd::layers

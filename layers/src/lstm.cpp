@@ -54,8 +54,8 @@ LstmResult LSTM::forward_constant(ag::Var x, Index steps, ag::Var h0, ag::Var c0
 
 LstmResult LSTM::run(ag::Var x, const kernels::SeqShape& s, ag::Var h0, ag::Var c0) {
   auto& op = detail::acquire(pool_, *x.tape, *this, "lstm");
-  const std::vector<ag::Var> out = op.apply(x, s, h0, c0);
-  return {out[0], out[1], out[2]};
+  const detail::RecurrentVars out = op.apply(x, s, h0, c0);
+  return {out.y, out.h, out.c};
 }
 
 }  // namespace nmd::layers

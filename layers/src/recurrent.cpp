@@ -79,9 +79,9 @@ void last_cols_backward(ag::Tape& tape, const ag::Node& self) {
   tape.grad(self.inputs[0]).rightCols(self.grad.cols()) += self.grad;
 }
 
-ag::Var push_custom_n(ag::Tape& tape, const char* op, Index rows, Index cols,
-                      const std::vector<ag::Var>& in, ag::CustomOp* custom) {
-  switch (in.size()) {
+ag::Var push_custom_n(ag::Tape& tape, const char* op, Index rows, Index cols, const ag::Var* in,
+                      int n, ag::CustomOp* custom) {
+  switch (n) {
     case 2:
       return tape.push_custom(op, rows, cols, {in[0], in[1]}, custom);
     case 3:
@@ -89,7 +89,7 @@ ag::Var push_custom_n(ag::Tape& tape, const char* op, Index rows, Index cols,
     case 4:
       return tape.push_custom(op, rows, cols, {in[0], in[1], in[2], in[3]}, custom);
     default:
-      throw ValueError(cat(op, ": unsupported number of inputs ", in.size()));
+      throw ValueError(cat(op, ": unsupported number of inputs ", n));
   }
 }
 

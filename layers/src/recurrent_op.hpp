@@ -38,8 +38,13 @@ struct StateGrad final : ag::CustomOp {
 };
 
 // push_custom with 2 to 4 inputs known only at run time.
-ag::Var push_custom_n(ag::Tape& tape, const char* op, Index rows, Index cols,
-                      const std::vector<ag::Var>& in, ag::CustomOp* custom);
+ag::Var push_custom_n(ag::Tape& tape, const char* op, Index rows, Index cols, const ag::Var* in,
+                      int n, ag::CustomOp* custom);
+
+// The handles one application returns: y, the final h and (LSTM) the final c.
+struct RecurrentVars {
+  ag::Var y, h, c;
+};
 
 template <class Cell>
 class RecurrentOp final : public ag::CustomOp {
@@ -60,7 +65,7 @@ class RecurrentOp final : public ag::CustomOp {
   }
 
   // Records the nodes and runs the forward. Returns {y, h_last, c_last (LSTM)}.
-  std::vector<ag::Var> apply(ag::Var x, const kernels::SeqShape& s, ag::Var h0, ag::Var c0) {
+  RecurrentVars apply(ag::Var x, const kernels::SeqShape& s, ag::Var h0, ag::Var c0) {
     ag::Tape& tape = *x.tape;
     s_ = s;
     has_h0_ = h0.valid();
@@ -70,10 +75,11 @@ class RecurrentOp final : public ag::CustomOp {
                   {tape.param(layer_.weight_ih_l0), tape.param(layer_.weight_hh_l0),
                    tape.param(layer_.bias_ih_l0), tape.param(layer_.bias_hh_l0)},
                   nullptr);
-    std::vector<ag::Var> in{x, params};
-    if (has_h0_) in.push_back(h0);
-    if (has_c0_) in.push_back(c0);
-    const ag::Var y = push_custom_n(tape, name_, s.H, s.T * s.B, in, this);
+    ag::Var in[4] = {x, params, {}, {}};  // no heap: a step allocates nothing once sized
+    int n_in = 2;
+    if (has_h0_) in[n_in++] = h0;
+    if (has_c0_) in[n_in++] = c0;
+    const ag::Var y = push_custom_n(tape, name_, s.H, s.T * s.B, in, n_in, this);
     tape_ = &tape;
     node_ = y.id;
     kernels::ensure_size(c_last_, Cell::kHasCell ? s.H : 0, s.B);
@@ -82,14 +88,12 @@ class RecurrentOp final : public ag::CustomOp {
     kernels::ensure_size(dc_last_, c_last_.rows(), c_last_.cols());
     dc_last_.setZero();
 
-    std::vector<ag::Var> out{y};
-    const ag::Var h = tape.push(Cell::kLastName, s.H, s.B, {y}, &last_cols_backward);
-    tape.mutable_value(h) = tape.value(y.id).rightCols(s.B);
-    out.push_back(h);
+    RecurrentVars out{y, {}, {}};
+    out.h = tape.push(Cell::kLastName, s.H, s.B, {y}, &last_cols_backward);
+    tape.mutable_value(out.h) = tape.value(y.id).rightCols(s.B);
     if (Cell::kHasCell) {
-      const ag::Var c = tape.push_custom(Cell::kCellName, s.H, s.B, {y}, &state_grad_);
-      tape.mutable_value(c) = c_last_;
-      out.push_back(c);
+      out.c = tape.push_custom(Cell::kCellName, s.H, s.B, {y}, &state_grad_);
+      tape.mutable_value(out.c) = c_last_;
     }
     return out;
   }
@@ -135,7 +139,7 @@ class RecurrentOp final : public ag::CustomOp {
     Matrix* dh0g = want_dh0 ? &tape.grad(self.inputs[2]) : nullptr;
     Matrix* dc0g = want_dc0 ? &tape.grad(self.inputs[has_h0_ ? 3 : 2]) : nullptr;
     const int nt = threads_used_;
-    run_threads(nt, [&](int k) {
+    auto recurrence = [&](int k) {
       Slot& sl = slots_[static_cast<std::size_t>(k)];
       const Range r = split(s.B, nt, k);
       kernels::SeqShape sk = s;
@@ -157,10 +161,10 @@ class RecurrentOp final : public ag::CustomOp {
       if (dxg) scatter_cols(sl.dx, s.B, steps, r.begin, r.size, *dxg, true);
       if (dh0g) scatter_cols(sl.dh0, s.B, 1, r.begin, r.size, *dh0g, true);
       if (dc0g) scatter_cols(sl.dc0, s.B, 1, r.begin, r.size, *dc0g, true);
-    });
-    // The one meeting of the layer: thread k sums rows [r.begin, r.end) of every
-    // parameter's per-thread gradients, so no two threads write one row.
-    run_threads(nt, [&](int k) {
+    };
+    // After the one meeting of the layer, thread k sums rows [r.begin, r.end) of
+    // every parameter's per-thread gradients, so no two threads write one row.
+    auto reduce = [&](int k) {
       for (int j = 0; j < 4; ++j) {
         if (pgrad[j] == nullptr) continue;
         const Range r = split(pgrad[j]->rows(), nt, k);
@@ -168,7 +172,8 @@ class RecurrentOp final : public ag::CustomOp {
           pgrad[j]->middleRows(r.begin, r.size) +=
               slots_[static_cast<std::size_t>(m)].g[j].middleRows(r.begin, r.size);
       }
-    });
+    };
+    run_threads_then(nt, recurrence, reduce);
   }
 
   StateGrad state_grad_;
