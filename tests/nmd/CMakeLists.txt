@@ -1,1 +1,9 @@
-# Tests of nmd::nmd (added with the folder's first test).
+# Tests of nmd::model. test_nmd runs the shipping float build; test_nmd_f64 runs the
+# one-iteration comparison with PyTorch (and the finite-difference checks of the
+# model's own ops) in double, where the tolerances can be tight.
+nmd_add_test(test_nmd
+  SOURCES sampler_test.cpp model_test.cpp train_step_test.cpp
+  LIBS nmd::model)
+nmd_add_test(test_nmd_f64
+  SOURCES train_step_test.cpp losses_test.cpp
+  LIBS nmd::model_f64)

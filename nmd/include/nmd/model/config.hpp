@@ -1,0 +1,55 @@
+// Every size and choice of the NMD model, its iteration and its batches, with the
+// spec's defaults (docs/model.md says why each is what it is). A plain struct: the
+// command line fills it, the checkpoint stores it, validate() checks it.
+// Dimensions: D features (4 J), T frames, H hidden, C content code, S style code,
+// B batch, K triplets per anchor.
+#pragma once
+
+#include <cstdint>
+
+#include "nmd/core/types.hpp"
+
+namespace nmd {
+
+struct NmdConfig {
+  // ---- sizes --------------------------------------------------------------------
+  Index features = 84;      // D = 4 J, from the data (set 2: J = 21)
+  Index frames = 32;        // T, frames per window
+  Index hidden = 128;       // H of the two LSTM encoders and the two GRU decoders
+  Index content_dim = 128;  // C, the variational content code
+  Index style_dim = 128;    // S, the unit style code
+
+  // ---- losses of the coupled phase ------------------------------------------------
+  double w_kl = 1e-3;       // weight of KL(q(z_c | M) || N(0, I))
+  double lambda_adv = 1.0;  // weight of the adversarial -min(L_neutral, tau)
+  double tau = 1.0;         // clamp of L_neutral in the adversarial term
+  double beta = 1.0;        // weight of L_sty + L_cont
+  Index triplets = 4;       // K partner pairs per anchor and clustering loss
+
+  // ---- optimisation ------------------------------------------------------------------
+  double lr = 1e-3;          // Adam, encoders + main decoder
+  double lr_neutral = 5e-3;  // Adam, neutral decoder
+  double adam_beta1 = 0.9;
+  double adam_beta2 = 0.999;
+  double adam_eps = 1e-8;
+  double clip_norm = 1.0;  // global gradient-norm clip, per phase and group
+  int epochs = 1000;       // the paper's schedule
+  int lr_step_epochs = 0;  // StepLR period; 0 = max(1, epochs / 3)
+  double lr_gamma = 0.5;   // StepLR factor
+
+  // ---- batches -------------------------------------------------------------------
+  Index batch = 64;         // B windows per batch
+  Index grid_styles = 4;    // S_b styles per batch
+  Index grid_contents = 4;  // C_b contents per batch; B / (S_b C_b) windows per cell
+
+  // ---- ablations (the paper's section 4.4) -----------------------------------------
+  bool use_neutral_decoder = true;  // false: no phase 1, no -L_neutral term
+  bool use_clustering = true;       // false: no L_sty, no L_cont
+
+  // The StepLR period in epochs (lr_step_epochs, or a third of the schedule).
+  int step_epochs() const;
+  // Throws nmd::UsageError naming the first field out of range.
+  void validate() const;
+};
+
+}  // namespace nmd

@@ -1,0 +1,73 @@
+// The batch sampler: batches in which every anchor has its clustering partners.
+// A batch is a grid of S_b styles x C_b contents drawn at random among the
+// (style, content) cells that have windows, with B / (S_b C_b) windows per cell;
+// each anchor's K partners per role are drawn uniformly among the valid members
+// of the same batch, so the clustering losses need no extra encoder passes.
+// Dimensions: B batch, K triplets per anchor, N training windows.
+#pragma once
+
+#include <vector>
+
+#include "nmd/core/random.hpp"
+#include "nmd/core/types.hpp"
+#include "nmd/model/config.hpp"
+
+namespace nmd {
+
+// In-batch partner indices for the two clustering losses; entry [k * B + a] is
+// the k-th partner of anchor a (a, and the partner, index the batch's columns).
+struct Triplets {
+  Index batch = 0;            // B
+  Index k = 0;                // K
+  std::vector<int> sty_pos;   // same style, other content   (L_sty positive)
+  std::vector<int> sty_neg;   // same content, other style   (L_sty negative)
+  std::vector<int> cont_pos;  // same content, other style   (L_cont positive)
+  std::vector<int> cont_neg;  // same style, other content   (L_cont negative)
+};
+
+struct Batch {
+  std::vector<int> windows;   // B indices into the sampler's windows
+  std::vector<int> styles;    // the style label of each batch member
+  std::vector<int> contents;  // the content label of each batch member
+  Triplets triplets;
+};
+
+// Draws K partners per anchor and role, uniformly among the batch members that
+// satisfy the role (same style and other content, or same content and other
+// style). Throws ValueError naming the anchor when one has no valid partner.
+Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& contents, Index k,
+                       Rng& rng);
+
+class BatchSampler {
+ public:
+  // styles[w], contents[w]: the labels (>= 0) of training window w. Uses
+  // config.batch, grid_styles, grid_contents and triplets. Throws ValueError when
+  // the labels cannot fill a grid (too few styles or contents with windows) and
+  // UsageError when B is not a multiple of S_b * C_b.
+  BatchSampler(std::vector<int> styles, std::vector<int> contents, const NmdConfig& config,
+               std::uint64_t seed);
+
+  // The next batch (deterministic for the seed and the number of calls so far).
+  Batch next();
+  // ceil(N / B): an epoch covers the training windows once on average.
+  Index batches_per_epoch() const;
+  Index windows() const { return static_cast<Index>(styles_.size()); }
+
+  // For checkpoints: resuming from the state gives the same batches.
+  Rng::State rng_state() const { return rng_.state(); }
+  void set_rng_state(const Rng::State& state) { rng_.set_state(state); }
+
+ private:
+  // Picks S_b styles and C_b contents whose every cell has windows.
+  void draw_grid(std::vector<int>& grid_styles, std::vector<int>& grid_contents);
+  const std::vector<int>& cell(int style, int content) const;
+
+  std::vector<int> styles_, contents_;
+  Index batch_, grid_styles_, grid_contents_, k_;
+  int num_styles_ = 0, num_contents_ = 0;  // 1 + the largest label
+  std::vector<std::vector<int>> cells_;    // [style * num_contents_ + content] -> windows
+  std::vector<int> styles_present_;        // styles with at least one window
+  Rng rng_;
+};
+
+}  // namespace nmd

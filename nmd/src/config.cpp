@@ -1,0 +1,51 @@
+// Range checks of NmdConfig: each failure names the field and its value.
+#include "nmd/model/config.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "nmd/core/error.hpp"
+
+namespace nmd {
+namespace {
+
+template <typename T>
+void require(bool ok, const char* field, T value, const char* rule) {
+  if (!ok) throw UsageError(cat("NmdConfig: ", field, " = ", value, " (", rule, ")"));
+}
+
+}  // namespace
+
+int NmdConfig::step_epochs() const {
+  return lr_step_epochs > 0 ? lr_step_epochs : std::max(1, epochs / 3);
+}
+
+void NmdConfig::validate() const {
+  require(features >= 1, "features", features, "needs at least 1");
+  require(frames >= 1, "frames", frames, "needs at least 1");
+  require(hidden >= 1, "hidden", hidden, "needs at least 1");
+  require(content_dim >= 1, "content_dim", content_dim, "needs at least 1");
+  require(style_dim >= 1, "style_dim", style_dim, "needs at least 1");
+  require(std::isfinite(w_kl) && w_kl >= 0, "w_kl", w_kl, "a finite weight >= 0");
+  require(std::isfinite(lambda_adv) && lambda_adv >= 0, "lambda_adv", lambda_adv,
+          "a finite weight >= 0");
+  require(std::isfinite(tau) && tau > 0, "tau", tau, "a finite clamp > 0");
+  require(std::isfinite(beta) && beta >= 0, "beta", beta, "a finite weight >= 0");
+  require(triplets >= 1, "triplets", triplets, "needs at least 1");
+  require(std::isfinite(lr) && lr > 0, "lr", lr, "a finite rate > 0");
+  require(std::isfinite(lr_neutral) && lr_neutral > 0, "lr_neutral", lr_neutral,
+          "a finite rate > 0");
+  require(adam_beta1 >= 0 && adam_beta1 < 1, "adam_beta1", adam_beta1, "in [0, 1)");
+  require(adam_beta2 >= 0 && adam_beta2 < 1, "adam_beta2", adam_beta2, "in [0, 1)");
+  require(adam_eps > 0, "adam_eps", adam_eps, "needs > 0");
+  require(std::isfinite(clip_norm) && clip_norm > 0, "clip_norm", clip_norm, "a finite norm > 0");
+  require(epochs >= 1, "epochs", epochs, "needs at least 1");
+  require(lr_step_epochs >= 0, "lr_step_epochs", lr_step_epochs, "0 (a third of epochs) or more");
+  require(lr_gamma > 0 && lr_gamma <= 1, "lr_gamma", lr_gamma, "in (0, 1]");
+  require(grid_styles >= 2, "grid_styles", grid_styles, "at least 2, so partners exist");
+  require(grid_contents >= 2, "grid_contents", grid_contents, "at least 2, so partners exist");
+  require(batch >= 1 && batch % (grid_styles * grid_contents) == 0, "batch", batch,
+          "a multiple of grid_styles * grid_contents");
+}
+
+}  // namespace nmd

@@ -1,0 +1,176 @@
+// The batch sampler (see sampler.hpp): style x content grids and in-batch triplets.
+#include "nmd/model/sampler.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "nmd/core/error.hpp"
+
+namespace nmd {
+namespace {
+
+// Random grids are retried this often before the labels are declared unable to
+// fill one (with S_b x C_b cells all present, a retry succeeds quickly).
+constexpr int kMaxGridAttempts = 1000;
+
+int pick(const std::vector<int>& from, Rng& rng) {
+  return from[static_cast<std::size_t>(rng.below(from.size()))];
+}
+
+// The first n entries of a random permutation of v (partial Fisher-Yates; v is reordered).
+void random_prefix(std::vector<int>& v, std::size_t n, Rng& rng) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t j = i + static_cast<std::size_t>(rng.below(v.size() - i));
+    std::swap(v[i], v[j]);
+  }
+}
+
+}  // namespace
+
+Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& contents, Index k,
+                       Rng& rng) {
+  if (styles.size() != contents.size())
+    throw ShapeError(cat("draw_triplets: ", styles.size(), " style labels vs ", contents.size(),
+                         " content labels"));
+  if (k < 1) throw ValueError(cat("draw_triplets: K = ", k, ", needs at least 1"));
+  const Index b = static_cast<Index>(styles.size());
+  Triplets t;
+  t.batch = b;
+  t.k = k;
+  for (auto* v : {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg})
+    v->assign(static_cast<std::size_t>(b * k), -1);
+  std::vector<int> same_style, same_content;  // the two partner sets of one anchor
+  for (Index a = 0; a < b; ++a) {
+    same_style.clear();
+    same_content.clear();
+    const auto sa = styles[static_cast<std::size_t>(a)];
+    const auto ca = contents[static_cast<std::size_t>(a)];
+    for (Index j = 0; j < b; ++j) {
+      const auto sj = styles[static_cast<std::size_t>(j)];
+      const auto cj = contents[static_cast<std::size_t>(j)];
+      if (sj == sa && cj != ca) same_style.push_back(static_cast<int>(j));
+      if (cj == ca && sj != sa) same_content.push_back(static_cast<int>(j));
+    }
+    if (same_style.empty() || same_content.empty())
+      throw ValueError(
+          cat("draw_triplets: anchor ", a, " (style ", sa, ", content ", ca, ") has no ",
+              same_style.empty() ? "same-style/other-content" : "same-content/other-style",
+              " partner in the batch"));
+    for (Index kk = 0; kk < k; ++kk) {
+      const auto at = static_cast<std::size_t>(kk * b + a);
+      t.sty_pos[at] = pick(same_style, rng);
+      t.sty_neg[at] = pick(same_content, rng);
+      t.cont_pos[at] = pick(same_content, rng);
+      t.cont_neg[at] = pick(same_style, rng);
+    }
+  }
+  return t;
+}
+
+BatchSampler::BatchSampler(std::vector<int> styles, std::vector<int> contents,
+                           const NmdConfig& config, std::uint64_t seed)
+    : styles_(std::move(styles)),
+      contents_(std::move(contents)),
+      batch_(config.batch),
+      grid_styles_(config.grid_styles),
+      grid_contents_(config.grid_contents),
+      k_(config.triplets),
+      rng_(seed) {
+  if (styles_.size() != contents_.size())
+    throw ShapeError(cat("BatchSampler: ", styles_.size(), " style labels vs ", contents_.size(),
+                         " content labels"));
+  if (styles_.empty()) throw ValueError("BatchSampler: no training windows");
+  if (grid_styles_ < 2 || grid_contents_ < 2)
+    throw UsageError(cat("BatchSampler: a batch grid of ", grid_styles_, " styles x ",
+                         grid_contents_, " contents; both need at least 2 so partners exist"));
+  if (batch_ < 1 || batch_ % (grid_styles_ * grid_contents_) != 0)
+    throw UsageError(cat("BatchSampler: batch ", batch_, " is not a multiple of the ", grid_styles_,
+                         " x ", grid_contents_, " grid of styles and contents"));
+  if (k_ < 1) throw UsageError(cat("BatchSampler: triplets K = ", k_, ", needs at least 1"));
+  for (std::size_t w = 0; w < styles_.size(); ++w) {
+    if (styles_[w] < 0 || contents_[w] < 0)
+      throw ValueError(cat("BatchSampler: window ", w, " has a negative label (style ", styles_[w],
+                           ", content ", contents_[w], ")"));
+    num_styles_ = std::max(num_styles_, styles_[w] + 1);
+    num_contents_ = std::max(num_contents_, contents_[w] + 1);
+  }
+  cells_.assign(static_cast<std::size_t>(num_styles_) * static_cast<std::size_t>(num_contents_),
+                {});
+  for (std::size_t w = 0; w < styles_.size(); ++w)
+    cells_[static_cast<std::size_t>(styles_[w] * num_contents_ + contents_[w])].push_back(
+        static_cast<int>(w));
+  std::vector<bool> content_present(static_cast<std::size_t>(num_contents_), false);
+  for (int s = 0; s < num_styles_; ++s) {
+    bool any = false;
+    for (int c = 0; c < num_contents_; ++c) {
+      if (cell(s, c).empty()) continue;
+      any = true;
+      content_present[static_cast<std::size_t>(c)] = true;
+    }
+    if (any) styles_present_.push_back(s);
+  }
+  const auto contents_with_windows =
+      std::count(content_present.begin(), content_present.end(), true);
+  if (static_cast<Index>(styles_present_.size()) < grid_styles_ ||
+      contents_with_windows < grid_contents_)
+    throw ValueError(cat("BatchSampler: the training windows have ", styles_present_.size(),
+                         " styles and ", contents_with_windows, " contents; a batch grid needs ",
+                         grid_styles_, " x ", grid_contents_));
+}
+
+const std::vector<int>& BatchSampler::cell(int style, int content) const {
+  return cells_[static_cast<std::size_t>(style * num_contents_ + content)];
+}
+
+Index BatchSampler::batches_per_epoch() const {
+  return (windows() + batch_ - 1) / batch_;
+}
+
+void BatchSampler::draw_grid(std::vector<int>& grid_styles, std::vector<int>& grid_contents) {
+  std::vector<int> candidates;
+  for (int attempt = 0; attempt < kMaxGridAttempts; ++attempt) {
+    grid_styles = styles_present_;
+    random_prefix(grid_styles, static_cast<std::size_t>(grid_styles_), rng_);
+    grid_styles.resize(static_cast<std::size_t>(grid_styles_));
+    // Contents whose cell has windows for every chosen style.
+    candidates.clear();
+    for (int c = 0; c < num_contents_; ++c) {
+      const bool all = std::all_of(grid_styles.begin(), grid_styles.end(),
+                                   [&](int s) { return !cell(s, c).empty(); });
+      if (all) candidates.push_back(c);
+    }
+    if (static_cast<Index>(candidates.size()) < grid_contents_) continue;
+    random_prefix(candidates, static_cast<std::size_t>(grid_contents_), rng_);
+    grid_contents.assign(candidates.begin(), candidates.begin() + grid_contents_);
+    return;
+  }
+  throw ValueError(cat("BatchSampler: found no ", grid_styles_, " styles x ", grid_contents_,
+                       " contents with windows in every cell after ", kMaxGridAttempts,
+                       " random tries; lower the grid size"));
+}
+
+Batch BatchSampler::next() {
+  std::vector<int> gs, gc;
+  draw_grid(gs, gc);
+  const auto per_cell = static_cast<std::size_t>(batch_ / (grid_styles_ * grid_contents_));
+  Batch out;
+  out.windows.reserve(static_cast<std::size_t>(batch_));
+  std::vector<int> pool;
+  for (const int s : gs)
+    for (const int c : gc) {
+      // Without replacement while the cell has enough windows, then with replacement.
+      pool = cell(s, c);
+      const std::size_t distinct = std::min(per_cell, pool.size());
+      random_prefix(pool, distinct, rng_);
+      for (std::size_t i = 0; i < per_cell; ++i) {
+        const int w = i < distinct ? pool[i] : pick(pool, rng_);
+        out.windows.push_back(w);
+        out.styles.push_back(s);
+        out.contents.push_back(c);
+      }
+    }
+  out.triplets = draw_triplets(out.styles, out.contents, k_, rng_);
+  return out;
+}
+
+}  // namespace nmd

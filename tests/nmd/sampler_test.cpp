@@ -1,0 +1,190 @@
+// The batch sampler on synthetic labels: every batch is a full style x content
+// grid, every triplet obeys its heterogeneity rule, partners are uniform, and a
+// seed (or a saved state) reproduces the batches.
+#include <catch2/catch.hpp>
+
+#include <map>
+#include <set>
+#include <utility>
+
+#include "nmd/core/error.hpp"
+#include "nmd/model/sampler.hpp"
+
+namespace {
+
+using nmd::BatchSampler;
+using nmd::Index;
+
+struct Labels {
+  std::vector<int> styles, contents;
+};
+
+// 6 styles x 7 contents with uneven cells: cell (s, c) holds (s + 2c) % 5 windows,
+// so some cells are empty and some have fewer windows than a batch cell needs.
+Labels synthetic_labels() {
+  Labels l;
+  for (int s = 0; s < 6; ++s)
+    for (int c = 0; c < 7; ++c)
+      for (int i = 0; i < (s + 2 * c) % 5; ++i) {
+        l.styles.push_back(s);
+        l.contents.push_back(c);
+      }
+  return l;
+}
+
+nmd::NmdConfig grid_config(Index batch, Index gs, Index gc, Index k) {
+  nmd::NmdConfig c;
+  c.batch = batch;
+  c.grid_styles = gs;
+  c.grid_contents = gc;
+  c.triplets = k;
+  return c;
+}
+
+void check_triplet_rules(const nmd::Batch& b) {
+  const auto& t = b.triplets;
+  const auto bs = static_cast<Index>(b.windows.size());
+  REQUIRE(t.batch == bs);
+  for (const auto* v : {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg})
+    REQUIRE(static_cast<Index>(v->size()) == t.k * bs);
+  auto st = [&](int i) { return b.styles[static_cast<std::size_t>(i)]; };
+  auto ct = [&](int i) { return b.contents[static_cast<std::size_t>(i)]; };
+  for (Index k = 0; k < t.k; ++k)
+    for (int a = 0; a < static_cast<int>(bs); ++a) {
+      const auto at = static_cast<std::size_t>(k * bs + a);
+      for (const int p : {t.sty_pos[at], t.sty_neg[at], t.cont_pos[at], t.cont_neg[at]}) {
+        REQUIRE(p >= 0);
+        REQUIRE(p < static_cast<int>(bs));
+      }
+      // L_sty: positive same style / other content, negative same content / other style.
+      REQUIRE(st(t.sty_pos[at]) == st(a));
+      REQUIRE(ct(t.sty_pos[at]) != ct(a));
+      REQUIRE(ct(t.sty_neg[at]) == ct(a));
+      REQUIRE(st(t.sty_neg[at]) != st(a));
+      // L_cont: positive same content / other style, negative same style / other content.
+      REQUIRE(ct(t.cont_pos[at]) == ct(a));
+      REQUIRE(st(t.cont_pos[at]) != st(a));
+      REQUIRE(st(t.cont_neg[at]) == st(a));
+      REQUIRE(ct(t.cont_neg[at]) != ct(a));
+    }
+}
+
+}  // namespace
+
+TEST_CASE("every batch is a full grid of real windows with valid triplets", "[nmd][sampler]") {
+  const Labels l = synthetic_labels();
+  const Index gs = GENERATE(2, 3);
+  const Index gc = GENERATE(2, 4);
+  const Index per_cell = 2;
+  BatchSampler sampler(l.styles, l.contents, grid_config(gs * gc * per_cell, gs, gc, 3), 11);
+  for (int n = 0; n < 40; ++n) {
+    const nmd::Batch b = sampler.next();
+    REQUIRE(static_cast<Index>(b.windows.size()) == gs * gc * per_cell);
+    std::map<std::pair<int, int>, std::vector<int>> cells;
+    for (std::size_t i = 0; i < b.windows.size(); ++i) {
+      const auto w = static_cast<std::size_t>(b.windows[i]);
+      REQUIRE(w < l.styles.size());
+      // The batch's labels are the windows' own labels.
+      REQUIRE(b.styles[i] == l.styles[w]);
+      REQUIRE(b.contents[i] == l.contents[w]);
+      cells[{b.styles[i], b.contents[i]}].push_back(b.windows[i]);
+    }
+    std::set<int> styles, contents;
+    for (const auto& [key, windows] : cells) {
+      styles.insert(key.first);
+      contents.insert(key.second);
+      REQUIRE(static_cast<Index>(windows.size()) == per_cell);
+      // Distinct windows whenever the cell has enough of them.
+      const std::set<int> distinct(windows.begin(), windows.end());
+      const int cell_size = (key.first + 2 * key.second) % 5;
+      REQUIRE(static_cast<int>(distinct.size()) == std::min(per_cell, Index{cell_size}));
+    }
+    REQUIRE(static_cast<Index>(styles.size()) == gs);
+    REQUIRE(static_cast<Index>(contents.size()) == gc);
+    REQUIRE(static_cast<Index>(cells.size()) == gs * gc);  // the whole grid
+    check_triplet_rules(b);
+  }
+}
+
+TEST_CASE("the sampler is deterministic for a seed and resumes from its state", "[nmd][sampler]") {
+  const Labels l = synthetic_labels();
+  const auto cfg = grid_config(16, 2, 4, 4);
+  BatchSampler a(l.styles, l.contents, cfg, 3), b(l.styles, l.contents, cfg, 3);
+  BatchSampler other(l.styles, l.contents, cfg, 4);
+  bool any_difference = false;
+  for (int n = 0; n < 10; ++n) {
+    const nmd::Batch x = a.next(), y = b.next(), z = other.next();
+    REQUIRE(x.windows == y.windows);
+    REQUIRE(x.triplets.sty_pos == y.triplets.sty_pos);
+    REQUIRE(x.triplets.cont_neg == y.triplets.cont_neg);
+    any_difference = any_difference || x.windows != z.windows;
+  }
+  REQUIRE(any_difference);
+
+  const auto state = a.rng_state();
+  const nmd::Batch after = a.next();
+  BatchSampler resumed(l.styles, l.contents, cfg, 999);
+  resumed.set_rng_state(state);
+  const nmd::Batch again = resumed.next();
+  REQUIRE(again.windows == after.windows);
+  REQUIRE(again.triplets.sty_neg == after.triplets.sty_neg);
+  REQUIRE(again.triplets.cont_pos == after.triplets.cont_pos);
+}
+
+TEST_CASE("partners are drawn uniformly among the valid batch members", "[nmd][sampler]") {
+  // Anchor 0 is (style 0, content 0); same style / other content: members 2, 3, 4;
+  // same content / other style: members 5 and 6 (members 7 to 9 give the others partners).
+  const std::vector<int> styles = {0, 0, 0, 0, 0, 1, 2, 1, 1, 2};
+  const std::vector<int> contents = {0, 0, 1, 2, 1, 0, 0, 1, 2, 1};
+  nmd::Rng rng(5);
+  std::map<int, int> pos_count, neg_count;
+  const int draws = 3000;
+  const Index k = 3;
+  for (int n = 0; n < draws / static_cast<int>(k); ++n) {
+    const nmd::Triplets t = nmd::draw_triplets(styles, contents, k, rng);
+    for (Index kk = 0; kk < k; ++kk) {
+      ++pos_count[t.sty_pos[static_cast<std::size_t>(kk * 10)]];
+      ++neg_count[t.sty_neg[static_cast<std::size_t>(kk * 10)]];
+    }
+  }
+  REQUIRE(pos_count.size() == 3);
+  for (const int m : {2, 3, 4}) REQUIRE(std::abs(pos_count[m] - draws / 3) < draws / 15);
+  REQUIRE(neg_count.size() == 2);
+  for (const int m : {5, 6}) REQUIRE(std::abs(neg_count[m] - draws / 2) < draws / 15);
+}
+
+TEST_CASE("an epoch covers the windows once on average", "[nmd][sampler]") {
+  const Labels l = synthetic_labels();
+  const auto n = static_cast<Index>(l.styles.size());
+  BatchSampler s(l.styles, l.contents, grid_config(16, 2, 2, 1), 0);
+  REQUIRE(s.windows() == n);
+  REQUIRE(s.batches_per_epoch() == (n + 15) / 16);
+  REQUIRE(s.batches_per_epoch() * 16 >= n);
+  REQUIRE((s.batches_per_epoch() - 1) * 16 < n);
+}
+
+TEST_CASE("labels that cannot fill a grid, or a bad grid, are refused clearly", "[nmd][sampler]") {
+  const Labels l = synthetic_labels();
+  // Too many styles for the data (6 styles have windows).
+  REQUIRE_THROWS_AS(BatchSampler(l.styles, l.contents, grid_config(7 * 2 * 2, 7, 2, 1), 0),
+                    nmd::ValueError);
+  REQUIRE_THROWS_WITH(BatchSampler(l.styles, l.contents, grid_config(7 * 2 * 2, 7, 2, 1), 0),
+                      Catch::Contains("6 styles"));
+  // B not a multiple of the grid.
+  REQUIRE_THROWS_AS(BatchSampler(l.styles, l.contents, grid_config(10, 2, 2, 1), 0),
+                    nmd::UsageError);
+  // A grid of one style has no same-content/other-style partners.
+  REQUIRE_THROWS_AS(BatchSampler(l.styles, l.contents, grid_config(4, 1, 4, 1), 0),
+                    nmd::UsageError);
+  // Labels of different lengths, negative labels.
+  REQUIRE_THROWS_AS(BatchSampler({0, 1}, {0}, grid_config(4, 2, 2, 1), 0), nmd::ShapeError);
+  REQUIRE_THROWS_AS(BatchSampler({0, 1, -1, 1}, {0, 1, 0, 0}, grid_config(4, 2, 2, 1), 0),
+                    nmd::ValueError);
+  // Two styles and two contents but only a diagonal of cells: no 2 x 2 grid exists.
+  BatchSampler diagonal({0, 1}, {0, 1}, grid_config(4, 2, 2, 1), 0);
+  REQUIRE_THROWS_WITH(diagonal.next(), Catch::Contains("found no 2 styles x 2 contents"));
+  // An anchor without a partner.
+  nmd::Rng rng(1);
+  REQUIRE_THROWS_WITH(nmd::draw_triplets({0, 0, 1}, {0, 1, 1}, 2, rng),
+                      Catch::Contains("anchor 0"));
+}
