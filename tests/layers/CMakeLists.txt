@@ -1,7 +1,7 @@
 # Tests of nmd::layers and of the pure kernels in core/kernels they run. The
 # same layer tests also run in double (test_layers_f64) at tight tolerance.
 nmd_add_test(test_layers
-  SOURCES kernels_test.cpp layers_test.cpp
+  SOURCES kernels_test.cpp layers_test.cpp alloc_test.cpp
   LIBS nmd::layers)
 nmd_add_test(test_layers_f64
   SOURCES layers_test.cpp

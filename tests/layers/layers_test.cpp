@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "common/fixture.hpp"
+#include "layers/weighted_sum.hpp"
 #include "nmd/layers/gru.hpp"
 #include "nmd/layers/linear.hpp"
 #include "nmd/layers/lstm.hpp"
@@ -21,43 +22,9 @@ using nmd::ag::Var;
 using nmd::test::Fixture;
 using nmd::test::fixture_path;
 using nmd::test::max_rel_error;
+using nmd::test::WeightedSum;
 
 namespace {
-
-// L = sum_k sum(v_k .* w_k): a test-only reduction node, independent of ops.cpp.
-class WeightedSum final : public nmd::ag::CustomOp {
- public:
-  Var apply(Tape& tape, const std::vector<Var>& vs, const std::vector<Matrix>& ws) {
-    w_ = ws;
-    Var out;
-    switch (vs.size()) {
-      case 1:
-        out = tape.push_custom("wsum", 1, 1, {vs[0]}, this);
-        break;
-      case 2:
-        out = tape.push_custom("wsum", 1, 1, {vs[0], vs[1]}, this);
-        break;
-      case 3:
-        out = tape.push_custom("wsum", 1, 1, {vs[0], vs[1], vs[2]}, this);
-        break;
-      default:
-        out = tape.push_custom("wsum", 1, 1, {vs[0], vs[1], vs[2], vs[3]}, this);
-        break;
-    }
-    double sum = 0;
-    for (std::size_t k = 0; k < vs.size(); ++k)
-      sum += (vs[k].value().cast<double>().array() * w_[k].cast<double>().array()).sum();
-    tape.mutable_value(out)(0, 0) = static_cast<Scalar>(sum);
-    return out;
-  }
-  void backward(Tape& tape, const nmd::ag::Node& self) override {
-    for (int k = 0; k < self.num_inputs; ++k)  // dL/dv_k = g * w_k
-      if (tape.needs_grad(self.inputs[k])) tape.grad(self.inputs[k]) += self.grad(0, 0) * w_[k];
-  }
-
- private:
-  std::vector<Matrix> w_;
-};
 
 Param leaf(const std::string& name, const Matrix& v) {
   Param p(name, v.rows(), v.cols());
@@ -122,9 +89,8 @@ TEST_CASE("LSTM matches PyTorch: outputs, final states and every gradient", "[la
   CHECK(max_rel_error(out.y.value(), f.get("y")) < kTol);
   CHECK(max_rel_error(out.h.value(), f.get("h_n")) < kTol);
   CHECK(max_rel_error(out.c.value(), f.get("c_n")) < kTol);
-  WeightedSum wsum;
-  tape.backward(
-      wsum.apply(tape, {out.y, out.h, out.c}, {f.getf("wy"), f.getf("wh"), f.getf("wc")}));
+  WeightedSum wsum({f.getf("wy"), f.getf("wh"), f.getf("wc")});
+  tape.backward(wsum.apply(tape, {out.y, out.h, out.c}));
   check_param_grads(lstm, f);
   CHECK(max_rel_error(x.grad, f.get("grad_x")) < kGradTol);
   if (state) {
@@ -154,8 +120,8 @@ TEST_CASE("GRU matches PyTorch: outputs, final state and every gradient", "[laye
   const auto out = constant ? gru.forward_constant(xv, T, hv) : gru.forward(xv, B, hv);
   CHECK(max_rel_error(out.y.value(), f.get("y")) < kTol);
   CHECK(max_rel_error(out.h.value(), f.get("h_n")) < kTol);
-  WeightedSum wsum;
-  tape.backward(wsum.apply(tape, {out.y, out.h}, {f.getf("wy"), f.getf("wh")}));
+  WeightedSum wsum({f.getf("wy"), f.getf("wh")});
+  tape.backward(wsum.apply(tape, {out.y, out.h}));
   check_param_grads(gru, f);
   CHECK(max_rel_error(x.grad, f.get("grad_x")) < kGradTol);
   if (state) CHECK(max_rel_error(h0.grad, f.get("grad_h0")) < kGradTol);
@@ -174,8 +140,8 @@ TEST_CASE("Linear matches PyTorch", "[layers][linear]") {
   Tape tape;
   const Var y = lin.forward(tape.param(x));
   CHECK(max_rel_error(y.value(), f.get("y")) < kTol);
-  WeightedSum wsum;
-  tape.backward(wsum.apply(tape, {y}, {f.getf("wy")}));
+  WeightedSum wsum({f.getf("wy")});
+  tape.backward(wsum.apply(tape, {y}));
   CHECK(max_rel_error(lin.weight.grad, f.get("grad_weight")) < kGradTol);
   CHECK(max_rel_error(lin.bias.grad, f.get("grad_bias")) < kGradTol);
   CHECK(max_rel_error(x.grad, f.get("grad_x")) < kGradTol);
@@ -199,20 +165,19 @@ std::vector<Matrix> run_layer(int threads, bool constant, Index I, Index H, Inde
     for (Param* p : layer.params()) p->zero_grad();
     for (Param* p : {&x, &h0, &c0}) p->zero_grad();
     std::vector<Var> outs;
+    WeightedSum wsum({wy, wh, wc});
     if constexpr (std::is_same_v<Layer, nmd::layers::LSTM>) {
       const auto o = constant
                          ? layer.forward_constant(tape.param(x), T, tape.param(h0), tape.param(c0))
                          : layer.forward(tape.param(x), B, tape.param(h0), tape.param(c0));
       outs = {o.y, o.h, o.c};
+      tape.backward(wsum.apply(tape, {o.y, o.h, o.c}));
     } else {
       const auto o = constant ? layer.forward_constant(tape.param(x), T, tape.param(h0))
                               : layer.forward(tape.param(x), B, tape.param(h0));
       outs = {o.y, o.h};
+      tape.backward(wsum.apply(tape, {o.y, o.h}));
     }
-    WeightedSum wsum;
-    std::vector<Matrix> w{wy, wh, wc};
-    w.resize(outs.size());
-    tape.backward(wsum.apply(tape, outs, w));
     got.clear();
     for (const Var& v : outs) got.push_back(v.value());
     for (Param* p : layer.params()) got.push_back(p->grad);
@@ -252,10 +217,14 @@ TEST_CASE("A layer applied twice on one tape keeps both applications' state", "[
   auto grads_of = [&](std::vector<const Matrix*> inputs) {
     for (Param* p : lstm.params()) p->zero_grad();
     Tape tape;
-    std::vector<Var> ys;
-    for (const Matrix* m : inputs) ys.push_back(lstm.forward(tape.constant(*m), 2).y);
-    WeightedSum wsum;
-    tape.backward(wsum.apply(tape, ys, std::vector<Matrix>(ys.size(), w)));
+    WeightedSum wsum({w, w});
+    const Var y0 = lstm.forward(tape.constant(*inputs[0]), 2).y;
+    if (inputs.size() == 1) {
+      tape.backward(wsum.apply(tape, {y0}));
+    } else {
+      const Var y1 = lstm.forward(tape.constant(*inputs[1]), 2).y;
+      tape.backward(wsum.apply(tape, {y0, y1}));
+    }
     std::vector<Matrix> g;
     for (Param* p : lstm.params()) g.push_back(p->grad);
     return g;
