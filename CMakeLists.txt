@@ -36,11 +36,13 @@ add_library(nmd_options INTERFACE)
 add_library(nmd::options ALIAS nmd_options)
 target_compile_options(nmd_options INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor>)
-# GCC 12's avx512fintrin.h trips -Wmaybe-uninitialized inside Eigen's packet math
+# GCC 12's avx512fintrin.h trips -W(maybe-)uninitialized inside Eigen's packet math
 # with -march=native (GCC bug 105593: the deliberate self-initialisation in
-# _mm512_undefined_*; fixed in GCC 13), which -Werror turns into a build failure.
-if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-  target_compile_options(nmd_options INTERFACE -Wno-maybe-uninitialized)
+# _mm512_undefined_*; fixed in GCC 13), which -Werror turns into a build failure
+# (-Wmaybe-uninitialized at -O3, -Wuninitialized at -O2 in the sanitizer build).
+# A build with -DNMD_NATIVE=OFF keeps both warnings for real uninitialised reads.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13 AND NMD_NATIVE)
+  target_compile_options(nmd_options INTERFACE -Wno-maybe-uninitialized -Wno-uninitialized)
 endif()
 if(NMD_WERROR)
   target_compile_options(nmd_options INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-Werror>)
