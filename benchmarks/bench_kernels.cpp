@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include <cxxopts.hpp>
@@ -21,6 +22,8 @@
 #endif
 
 #include "nmd/core/error.hpp"
+#include "nmd/core/kernels/gru.hpp"
+#include "nmd/core/kernels/lstm.hpp"
 #include "nmd/layers/gru.hpp"
 #include "nmd/layers/lstm.hpp"
 
@@ -36,6 +39,7 @@ struct Config {
   int reps = 50;
   Index steps = 32;
   bool json = false;
+  bool breakdown = false;
 };
 
 template <typename T>
@@ -63,7 +67,9 @@ Config parse_args(int argc, char** argv) {
       cxxopts::value<std::string>()->default_value("1,2"))(
       "reps", "timed repetitions per case", cxxopts::value<int>()->default_value("50"))(
       "steps", "sequence length T", cxxopts::value<Index>()->default_value("32"))(
-      "json", "print one JSON array instead of a table")("h,help", "show this help");
+      "json", "print one JSON array instead of a table")(
+      "breakdown", "1 thread: time the layer, the bare kernel and its GEMMs alone")(
+      "h,help", "show this help");
   const auto r = opts.parse(argc, argv);
   if (r.count("help")) {
     std::cout << opts.help() << "\n";
@@ -80,6 +86,7 @@ Config parse_args(int argc, char** argv) {
   c.reps = r["reps"].as<int>();
   c.steps = r["steps"].as<Index>();
   c.json = r.count("json") != 0;
+  c.breakdown = r.count("breakdown") != 0;
   for (Index b : c.batches)
     if (b < 1) throw nmd::UsageError("--batch: sizes must be >= 1");
   for (int t : c.threads)
@@ -193,8 +200,104 @@ void run_case(const char* op, Index I, Index H, Index G, Index B, int threads, c
   }
 }
 
+// Median milliseconds of fn over reps runs, after 3 warm-up runs.
+template <typename Fn>
+double median_ms(int reps, Fn&& fn) {
+  for (int i = 0; i < 3; ++i) fn();
+  std::vector<double> ms;
+  for (int i = 0; i < reps; ++i) {
+    const double t0 = now_s();
+    fn();
+    ms.push_back((now_s() - t0) * 1e3);
+  }
+  std::sort(ms.begin(), ms.end());
+  return ms[ms.size() / 2];
+}
+
+// The profile by subtraction, one thread, forward+backward: (a) the layer on the
+// tape, (b) the bare kernels (no tape, no layer), (c) only the kernels' matrix
+// products on buffers of the same shapes. (c) is the GEMM time, (b) - (c) the
+// element-wise passes and copies, (a) - (b) the tape and layer overhead.
+template <class Layer>
+void breakdown(const char* op, Index I, Index H, Index G, Index B, const Config& cfg) {
+  const Index T = cfg.steps;
+  nmd::Rng rng(1);
+  Layer layer("bench", I, H, rng);
+  layer.set_num_threads(1);
+  nmd::ag::Param x("x", I, T * B);
+  x.requires_grad = false;
+  rng.fill_uniform(x.value, -1, 1);
+  Matrix w(H, T * B);
+  rng.fill_uniform(w, -1, 1);
+  WeightedSum loss(w);
+  nmd::ag::Tape tape;
+  const double t_layer = median_ms(cfg.reps, [&] {
+    tape.clear();
+    for (auto* p : layer.params()) p->zero_grad();
+    tape.backward(loss.apply(layer.forward(tape.param(x), B).y));
+  });
+
+  const nmd::kernels::SeqShape s{I, H, B, T, false};
+  Matrix y(H, T * B), c_last(H, B), g[4];
+  for (int j = 0; j < 4; ++j)
+    g[j] = Matrix::Zero(layer.params()[j]->rows(), layer.params()[j]->cols());
+  double t_kernel = 0;
+  if constexpr (std::is_same_v<Layer, nmd::layers::LSTM>) {
+    const nmd::kernels::LstmParams<float> p{layer.weight_ih_l0.value, layer.weight_hh_l0.value,
+                                            layer.bias_ih_l0.value, layer.bias_hh_l0.value};
+    nmd::kernels::LstmGrads<float> gr{g[0], g[1], g[2], g[3]};
+    nmd::kernels::LstmWorkspace<float> ws;
+    t_kernel = median_ms(cfg.reps, [&] {
+      nmd::kernels::lstm_forward<float>(p, x.value, s, nullptr, nullptr, y, c_last, ws);
+      nmd::kernels::lstm_backward<float>(p, x.value, s, nullptr, nullptr, y, w, nullptr, gr,
+                                         nullptr, nullptr, nullptr, ws);
+    });
+  } else {
+    const nmd::kernels::GruParams<float> p{layer.weight_ih_l0.value, layer.weight_hh_l0.value,
+                                           layer.bias_ih_l0.value, layer.bias_hh_l0.value};
+    nmd::kernels::GruGrads<float> gr{g[0], g[1], g[2], g[3]};
+    nmd::kernels::GruWorkspace<float> ws;
+    t_kernel = median_ms(cfg.reps, [&] {
+      nmd::kernels::gru_forward<float>(p, x.value, s, nullptr, y, ws);
+      nmd::kernels::gru_backward<float>(p, x.value, s, nullptr, y, w, gr, nullptr, nullptr, ws);
+    });
+  }
+
+  // The same products, nothing else.
+  const Matrix& wih = layer.weight_ih_l0.value;
+  const Matrix& whh = layer.weight_hh_l0.value;
+  Matrix gates(G, T * B), dgates = Matrix::Random(G, T * B), dh(H, B);
+  const double t_gemm = median_ms(cfg.reps, [&] {
+    gates.noalias() = wih * x.value;
+    for (Index t = 1; t < T; ++t)
+      gates.middleCols(t * B, B).noalias() += whh * y.middleCols((t - 1) * B, B);
+    for (Index t = T - 1; t > 0; --t) dh.noalias() = whh.transpose() * dgates.middleCols(t * B, B);
+    g[1].noalias() += dgates.rightCols((T - 1) * B) * y.leftCols((T - 1) * B).transpose();
+    g[0].noalias() += dgates * x.value.transpose();
+  });
+  const double flops = gemm_flops(G, I, H, B, T, true);
+  std::printf("%-5s %5ld | %9.3f %9.3f %9.3f | %7.1f%% %7.1f%% %7.1f%% | %8.1f %8.1f\n", op,
+              static_cast<long>(B), t_layer, t_kernel, t_gemm, 100 * t_gemm / t_layer,
+              100 * (t_kernel - t_gemm) / t_layer, 100 * (t_layer - t_kernel) / t_layer,
+              flops / (t_gemm * 1e-3) * 1e-9, flops / (t_layer * 1e-3) * 1e-9);
+}
+
 int run(int argc, char** argv) {
   const Config cfg = parse_args(argc, argv);
+  if (cfg.breakdown) {
+    std::printf("fwd_bwd, 1 thread, T=%ld, medians of %d runs (ms); shares of the layer's time\n",
+                static_cast<long>(cfg.steps), cfg.reps);
+    std::printf("%-5s %5s | %9s %9s %9s | %8s %8s %8s | %8s %8s\n", "op", "B", "layer", "kernel",
+                "GEMMs", "GEMM", "elemwise", "tape", "GF/s GEMM", "GF/s all");
+    for (const std::string& op : cfg.ops)
+      for (Index B : cfg.batches) {
+        if (op == "lstm")
+          breakdown<nmd::layers::LSTM>("lstm", 124, 128, 4 * 128, B, cfg);
+        else
+          breakdown<nmd::layers::GRU>("gru", 256, 128, 3 * 128, B, cfg);
+      }
+    return 0;
+  }
   std::vector<double> peak(1 + *std::max_element(cfg.threads.begin(), cfg.threads.end()), 0.0);
   for (int t : cfg.threads) peak[static_cast<std::size_t>(t)] = measure_peak(t);
   std::vector<Result> results;
