@@ -63,8 +63,12 @@ double skeleton_size(const Skeleton& skeleton) {
     const std::size_t k = static_cast<std::size_t>(j);
     p[k] = joint.offset +
            (joint.parent < 0 ? Eigen::Vector3d::Zero() : p[static_cast<std::size_t>(joint.parent)]);
-    lo = lo.cwiseMin(p[k]);
-    hi = hi.cwiseMax(p[k]);
+    // Roots are left out of the box: a dummy root at the origin (Bandai-Namco's
+    // joint_Root) would otherwise stretch it by the offset to the hips.
+    if (joint.parent >= 0 || skeleton.num_joints() == 1) {
+      lo = lo.cwiseMin(p[k]);
+      hi = hi.cwiseMax(p[k]);
+    }
     for (const Eigen::Vector3d& e : joint.end_sites) {
       lo = lo.cwiseMin(p[k] + e);
       hi = hi.cwiseMax(p[k] + e);

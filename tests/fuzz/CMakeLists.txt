@@ -14,3 +14,9 @@ endfunction()
 
 # The header-only reader core needs no library; nmd::io brings its include path.
 nmd_add_fuzzer(fuzz_safetensors SOURCES fuzz_safetensors.cpp LIBS nmd::io)
+
+# The BVH reader lives in nmd_io: instrument the library too, or libFuzzer
+# would see no coverage inside the parser (use a build folder of its own).
+target_compile_options(nmd_io PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+target_link_options(nmd_io INTERFACE -fsanitize=address,undefined)
+nmd_add_fuzzer(fuzz_bvh SOURCES fuzz_bvh.cpp LIBS nmd::io)

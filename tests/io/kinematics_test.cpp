@@ -71,7 +71,8 @@ TEST_CASE("FK of a hand-made chain", "[io][kinematics]") {
   CHECK((p.position(1, 1) - Eigen::Vector3d(10, 22, 30)).norm() < 1e-12);
   CHECK((p.position(1, 2) - Eigen::Vector3d(10, 22, 33)).norm() < 1e-12);
   CHECK(p.rotation(1, 2).angularDistance(axis_rotation(2, 90.0) * axis_rotation(0, 90.0)) < 1e-12);
-  CHECK(skeleton_size(m.skeleton) == Approx(std::sqrt(4.0 + 9.0)));  // from (1,0,0) to (3,3,0)
+  CHECK(skeleton_size(m.skeleton) ==
+        Approx(3.0));  // B at (3,0,0), C at (3,3,0); the root is left out
 }
 
 TEST_CASE("the BVH rotation convention keeps real feet on the floor", "[io][kinematics]") {
@@ -80,7 +81,8 @@ TEST_CASE("the BVH rotation convention keeps real feet on the floor", "[io][kine
   // other way round it wanders by far more.
   for (const std::string& path :
        {nmd::test::xia_files()[0], nmd::test::bandai_file(2, "walk_normal_001"),
-        nmd::test::bandai_file(2, "run_active_049")}) {
+        nmd::test::bandai_file(2, "walk_active_002"),
+        nmd::test::bandai_file(1, "walk_normal_001")}) {
     INFO(path);
     const Motion m = read_bvh(path);
     const double size = skeleton_size(m.skeleton);

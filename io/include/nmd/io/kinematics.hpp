@@ -31,8 +31,8 @@ struct Pose {
 
 Pose forward_kinematics(const Motion& motion);
 
-// The size of a skeleton: the diagonal of the bounding box of its joints and
-// End Sites placed by the rest offsets alone.
+// The size of a skeleton: the diagonal of the bounding box of its non-root
+// joints and End Sites placed by the rest offsets alone.
 double skeleton_size(const Skeleton& skeleton);
 
 }  // namespace nmd::io
