@@ -116,8 +116,10 @@ class RecurrentOp final : public ag::CustomOp {
     if (threads_used_ == 1) {
       Slot& sl = slots_[0];
       for (int j = 0; j < 4; ++j) {
-        if (pgrad[j] == nullptr)
+        if (pgrad[j] == nullptr) {  // a frozen parameter: a scratch target
           kernels::ensure_size(sl.g[j], Cell::param_rows(s, j), Cell::param_cols(s, j));
+          sl.g[j].setZero();
+        }
       }
       typename Cell::Grads g{*(pgrad[0] ? pgrad[0] : &sl.g[0]), *(pgrad[1] ? pgrad[1] : &sl.g[1]),
                              *(pgrad[2] ? pgrad[2] : &sl.g[2]), *(pgrad[3] ? pgrad[3] : &sl.g[3])};

@@ -207,6 +207,27 @@ TEST_CASE("1, 2 and 3 threads agree to float rounding", "[layers][threads]") {
   }
 }
 
+TEST_CASE("Linear on 1 and 2 threads agrees", "[layers][threads]") {
+  const Index N = GENERATE(63, 64, 201);  // below, at and above the split threshold
+  std::vector<Matrix> got[2];
+  for (int threads = 1; threads <= 2; ++threads) {
+    nmd::Rng rng(8);
+    nmd::layers::Linear lin("head", 6, 5, rng);
+    lin.set_num_threads(threads);
+    Matrix xm(6, N), w(5, N);
+    rng.fill_uniform(xm, -1, 1);
+    rng.fill_uniform(w, -1, 1);
+    Param x = leaf("x", xm);
+    Tape tape;
+    const Var y = lin.forward(tape.param(x));
+    WeightedSum wsum({w});
+    tape.backward(wsum.apply(tape, {y}));
+    got[threads - 1] = {y.value(), lin.weight.grad, lin.bias.grad, x.grad};
+  }
+  for (std::size_t k = 0; k < got[0].size(); ++k)
+    CHECK(max_rel_error(got[1][k], got[0][k]) < kThreadTol);
+}
+
 TEST_CASE("A layer applied twice on one tape keeps both applications' state", "[layers][lstm]") {
   nmd::Rng rng(9);
   nmd::layers::LSTM lstm("enc", 3, 4, rng);
