@@ -113,12 +113,23 @@ Var add_signed(const char* op, Var a, Var b, Scalar sign) {
   n.iattr[0] = mode;
   const Matrix& x = t.value(a.id);
   const Matrix& y = t.value(b.id);
+  // Broadcast operands stay plain blocks: colwise() + (s * col) would evaluate
+  // the scaled column into a heap temporary on every call.
   if (mode == kSame) {
-    n.value.noalias() = x + sign * y;
+    if (sign > 0)
+      n.value.noalias() = x + y;
+    else
+      n.value.noalias() = x - y;
   } else if (mode == kColumn) {
-    n.value.noalias() = x.colwise() + sign * y.col(0);
+    if (sign > 0)
+      n.value.noalias() = x.colwise() + y.col(0);
+    else
+      n.value.noalias() = x.colwise() - y.col(0);
   } else {
-    n.value.noalias() = x.rowwise() + sign * y.row(0);
+    if (sign > 0)
+      n.value.noalias() = x.rowwise() + y.row(0);
+    else
+      n.value.noalias() = x.rowwise() - y.row(0);
   }
   return out;
 }
@@ -315,7 +326,11 @@ Var mean_all(Var a) {
 // y_j = s sum_i a_ij -> 1 x C (sum_rows: s = 1, mean_rows: s = 1/R)
 static void sum_rows_backward(Tape& t, const Node& self) {
   const int ia = self.inputs[0];
-  if (t.needs_grad(ia)) t.grad(ia).rowwise() += self.attr[0] * self.grad.row(0);  // dy_j/da_ij = s
+  if (!t.needs_grad(ia)) return;
+  Matrix& ga = t.grad(ia);
+  for (Index j = 0; j < ga.cols();
+       ++j)  // dy_j/da_ij = s (a loop: rowwise() += (s * row) allocates)
+    ga.col(j).array() += self.attr[0] * self.grad(0, j);
 }
 namespace {
 Var sum_rows_scaled(const char* op, Var a, bool mean) {
@@ -339,7 +354,10 @@ Var mean_rows(Var a) {
 // y_i = s sum_j a_ij -> R x 1 (sum_cols: s = 1, mean_cols: s = 1/C)
 static void sum_cols_backward(Tape& t, const Node& self) {
   const int ia = self.inputs[0];
-  if (t.needs_grad(ia)) t.grad(ia).colwise() += self.attr[0] * self.grad.col(0);  // dy_i/da_ij = s
+  if (!t.needs_grad(ia)) return;
+  Matrix& ga = t.grad(ia);
+  for (Index j = 0; j < ga.cols(); ++j)
+    ga.col(j) += self.attr[0] * self.grad.col(0);  // dy_i/da_ij = s
 }
 namespace {
 Var sum_cols_scaled(const char* op, Var a, bool mean) {
@@ -395,25 +413,26 @@ static void concat_backward(Tape& t, const Node& self) {
   }
 }
 namespace {
-Var concat(const char* op, const std::vector<Var>& parts, bool along_rows) {
-  if (parts.empty()) throw ValueError(cat(op, ": no parts to concatenate"));
+// parts[0, count): a pointer and a count so braced lists and vectors both work without copies.
+Var concat(const char* op, const Var* parts, std::size_t count, bool along_rows) {
+  if (count == 0) throw ValueError(cat(op, ": no parts to concatenate"));
   Tape& t = tape_of(parts[0], op);
   const Matrix& first = parts[0].value();
   Index total = 0;
-  for (const Var& p : parts) {
-    const Matrix& v = p.value();
+  for (std::size_t k = 0; k < count; ++k) {
+    const Matrix& v = parts[k].value();
     if (along_rows ? v.cols() != first.cols() : v.rows() != first.rows())
       throw_shapes(op, first, v,
                    along_rows ? "parts must have the same cols" : "parts must have the same rows");
     total += along_rows ? v.rows() : v.cols();
   }
-  Var out = along_rows ? t.push_many(op, total, first.cols(), parts, &concat_backward)
-                       : t.push_many(op, first.rows(), total, parts, &concat_backward);
+  Var out = along_rows ? t.push_many(op, total, first.cols(), parts, count, &concat_backward)
+                       : t.push_many(op, first.rows(), total, parts, count, &concat_backward);
   Node& n = t.mutable_node(out);
   n.iattr[0] = along_rows ? 1 : 0;
   Index offset = 0;
-  for (const Var& p : parts) {
-    const Matrix& v = t.value(p.id);
+  for (std::size_t k = 0; k < count; ++k) {
+    const Matrix& v = t.value(parts[k].id);
     if (along_rows) {
       n.value.middleRows(offset, v.rows()) = v;
       offset += v.rows();
@@ -426,10 +445,16 @@ Var concat(const char* op, const std::vector<Var>& parts, bool along_rows) {
 }
 }  // namespace
 Var concat_rows(const std::vector<Var>& parts) {
-  return concat("concat_rows", parts, true);
+  return concat("concat_rows", parts.data(), parts.size(), true);
 }
 Var concat_cols(const std::vector<Var>& parts) {
-  return concat("concat_cols", parts, false);
+  return concat("concat_cols", parts.data(), parts.size(), false);
+}
+Var concat_rows(std::initializer_list<Var> parts) {
+  return concat("concat_rows", parts.begin(), parts.size(), true);
+}
+Var concat_cols(std::initializer_list<Var> parts) {
+  return concat("concat_cols", parts.begin(), parts.size(), false);
 }
 
 // y = a[start : start + count, :] (iattr[0] = start, iattr[1] = 1 for rows) or the

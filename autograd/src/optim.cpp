@@ -8,29 +8,32 @@
 namespace nmd::ag {
 namespace {
 
-void require(bool ok, const std::string& message) {
-  if (!ok) throw ValueError(message);
+// Throws ValueError(cat(parts...)) unless ok; the message is only built on failure
+// (set_lr runs every epoch and clip_grad_norm every step: they must not allocate).
+template <typename... Parts>
+void require(bool ok, const Parts&... parts) {
+  if (!ok) throw ValueError(cat(parts...));
 }
 
 }  // namespace
 
 Adam::Adam(std::vector<ParamGroup> groups, AdamOptions options)
     : groups_(std::move(groups)), options_(options) {
-  require(options_.eps >= 0, cat("Adam: invalid eps ", options_.eps, " (must be >= 0)"));
-  require(options_.beta1 >= 0 && options_.beta1 < 1,
-          cat("Adam: invalid beta1 ", options_.beta1, " (must be in [0, 1))"));
-  require(options_.beta2 >= 0 && options_.beta2 < 1,
-          cat("Adam: invalid beta2 ", options_.beta2, " (must be in [0, 1))"));
+  require(options_.eps >= 0, "Adam: invalid eps ", options_.eps, " (must be >= 0)");
+  require(options_.beta1 >= 0 && options_.beta1 < 1, "Adam: invalid beta1 ", options_.beta1,
+          " (must be in [0, 1))");
+  require(options_.beta2 >= 0 && options_.beta2 < 1, "Adam: invalid beta2 ", options_.beta2,
+          " (must be in [0, 1))");
   std::set<const Param*> seen;
   for (std::size_t g = 0; g < groups_.size(); ++g) {
     const ParamGroup& group = groups_[g];
-    require(group.lr >= 0, cat("Adam: group ", g, " has an invalid learning rate ", group.lr));
-    require(group.weight_decay >= 0,
-            cat("Adam: group ", g, " has an invalid weight_decay ", group.weight_decay));
+    require(group.lr >= 0, "Adam: group ", g, " has an invalid learning rate ", group.lr);
+    require(group.weight_decay >= 0, "Adam: group ", g, " has an invalid weight_decay ",
+            group.weight_decay);
     for (Param* p : group.params) {
-      require(p != nullptr, cat("Adam: group ", g, " holds a null Param"));
-      require(seen.insert(p).second,
-              cat("Adam: parameter '", p->name, "' appears in more than one group (or twice)"));
+      require(p != nullptr, "Adam: group ", g, " holds a null Param");
+      require(seen.insert(p).second, "Adam: parameter '", p->name,
+              "' appears in more than one group (or twice)");
       all_.push_back(p);
       m_.push_back(Matrix::Zero(p->rows(), p->cols()));
       v_.push_back(Matrix::Zero(p->rows(), p->cols()));
@@ -40,7 +43,7 @@ Adam::Adam(std::vector<ParamGroup> groups, AdamOptions options)
 }
 
 void Adam::set_lr(int g, double lr) {
-  require(lr >= 0, cat("Adam::set_lr: invalid learning rate ", lr));
+  require(lr >= 0, "Adam::set_lr: invalid learning rate ", lr);
   groups_.at(static_cast<std::size_t>(g)).lr = lr;
 }
 
@@ -119,8 +122,8 @@ void Adam::set_state(const AdamState& s) {
 
 StepLR::StepLR(Adam& optimizer, std::int64_t step_size, double gamma)
     : optimizer_(optimizer), step_size_(step_size), gamma_(gamma) {
-  require(step_size >= 1, cat("StepLR: step_size must be >= 1, got ", step_size));
-  require(gamma >= 0, cat("StepLR: gamma must be >= 0, got ", gamma));
+  require(step_size >= 1, "StepLR: step_size must be >= 1, got ", step_size);
+  require(gamma >= 0, "StepLR: gamma must be >= 0, got ", gamma);
   for (int g = 0; g < optimizer_.num_groups(); ++g) state_.base_lrs.push_back(optimizer_.lr(g));
 }
 
@@ -140,12 +143,12 @@ void StepLR::set_state(const StepLRState& s) {
   if (s.base_lrs.size() != static_cast<std::size_t>(optimizer_.num_groups()))
     throw ShapeError(cat("StepLR::set_state: ", s.base_lrs.size(), " base lrs for ",
                          optimizer_.num_groups(), " groups"));
-  require(s.last_epoch >= 0, cat("StepLR::set_state: negative last_epoch ", s.last_epoch));
+  require(s.last_epoch >= 0, "StepLR::set_state: negative last_epoch ", s.last_epoch);
   state_ = s;
 }
 
 double clip_grad_norm(const std::vector<Param*>& params, double max_norm, bool error_if_nonfinite) {
-  require(max_norm >= 0, cat("clip_grad_norm: max_norm must be >= 0, got ", max_norm));
+  require(max_norm >= 0, "clip_grad_norm: max_norm must be >= 0, got ", max_norm);
   double sum_sq = 0;
   for (const Param* p : params) {
     require(p != nullptr, "clip_grad_norm: null Param");

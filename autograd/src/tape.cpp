@@ -79,7 +79,12 @@ Var Tape::push(const char* op, Index rows, Index cols, std::initializer_list<Var
 
 Var Tape::push_many(const char* op, Index rows, Index cols, const std::vector<Var>& inputs,
                     BackwardFn backward_fn) {
-  Node& n = append(op, rows, cols, inputs.data(), inputs.size());
+  return push_many(op, rows, cols, inputs.data(), inputs.size(), backward_fn);
+}
+
+Var Tape::push_many(const char* op, Index rows, Index cols, const Var* inputs, std::size_t count,
+                    BackwardFn backward_fn) {
+  Node& n = append(op, rows, cols, inputs, count);
   if (n.needs_grad) n.backward = backward_fn;
   return Var{this, count_ - 1};
 }

@@ -4,6 +4,7 @@
 // Every op checks its shapes and throws nmd::ShapeError naming the op and both shapes.
 #pragma once
 
+#include <initializer_list>
 #include <vector>
 
 #include "nmd/autograd/tape.hpp"
@@ -45,6 +46,10 @@ Var dot(Var a, Var b);  // sum of a .* b over all entries -> 1 x 1
 // ---- structure ----------------------------------------------------------------
 Var concat_rows(const std::vector<Var>& parts);  // stack vertically (same cols)
 Var concat_cols(const std::vector<Var>& parts);  // stack horizontally (same rows)
+// The same from a braced list, concat_rows({a, b}), without building a std::vector
+// (a training step must not allocate).
+Var concat_rows(std::initializer_list<Var> parts);
+Var concat_cols(std::initializer_list<Var> parts);
 Var slice_rows(Var a, Index start, Index count);
 Var slice_cols(Var a, Index start, Index count);
 

@@ -136,6 +136,8 @@ class Tape {
   // The same for an op with any number of inputs (concat of many parts).
   Var push_many(const char* op, Index rows, Index cols, const std::vector<Var>& inputs,
                 BackwardFn backward_fn);
+  Var push_many(const char* op, Index rows, Index cols, const Var* inputs, std::size_t count,
+                BackwardFn backward_fn);
   // The same for a fused op with state of its own.
   Var push_custom(const char* op, Index rows, Index cols, std::initializer_list<Var> inputs,
                   CustomOp* custom);
