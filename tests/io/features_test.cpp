@@ -130,3 +130,30 @@ TEST_CASE("features_to_motion re-normalises and checks its inputs", "[io][featur
   x(0, 3) = x(1, 3) = x(2, 3) = x(3, 3) = 0.0;
   CHECK_THROWS_AS(features_to_motion(x, layout, m), nmd::ValueError);
 }
+
+TEST_CASE("every take of Bandai-Namco set 2 reads and converts to features",
+          "[io][features][slow]") {
+  const std::vector<std::string> files = nmd::test::bvh_files(nmd::test::bandai_dir(2));
+  REQUIRE(files.size() == 2471);
+  std::vector<Motion> ms;
+  ms.reserve(files.size());
+  Eigen::Index frames = 0;
+  for (const std::string& f : files) {
+    ms.push_back(read_bvh(f));
+    const Eigen::Index n = ms.back().num_frames();
+    CHECK(n >= 19);  // the data README: files of 19 to 466 frames
+    CHECK(n <= 466);
+    frames += n;
+  }
+  CHECK(frames > 320000);  // "about 330,000 frames"
+  CHECK(frames < 340000);
+  const FeatureLayout layout = make_feature_layout(pointers(ms));
+  CHECK(layout.dim() == 84);
+  for (const Motion& m : ms) {
+    const nmd::MatrixD x = motion_to_features(m, layout);
+    CHECK(x.cols() == m.num_frames());
+    CHECK((x.colwise().squaredNorm().array() - static_cast<double>(layout.rotating.size()))
+              .abs()
+              .maxCoeff() < 1e-9);
+  }
+}
