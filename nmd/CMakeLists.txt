@@ -32,3 +32,12 @@ if(NMD_BUILD_TESTS)
   endif()
 endif()
 
+# nmd::pipeline: checkpoints of whole models, the training run and whole-clip
+# style transfer, i.e. the model joined to the motion I/O.
+add_library(nmd_pipeline
+  src/checkpoint.cpp
+  src/training.cpp
+  src/transfer.cpp
+)
+add_library(nmd::pipeline ALIAS nmd_pipeline)
+target_link_libraries(nmd_pipeline PUBLIC nmd::model nmd::io PRIVATE nmd::options)

@@ -3,6 +3,10 @@ add_executable(nmd
   src/main.cpp
   src/cmd_convert.cpp
   src/cmd_data.cpp
+  src/cli.cpp
+  src/cmd_train.cpp
+  src/cmd_transfer.cpp
+  src/cmd_encode.cpp
 )
-target_link_libraries(nmd PRIVATE nmd::autograd nmd::io spdlog::spdlog cxxopts::cxxopts nmd::options)
+target_link_libraries(nmd PRIVATE nmd::pipeline nmd::io spdlog::spdlog cxxopts::cxxopts nmd::options)
 set_target_properties(nmd PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

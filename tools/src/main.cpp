@@ -12,6 +12,9 @@ namespace nmd::tools {
 // Each sub-command's entry point (declared here, defined in cmd_<name>.cpp).
 int cmd_convert(int argc, char** argv);
 int cmd_data(int argc, char** argv);
+int cmd_train(int argc, char** argv);
+int cmd_transfer(int argc, char** argv);
+int cmd_encode(int argc, char** argv);
 }  // namespace nmd::tools
 
 namespace {
@@ -23,6 +26,9 @@ const Command kCommands[] = {
      nmd::tools::cmd_convert},
     {"data", "summarise a motion data folder (takes, skeleton, labels, clips, splits)",
      nmd::tools::cmd_data},
+    {"train", "train an NMD model on a data set", nmd::tools::cmd_train},
+    {"transfer", "perform a clip's content in another clip's style", nmd::tools::cmd_transfer},
+    {"encode", "print the content and style codes of clips (CSV)", nmd::tools::cmd_encode},
     {"version", "print the version", [](int, char**) {
        std::printf("nmd 0.1.0\n");
        return 0;

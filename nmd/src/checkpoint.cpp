@@ -1,0 +1,309 @@
+// Model checkpoints as safetensors: weights under their PyTorch names, the
+// z-score statistics and feature layout as tensors, the configuration, skeleton
+// and vocabularies as __metadata__ strings, optional training state.
+#include "nmd/model/checkpoint.hpp"
+
+#include <cstdlib>
+#include <functional>
+#include <sstream>
+
+#include "nmd/core/error.hpp"
+#include "nmd/io/bvh.hpp"
+#include "nmd/io/safetensors.hpp"
+
+namespace nmd {
+namespace {
+
+constexpr const char* kFormat = "nmd-checkpoint-1";
+
+// One configuration field: its metadata key and how to print and parse it.
+struct ConfigField {
+  const char* key;
+  std::function<std::string(const NmdConfig&)> get;
+  std::function<void(NmdConfig&, const std::string&)> set;
+};
+
+template <typename T>
+ConfigField field(const char* key, T NmdConfig::*member) {
+  return {key,
+          [member](const NmdConfig& c) {
+            std::ostringstream out;
+            out.precision(17);
+            out << c.*member;
+            return out.str();
+          },
+          [member, key](NmdConfig& c, const std::string& text) {
+            std::istringstream in(text);
+            T value{};
+            if (!(in >> value)) throw IoError(cat("config.", key, ": cannot parse '", text, "'"));
+            c.*member = value;
+          }};
+}
+
+const std::vector<ConfigField>& config_fields() {
+  static const std::vector<ConfigField> fields = {
+      field("features", &NmdConfig::features),
+      field("frames", &NmdConfig::frames),
+      field("hidden", &NmdConfig::hidden),
+      field("content_dim", &NmdConfig::content_dim),
+      field("style_dim", &NmdConfig::style_dim),
+      field("w_kl", &NmdConfig::w_kl),
+      field("lambda_adv", &NmdConfig::lambda_adv),
+      field("tau", &NmdConfig::tau),
+      field("beta", &NmdConfig::beta),
+      field("triplets", &NmdConfig::triplets),
+      field("lr", &NmdConfig::lr),
+      field("lr_neutral", &NmdConfig::lr_neutral),
+      field("adam_beta1", &NmdConfig::adam_beta1),
+      field("adam_beta2", &NmdConfig::adam_beta2),
+      field("adam_eps", &NmdConfig::adam_eps),
+      field("clip_norm", &NmdConfig::clip_norm),
+      field("epochs", &NmdConfig::epochs),
+      field("lr_step_epochs", &NmdConfig::lr_step_epochs),
+      field("lr_gamma", &NmdConfig::lr_gamma),
+      field("batch", &NmdConfig::batch),
+      field("grid_styles", &NmdConfig::grid_styles),
+      field("grid_contents", &NmdConfig::grid_contents),
+      field("use_neutral_decoder", &NmdConfig::use_neutral_decoder),
+      field("use_clustering", &NmdConfig::use_clustering),
+  };
+  return fields;
+}
+
+std::string join(const std::vector<std::string>& items) {
+  std::string out;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    if (items[i].find(',') != std::string::npos)
+      throw ValueError(cat("checkpoint: label '", items[i], "' contains a comma"));
+    out += (i ? "," : "") + items[i];
+  }
+  return out;
+}
+
+std::vector<std::string> split(const std::string& text) {
+  std::vector<std::string> out;
+  if (text.empty()) return out;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = text.find(',', start);
+    out.push_back(text.substr(start, comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+std::vector<std::int64_t> to_i64(const std::vector<int>& v) {
+  return {v.begin(), v.end()};
+}
+std::vector<int> to_int(const std::vector<std::int64_t>& v) {
+  return {v.begin(), v.end()};
+}
+
+// The skeleton travels as a BVH text of one frame holding the constant channels.
+std::string skeleton_bvh(const io::FeatureLayout& layout) {
+  io::Motion m;
+  m.skeleton = layout.skeleton;
+  m.frame_time = 1.0 / 30.0;
+  m.values = io::FrameMatrix::Zero(1, layout.skeleton.num_channels());
+  for (std::size_t i = 0; i < layout.constant_columns.size(); ++i)
+    m.values(0, layout.constant_columns[i]) = layout.constant_values[i];
+  return io::format_bvh(m);
+}
+
+void add_rng(io::SafetensorsWriter& w, const std::string& name, const Rng::State& s) {
+  std::vector<std::int64_t> words;
+  for (std::uint64_t x : s.s) words.push_back(static_cast<std::int64_t>(x));
+  words.push_back(s.has_spare ? 1 : 0);
+  w.add_i64(name, words, {words.size()});
+  MatrixD spare(1, 1);
+  spare(0, 0) = s.spare;
+  w.add_f64(name + ".spare", spare);
+}
+
+Rng::State read_rng(const io::Checkpoint& c, const std::string& name) {
+  const auto words = c.int64s(name, 5);
+  Rng::State s{};
+  for (int i = 0; i < 4; ++i)
+    s.s[i] = static_cast<std::uint64_t>(words[static_cast<std::size_t>(i)]);
+  s.has_spare = words[4] != 0;
+  s.spare = c.matrix_f64(name + ".spare", 1, 1)(0, 0);
+  return s;
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> config_to_metadata(const NmdConfig& config) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const ConfigField& f : config_fields())
+    out.emplace_back(std::string("config.") + f.key, f.get(config));
+  return out;
+}
+
+NmdConfig config_from_metadata(const std::vector<std::pair<std::string, std::string>>& metadata) {
+  NmdConfig config;
+  for (const auto& [key, value] : metadata)
+    for (const ConfigField& f : config_fields())
+      if (key == std::string("config.") + f.key) f.set(config, value);
+  return config;
+}
+
+void save_checkpoint(const std::string& path, Nmd& model, const ModelData& data,
+                     const TrainState* state) {
+  const Index d = model.config().features;
+  if (data.mean.size() != d || data.stddev.size() != d)
+    throw ShapeError(cat("save_checkpoint: statistics of ", data.mean.size(), " and ",
+                         data.stddev.size(), " channels for a model of ", d, " features"));
+  if (data.layout.dim() != d)
+    throw ShapeError(cat("save_checkpoint: feature layout of ", data.layout.dim(),
+                         " features for a model of ", d));
+  io::SafetensorsWriter w;
+  for (ag::Param* p : model.params()) w.add(p->name, p->value);
+  w.add_vector("normalization.mean", data.mean);
+  w.add_vector("normalization.std", data.stddev);
+  w.add_i64("layout.rotating", to_i64(data.layout.rotating), {data.layout.rotating.size()});
+  w.add_i64("layout.constant_columns", to_i64(data.layout.constant_columns),
+            {data.layout.constant_columns.size()});
+  w.add_i64("layout.static_joints", to_i64(data.layout.static_joints),
+            {data.layout.static_joints.size()});
+  {
+    MatrixD values(static_cast<Index>(data.layout.constant_values.size()), 1);
+    for (Index i = 0; i < values.rows(); ++i)
+      values(i, 0) = data.layout.constant_values[static_cast<std::size_t>(i)];
+    w.add_f64("layout.constant_values", values);
+  }
+  w.set_metadata("format", kFormat);
+  for (const auto& [key, value] : config_to_metadata(model.config())) w.set_metadata(key, value);
+  w.set_metadata("skeleton.bvh", skeleton_bvh(data.layout));
+  w.set_metadata("layout.root", std::to_string(data.layout.root));
+  w.set_metadata("labels.styles", join(data.styles));
+  w.set_metadata("labels.contents", join(data.contents));
+  w.set_metadata("data_set", data.data_set);
+
+  if (state != nullptr) {
+    const ag::AdamState& a = state->adam;
+    if (a.m.size() != a.v.size() || a.m.size() != a.steps.size())
+      throw ValueError("save_checkpoint: inconsistent Adam state");
+    for (std::size_t i = 0; i < a.m.size(); ++i) {
+      const std::string idx = std::to_string(i);
+      w.add_f64("train.adam.m." + idx, a.m[i].cast<double>());
+      w.add_f64("train.adam.v." + idx, a.v[i].cast<double>());
+    }
+    w.add_i64("train.adam.steps", a.steps, {a.steps.size()});
+    {
+      MatrixD lrs(static_cast<Index>(a.lrs.size()), 1);
+      for (Index i = 0; i < lrs.rows(); ++i) lrs(i, 0) = a.lrs[static_cast<std::size_t>(i)];
+      w.add_f64("train.adam.lrs", lrs);
+      MatrixD base(static_cast<Index>(state->scheduler.base_lrs.size()), 1);
+      for (Index i = 0; i < base.rows(); ++i)
+        base(i, 0) = state->scheduler.base_lrs[static_cast<std::size_t>(i)];
+      w.add_f64("train.scheduler.base_lrs", base);
+    }
+    w.add_i64("train.counters",
+              {state->epoch, state->step, state->iterations, state->scheduler.last_epoch,
+               static_cast<std::int64_t>(state->seed)},
+              {5});
+    add_rng(w, "train.sampler_rng", state->sampler_rng);
+    add_rng(w, "train.noise_rng", state->noise_rng);
+    MatrixD elapsed(1, 1);
+    elapsed(0, 0) = state->elapsed_seconds;
+    w.add_f64("train.elapsed_seconds", elapsed);
+    w.set_metadata("train.command_line", state->command_line);
+  }
+  w.write(path);
+}
+
+LoadedModel load_checkpoint(const std::string& path) {
+  const io::Checkpoint c = io::Checkpoint::load(path);
+  auto fail = [&](const std::string& what) -> IoError {
+    return IoError(cat("checkpoint ", path, ": ", what));
+  };
+  if (!c.has_metadata("format") || c.metadata("format") != kFormat)
+    throw fail(cat("not an NMD checkpoint (metadata 'format' is not '", kFormat, "')"));
+
+  std::vector<std::pair<std::string, std::string>> meta;
+  for (const auto& [k, v] : c.all_metadata()) meta.emplace_back(k, v);
+  NmdConfig config;
+  try {
+    config = config_from_metadata(meta);
+    config.validate();
+  } catch (const Error& e) {
+    throw fail(e.what());
+  }
+
+  LoadedModel out;
+  out.model = std::make_unique<Nmd>(config, 0);
+  for (ag::Param* p : out.model->params()) p->value = c.matrix(p->name, p->rows(), p->cols());
+
+  const Index d = config.features;
+  ModelData& data = out.data;
+  data.mean = c.vector("normalization.mean", d);
+  data.stddev = c.vector("normalization.std", d);
+  if ((data.stddev.array() <= 0).any()) throw fail("normalization.std has a non-positive entry");
+  try {
+    data.layout.skeleton =
+        io::parse_bvh(c.metadata("skeleton.bvh"), path + " (skeleton.bvh)").skeleton;
+  } catch (const Error& e) {
+    throw fail(cat("skeleton: ", e.what()));
+  }
+  data.layout.rotating = to_int(c.int64s("layout.rotating"));
+  data.layout.constant_columns = to_int(c.int64s("layout.constant_columns"));
+  data.layout.static_joints = to_int(c.int64s("layout.static_joints"));
+  const Index nconst = static_cast<Index>(data.layout.constant_columns.size());
+  const MatrixD values = c.matrix_f64("layout.constant_values", nconst, 1);
+  data.layout.constant_values.assign(values.data(), values.data() + nconst);
+  data.layout.root = std::atoi(c.metadata("layout.root").c_str());
+  data.styles = split(c.metadata("labels.styles"));
+  data.contents = split(c.metadata("labels.contents"));
+  data.data_set = c.has_metadata("data_set") ? c.metadata("data_set") : "";
+
+  const int joints = data.layout.skeleton.num_joints();
+  const int channels = data.layout.skeleton.num_channels();
+  if (data.layout.dim() != d)
+    throw fail(cat("layout.rotating lists ", data.layout.rotating.size(), " joints, the model has ",
+                   d, " features (", d / 4, " joints)"));
+  for (int j : data.layout.rotating)
+    if (j < 0 || j >= joints) throw fail(cat("layout.rotating: joint ", j, " out of range"));
+  for (int col : data.layout.constant_columns)
+    if (col < 0 || col >= channels)
+      throw fail(cat("layout.constant_columns: ", col, " out of range"));
+  if (data.layout.root < -1 || data.layout.root >= joints)
+    throw fail(cat("layout.root: ", data.layout.root, " out of range"));
+
+  if (c.has("train.counters")) {
+    TrainState s;
+    const auto counters = c.int64s("train.counters", 5);
+    s.epoch = counters[0];
+    s.step = counters[1];
+    s.iterations = counters[2];
+    s.scheduler.last_epoch = counters[3];
+    s.seed = static_cast<std::uint64_t>(counters[4]);
+    const std::size_t num_params = out.model->params().size();
+    s.adam.steps = c.int64s("train.adam.steps");
+    const std::size_t n = s.adam.steps.size();
+    if (n != num_params)
+      throw fail(cat("train.adam.steps has ", n, " entries for ", num_params, " parameters"));
+    // Adam's parameters are ordered by group (neutral first, then the rest);
+    // the shapes come from that order.
+    std::vector<ag::Param*> ordered = out.model->neutral_params();
+    for (ag::Param* p : out.model->rest_params()) ordered.push_back(p);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::string idx = std::to_string(i);
+      const Index r = ordered[i]->rows(), cc = ordered[i]->cols();
+      s.adam.m.push_back(c.matrix_f64("train.adam.m." + idx, r, cc).cast<Scalar>());
+      s.adam.v.push_back(c.matrix_f64("train.adam.v." + idx, r, cc).cast<Scalar>());
+    }
+    const MatrixD lrs = c.matrix_f64("train.adam.lrs", 2, 1);
+    s.adam.lrs = {lrs(0, 0), lrs(1, 0)};
+    const MatrixD base = c.matrix_f64("train.scheduler.base_lrs", 2, 1);
+    s.scheduler.base_lrs = {base(0, 0), base(1, 0)};
+    s.sampler_rng = read_rng(c, "train.sampler_rng");
+    s.noise_rng = read_rng(c, "train.noise_rng");
+    s.elapsed_seconds = c.matrix_f64("train.elapsed_seconds", 1, 1)(0, 0);
+    s.command_line = c.has_metadata("train.command_line") ? c.metadata("train.command_line") : "";
+    out.state = std::move(s);
+  }
+  return out;
+}
+
+}  // namespace nmd

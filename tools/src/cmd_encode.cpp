@@ -1,0 +1,71 @@
+// `nmd encode`: the content and style codes of BVH clips as CSV, for users who
+// inspect or interpolate styles. One row per clip for its style code (the mean
+// of its windows' unit codes, re-normalised) and one per window for the content
+// code mu.
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "nmd/core/error.hpp"
+#include "nmd/io/bvh.hpp"
+#include "nmd/model/transfer.hpp"
+
+namespace nmd::tools {
+
+int cmd_encode(int argc, char** argv) {
+  cxxopts::Options o("nmd encode", "Print the content and style codes of BVH clips as CSV.\n"
+                                   "  nmd encode --model M [--out codes.csv] IN.bvh...");
+  add_common_options(o);
+  o.add_options()("model", "trained model (.safetensors)", cxxopts::value<std::string>())(
+      "out", "CSV file (default: standard output)", cxxopts::value<std::string>()->default_value(""))(
+      "hop", "window hop in frames", cxxopts::value<long>()->default_value("8"))(
+      "inputs", "BVH files", cxxopts::value<std::vector<std::string>>());
+  o.parse_positional({"inputs"});
+  cxxopts::ParseResult a;
+  if (!parse_or_help(o, argc, argv, a)) return 0;
+  apply_log_level(a);
+  if (!a.count("model")) throw UsageError("--model is required");
+  if (!a.count("inputs")) throw UsageError("give at least one BVH file");
+  const long hop = a["hop"].as<long>();
+  if (hop < 1) throw UsageError("--hop must be at least 1");
+
+  LoadedModel m = load_checkpoint(a["model"].as<std::string>());
+  m.model->set_num_threads(thread_count(a));
+  Stylizer stylizer(*m.model, m.data);
+
+  std::ofstream file;
+  const std::string out_path = a["out"].as<std::string>();
+  if (!out_path.empty()) {
+    file.open(out_path);
+    if (!file) throw IoError(cat(out_path, ": cannot write"));
+  }
+  std::ostream& out = out_path.empty() ? std::cout : file;
+  out.precision(9);
+  const NmdConfig& cfg = m.model->config();
+  out << "file,code,window_start";
+  for (Index i = 0; i < std::max(cfg.content_dim, cfg.style_dim); ++i) out << ",v" << i;
+  out << "\n";
+  for (const std::string& path : a["inputs"].as<std::vector<std::string>>()) {
+    const io::Motion motion = io::read_bvh(path);
+    stylizer.check_skeleton(motion, path);
+    const Vector zs = stylizer.style_code(motion, hop);
+    out << path << ",style,all";
+    for (Index i = 0; i < zs.size(); ++i) out << "," << zs(i);
+    out << "\n";
+    std::vector<Index> starts;
+    const Matrix zc = stylizer.content_codes(motion, hop, &starts);
+    for (Index w = 0; w < zc.cols(); ++w) {
+      out << path << ",content," << starts[static_cast<std::size_t>(w)];
+      for (Index i = 0; i < zc.rows(); ++i) out << "," << zc(i, w);
+      out << "\n";
+    }
+  }
+  if (!out_path.empty()) spdlog::info("codes written to {}", out_path);
+  return 0;
+}
+
+}  // namespace nmd::tools

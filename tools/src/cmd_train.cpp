@@ -1,0 +1,181 @@
+// `nmd train`: trains an NMD model on a data set from the command line, with a
+// progress line, periodic atomic checkpoints, Ctrl-C that saves and exits, and
+// --resume that continues exactly where a checkpoint stopped.
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "nmd/core/error.hpp"
+#include "nmd/io/data_path.hpp"
+#include "nmd/io/dataset.hpp"
+#include "nmd/model/training.hpp"
+
+namespace nmd::tools {
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void on_sigint(int) { g_stop.store(true); }
+
+struct TrainConfig {
+  std::string data, set = "bandai2", out, resume;
+  NmdConfig model;
+  TrainOptions run;
+  double validation = 0.1, test = 0.1;
+  std::uint64_t split_seed = 0;
+  bool progress = true;
+};
+
+bool parse_args(int argc, char** argv, TrainConfig& c) {
+  cxxopts::Options o("nmd train", "Train an NMD model on a motion data set.");
+  add_common_options(o);
+  const NmdConfig d;
+  o.add_options()("data", "data folder (default $NMD_DATA, then ../shared/data)",
+                  cxxopts::value<std::string>()->default_value(""))(
+      "set", "data set: bandai2, bandai1 or xia", cxxopts::value<std::string>()->default_value("bandai2"))(
+      "out", "checkpoint to write (required)", cxxopts::value<std::string>())(
+      "epochs", "epochs of the schedule", cxxopts::value<int>()->default_value(std::to_string(d.epochs)))(
+      "batch", "windows per batch (a multiple of 16)",
+      cxxopts::value<long>()->default_value(std::to_string(d.batch)))(
+      "seed", "seed of the initialisation, batches and noise", cxxopts::value<std::uint64_t>()->default_value("0"))(
+      "resume", "continue the run saved in this checkpoint", cxxopts::value<std::string>()->default_value(""))(
+      "checkpoint-minutes", "minutes between checkpoints (0: only at the end)",
+      cxxopts::value<double>()->default_value("10"))(
+      "max-iterations", "stop after this many iterations in total (-1: no limit)",
+      cxxopts::value<long>()->default_value("-1"))(
+      "lambda-adv", "weight of the adversarial term", cxxopts::value<double>()->default_value(std::to_string(d.lambda_adv)))(
+      "w-kl", "weight of the KL term", cxxopts::value<double>()->default_value("0.001"))(
+      "tau", "clamp of L_neutral in the adversarial term", cxxopts::value<double>()->default_value(std::to_string(d.tau)))(
+      "beta", "weight of the clustering losses", cxxopts::value<double>()->default_value(std::to_string(d.beta)))(
+      "lr", "learning rate (encoders, main decoder)", cxxopts::value<double>()->default_value("0.001"))(
+      "lr-neutral", "learning rate of the neutral decoder", cxxopts::value<double>()->default_value("0.005"))(
+      "hidden", "hidden size of every recurrent layer", cxxopts::value<long>()->default_value(std::to_string(d.hidden)))(
+      "no-neutral-decoder", "ablation: no neutral phase and no adversarial term")(
+      "no-clustering-loss", "ablation: no L_sty and L_cont")(
+      "validation", "fraction of takes held out for validation", cxxopts::value<double>()->default_value("0.1"))(
+      "test", "fraction of takes held out for testing", cxxopts::value<double>()->default_value("0.1"))(
+      "split-seed", "seed of the split by take", cxxopts::value<std::uint64_t>()->default_value("0"))(
+      "no-progress", "plain log lines even on a terminal");
+  cxxopts::ParseResult a;
+  if (!parse_or_help(o, argc, argv, a)) return false;
+  apply_log_level(a);
+  if (!a.count("out")) throw UsageError("--out is required (the checkpoint to write)");
+  c.data = a["data"].as<std::string>();
+  c.set = a["set"].as<std::string>();
+  c.out = a["out"].as<std::string>();
+  c.resume = a["resume"].as<std::string>();
+  c.model.epochs = a["epochs"].as<int>();
+  c.model.batch = a["batch"].as<long>();
+  c.model.lambda_adv = a["lambda-adv"].as<double>();
+  c.model.w_kl = a["w-kl"].as<double>();
+  c.model.tau = a["tau"].as<double>();
+  c.model.beta = a["beta"].as<double>();
+  c.model.lr = a["lr"].as<double>();
+  c.model.lr_neutral = a["lr-neutral"].as<double>();
+  c.model.hidden = a["hidden"].as<long>();
+  c.model.use_neutral_decoder = a.count("no-neutral-decoder") == 0;
+  c.model.use_clustering = a.count("no-clustering-loss") == 0;
+  c.run.out = c.out;
+  c.run.seed = a["seed"].as<std::uint64_t>();
+  c.run.threads = thread_count(a);
+  c.run.checkpoint_minutes = a["checkpoint-minutes"].as<double>();
+  c.run.max_iterations = a["max-iterations"].as<long>();
+  c.run.command_line = joined_command_line(argc, argv);
+  c.validation = a["validation"].as<double>();
+  c.test = a["test"].as<double>();
+  c.split_seed = a["split-seed"].as<std::uint64_t>();
+  c.progress = a.count("no-progress") == 0 && stderr_is_tty();
+  if (c.run.checkpoint_minutes < 0) throw UsageError("--checkpoint-minutes must be >= 0");
+  return true;
+}
+
+std::string losses_text(const IterationLosses& l) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "rec %.4f kl %.3f neutral %.4f adv %.4f sty %.3f cont %.3f total %.4f",
+                l.rec, l.kl, l.neutral, l.adv, l.sty, l.cont, l.total);
+  return buf;
+}
+
+std::string duration_text(double seconds) {
+  char buf[32];
+  const long s = static_cast<long>(seconds);
+  std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
+  return buf;
+}
+
+}  // namespace
+
+int cmd_train(int argc, char** argv) {
+  TrainConfig c;
+  if (!parse_args(argc, argv, c)) return 0;
+  c.model.features = 84;  // replaced by the data's D below
+
+  const io::DataSetName& set = io::data_set_by_key(c.set);
+  const std::string dir = io::find_set_dir(io::resolve_data_dir(c.data), set);
+  io::DatasetOptions dopt;
+  dopt.windows.length = static_cast<int>(c.model.frames);
+  dopt.splits.validation = c.validation;
+  dopt.splits.test = c.test;
+  dopt.splits.seed = c.split_seed;
+  spdlog::info("reading {} from {}", set.key, dir);
+  const io::Dataset ds = io::Dataset::build(dir, set, dopt);
+  spdlog::info("{} takes ({} skipped), {} windows, D = {}, {} in {:.2f} s", ds.takes().size(),
+               ds.skipped().size(), ds.windows().size(), ds.dim(),
+               ds.loaded_from_cache() ? "loaded from the cache" : "built", ds.build_seconds());
+  c.model.features = ds.dim();
+  TrainingData data = training_data_from(ds, set.key);
+  spdlog::info("training on {} windows, validating on {} batches", data.styles.size(),
+               data.validation.size());
+
+  TrainingRun run(std::move(data), c.model, c.run, c.resume);
+  if (!c.resume.empty())
+    spdlog::info("resuming {} at epoch {} step {} ({} iterations done)", c.resume, run.state().epoch,
+                 run.state().step, run.state().iterations);
+  const bool tty = c.progress;
+  run.on_progress = [tty](const Progress& p) {
+    if (!tty && p.step != p.steps && p.iterations % 50 != 0) return;
+    const std::string line =
+        fmt::format("epoch {}/{} step {}/{} | {:.0f} clips/s | ETA {} | {}", p.epoch + 1, p.epochs,
+                    p.step, p.steps, p.clips_per_second, duration_text(p.eta_seconds),
+                    losses_text(p.losses));
+    if (tty) {
+      std::fprintf(stderr, "\r\033[K%s", line.c_str());
+      std::fflush(stderr);
+    } else {
+      spdlog::info("{}", line);
+    }
+  };
+  run.on_epoch = [tty](const EpochSummary& e) {
+    if (tty) std::fprintf(stderr, "\r\033[K");
+    spdlog::info("epoch {} done in {:.1f} s: mean {} | validation rec {:.4f}", e.epoch + 1, e.seconds,
+                 losses_text(e.mean), e.validation_rec);
+  };
+  run.on_checkpoint = [tty](const std::string& path) {
+    if (tty) std::fprintf(stderr, "\r\033[K");
+    spdlog::info("checkpoint written: {}", path);
+  };
+
+  std::signal(SIGINT, on_sigint);
+  std::signal(SIGTERM, on_sigint);
+  RunEnd end;
+  try {
+    end = run.run(&g_stop);
+  } catch (const ValueError& e) {
+    if (tty) std::fprintf(stderr, "\n");
+    throw ValueError(cat("training stopped at epoch ", run.state().epoch + 1, " step ", run.state().step,
+                         ": ", e.what(), "; the last good checkpoint (if any) is ", c.out));
+  }
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (tty) std::fprintf(stderr, "\n");
+  const char* how = end == RunEnd::Finished ? "finished" : end == RunEnd::Stopped ? "interrupted" : "paused";
+  spdlog::info("training {} after {} iterations ({} epochs) in {}; checkpoint {}", how,
+               run.state().iterations, run.state().epoch, duration_text(run.state().elapsed_seconds), c.out);
+  return 0;
+}
+
+}  // namespace nmd::tools
