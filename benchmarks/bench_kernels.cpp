@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -40,6 +41,7 @@ struct Config {
   Index steps = 32;
   bool json = false;
   bool breakdown = false;
+  bool skip_peak = false;
 };
 
 template <typename T>
@@ -69,7 +71,8 @@ Config parse_args(int argc, char** argv) {
       "steps", "sequence length T", cxxopts::value<Index>()->default_value("32"))(
       "json", "print one JSON array instead of a table")(
       "breakdown", "1 thread: time the layer, the bare kernel and its GEMMs alone")(
-      "h,help", "show this help");
+      "skip-peak", "do not measure the matrix-product peak (for profiling runs)")("h,help",
+                                                                                  "show this help");
   const auto r = opts.parse(argc, argv);
   if (r.count("help")) {
     std::cout << opts.help() << "\n";
@@ -87,6 +90,7 @@ Config parse_args(int argc, char** argv) {
   c.steps = r["steps"].as<Index>();
   c.json = r.count("json") != 0;
   c.breakdown = r.count("breakdown") != 0;
+  c.skip_peak = r.count("skip-peak") != 0;
   for (Index b : c.batches)
     if (b < 1) throw nmd::UsageError("--batch: sizes must be >= 1");
   for (int t : c.threads)
@@ -299,7 +303,8 @@ int run(int argc, char** argv) {
     return 0;
   }
   std::vector<double> peak(1 + *std::max_element(cfg.threads.begin(), cfg.threads.end()), 0.0);
-  for (int t : cfg.threads) peak[static_cast<std::size_t>(t)] = measure_peak(t);
+  for (int t : cfg.threads)
+    peak[static_cast<std::size_t>(t)] = cfg.skip_peak ? std::nan("") : measure_peak(t);
   std::vector<Result> results;
   for (const std::string& op : cfg.ops)
     for (Index B : cfg.batches)
