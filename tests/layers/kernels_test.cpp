@@ -6,6 +6,7 @@
 #include <functional>
 
 #include "common/fixture.hpp"
+#include "layers/kernels_noexcept.hpp"
 #include "nmd/core/kernels/gru.hpp"
 #include "nmd/core/kernels/linear.hpp"
 #include "nmd/core/kernels/lstm.hpp"
@@ -210,4 +211,30 @@ TEST_CASE("Linear kernel: reference agreement and central differences", "[layers
   CHECK(fd_check(w, dw, loss) < 1e-7);
   CHECK(fd_check(b, db, loss) < 1e-7);
   CHECK(fd_check(x, dx, loss) < 1e-7);
+}
+
+TEST_CASE("The forward kernels built without exceptions or RTTI match the references",
+          "[layers][noexcept]") {
+  using M = nmd::MatrixT<float>;
+  const Index I = 5, H = 6, O = 3, B = 2, T = 4;
+  nmd::Rng rng(13);
+  auto rnd = [&](Index r, Index c) {
+    M m(r, c);
+    rng.fill_uniform(m, -0.6, 0.6);
+    return m;
+  };
+  const M lw_ih = rnd(4 * H, I), lw_hh = rnd(4 * H, H), lb_ih = rnd(4 * H, 1),
+          lb_hh = rnd(4 * H, 1);
+  const M gw_ih = rnd(3 * H, H), gw_hh = rnd(3 * H, H), gb_ih = rnd(3 * H, 1),
+          gb_hh = rnd(3 * H, 1);
+  const M w = rnd(O, H), b = rnd(O, 1), x = rnd(I, T * B);
+  const k::LstmParams<float> lp{lw_ih, lw_hh, lb_ih, lb_hh};
+  const k::GruParams<float> gp{gw_ih, gw_hh, gb_ih, gb_hh};
+  M out;
+  nmd::test::chain_forward_noexcept(lp, gp, w, b, x, B, out);
+
+  M y, c, z;
+  k::reference::lstm_forward<float>(lp, x, {I, H, B, T, false}, M(), M(), y, c);
+  k::reference::gru_forward<float>(gp, c, {H, H, B, T, true}, M(y.rightCols(B)), z);
+  CHECK(max_rel_error(out, k::reference::linear_forward<float>(w, b, z)) < 1e-5);
 }
