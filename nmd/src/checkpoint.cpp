@@ -186,8 +186,9 @@ void save_checkpoint(const std::string& path, Nmd& model, const ModelData& data,
       throw ValueError("save_checkpoint: inconsistent Adam state");
     for (std::size_t i = 0; i < a.m.size(); ++i) {
       const std::string idx = std::to_string(i);
-      w.add_f64("train.adam.m." + idx, a.m[i].cast<double>());
-      w.add_f64("train.adam.v." + idx, a.v[i].cast<double>());
+      // The moments are float in the engine: F32 keeps them exactly.
+      w.add("train.adam.m." + idx, a.m[i]);
+      w.add("train.adam.v." + idx, a.v[i]);
     }
     w.add_i64("train.adam.steps", a.steps, {a.steps.size()});
     {
@@ -290,8 +291,8 @@ LoadedModel load_checkpoint(const std::string& path) {
     for (std::size_t i = 0; i < n; ++i) {
       const std::string idx = std::to_string(i);
       const Index r = ordered[i]->rows(), cc = ordered[i]->cols();
-      s.adam.m.push_back(c.matrix_f64("train.adam.m." + idx, r, cc).cast<Scalar>());
-      s.adam.v.push_back(c.matrix_f64("train.adam.v." + idx, r, cc).cast<Scalar>());
+      s.adam.m.push_back(c.matrix("train.adam.m." + idx, r, cc));
+      s.adam.v.push_back(c.matrix("train.adam.v." + idx, r, cc));
     }
     const MatrixD lrs = c.matrix_f64("train.adam.lrs", 2, 1);
     s.adam.lrs = {lrs(0, 0), lrs(1, 0)};

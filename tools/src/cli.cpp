@@ -26,8 +26,8 @@ bool parse_or_help(cxxopts::Options& options, int argc, char** argv, cxxopts::Pa
 }
 
 void add_common_options(cxxopts::Options& options) {
-  options.add_options()("h,help", "print this help")(
-      "threads", "worker threads of the kernels", cxxopts::value<int>()->default_value("2"))(
+  options.add_options()("h,help", "print this help")("threads", "worker threads of the kernels",
+                                                     cxxopts::value<int>()->default_value("2"))(
       "log-level", "trace, debug, info, warn, error or off",
       cxxopts::value<std::string>()->default_value("info"));
 }
@@ -53,6 +53,8 @@ std::string joined_command_line(int argc, char** argv, const char* program) {
   return s;
 }
 
-bool stderr_is_tty() { return isatty(fileno(stderr)) != 0; }
+bool stderr_is_tty() {
+  return isatty(fileno(stderr)) != 0;
+}
 
 }  // namespace nmd::tools

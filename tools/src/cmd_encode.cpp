@@ -17,12 +17,14 @@
 namespace nmd::tools {
 
 int cmd_encode(int argc, char** argv) {
-  cxxopts::Options o("nmd encode", "Print the content and style codes of BVH clips as CSV.\n"
-                                   "  nmd encode --model M [--out codes.csv] IN.bvh...");
+  cxxopts::Options o("nmd encode",
+                     "Print the content and style codes of BVH clips as CSV.\n"
+                     "  nmd encode --model M [--out codes.csv] IN.bvh...");
   add_common_options(o);
   o.add_options()("model", "trained model (.safetensors)", cxxopts::value<std::string>())(
-      "out", "CSV file (default: standard output)", cxxopts::value<std::string>()->default_value(""))(
-      "hop", "window hop in frames", cxxopts::value<long>()->default_value("8"))(
+      "out", "CSV file (default: standard output)",
+      cxxopts::value<std::string>()->default_value(""))("hop", "window hop in frames",
+                                                        cxxopts::value<long>()->default_value("8"))(
       "inputs", "BVH files", cxxopts::value<std::vector<std::string>>());
   o.parse_positional({"inputs"});
   cxxopts::ParseResult a;

@@ -19,7 +19,9 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 
-extern "C" void on_sigint(int) { g_stop.store(true); }
+extern "C" void on_sigint(int) {
+  g_stop.store(true);
+}
 
 struct TrainConfig {
   std::string data, set = "bandai2", out, resume;
@@ -36,30 +38,43 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   const NmdConfig d;
   o.add_options()("data", "data folder (default $NMD_DATA, then ../shared/data)",
                   cxxopts::value<std::string>()->default_value(""))(
-      "set", "data set: bandai2, bandai1 or xia", cxxopts::value<std::string>()->default_value("bandai2"))(
+      "set", "data set: bandai2, bandai1 or xia",
+      cxxopts::value<std::string>()->default_value("bandai2"))(
       "out", "checkpoint to write (required)", cxxopts::value<std::string>())(
-      "epochs", "epochs of the schedule", cxxopts::value<int>()->default_value(std::to_string(d.epochs)))(
+      "epochs", "epochs of the schedule",
+      cxxopts::value<int>()->default_value(std::to_string(d.epochs)))(
       "batch", "windows per batch (a multiple of 16)",
       cxxopts::value<long>()->default_value(std::to_string(d.batch)))(
-      "seed", "seed of the initialisation, batches and noise", cxxopts::value<std::uint64_t>()->default_value("0"))(
-      "resume", "continue the run saved in this checkpoint", cxxopts::value<std::string>()->default_value(""))(
+      "seed", "seed of the initialisation, batches and noise",
+      cxxopts::value<std::uint64_t>()->default_value("0"))(
+      "resume", "continue the run saved in this checkpoint",
+      cxxopts::value<std::string>()->default_value(""))(
       "checkpoint-minutes", "minutes between checkpoints (0: only at the end)",
       cxxopts::value<double>()->default_value("10"))(
       "max-iterations", "stop after this many iterations in total (-1: no limit)",
       cxxopts::value<long>()->default_value("-1"))(
-      "lambda-adv", "weight of the adversarial term", cxxopts::value<double>()->default_value(std::to_string(d.lambda_adv)))(
+      "lambda-adv", "weight of the adversarial term",
+      cxxopts::value<double>()->default_value(std::to_string(d.lambda_adv)))(
       "w-kl", "weight of the KL term", cxxopts::value<double>()->default_value("0.001"))(
-      "tau", "clamp of L_neutral in the adversarial term", cxxopts::value<double>()->default_value(std::to_string(d.tau)))(
-      "beta", "weight of the clustering losses", cxxopts::value<double>()->default_value(std::to_string(d.beta)))(
-      "lr", "learning rate (encoders, main decoder)", cxxopts::value<double>()->default_value("0.001"))(
-      "lr-neutral", "learning rate of the neutral decoder", cxxopts::value<double>()->default_value("0.005"))(
-      "hidden", "hidden size of every recurrent layer", cxxopts::value<long>()->default_value(std::to_string(d.hidden)))(
+      "tau", "clamp of L_neutral in the adversarial term",
+      cxxopts::value<double>()->default_value(std::to_string(d.tau)))(
+      "beta", "weight of the clustering losses",
+      cxxopts::value<double>()->default_value(std::to_string(d.beta)))(
+      "lr", "learning rate (encoders, main decoder)",
+      cxxopts::value<double>()->default_value("0.001"))(
+      "lr-neutral", "learning rate of the neutral decoder",
+      cxxopts::value<double>()->default_value("0.005"))(
+      "hidden", "hidden size of every recurrent layer",
+      cxxopts::value<long>()->default_value(std::to_string(d.hidden)))(
       "no-neutral-decoder", "ablation: no neutral phase and no adversarial term")(
       "no-clustering-loss", "ablation: no L_sty and L_cont")(
-      "validation", "fraction of takes held out for validation", cxxopts::value<double>()->default_value("0.1"))(
-      "test", "fraction of takes held out for testing", cxxopts::value<double>()->default_value("0.1"))(
-      "split-seed", "seed of the split by take", cxxopts::value<std::uint64_t>()->default_value("0"))(
-      "no-progress", "plain log lines even on a terminal");
+      "validation", "fraction of takes held out for validation",
+      cxxopts::value<double>()->default_value("0.1"))(
+      "test", "fraction of takes held out for testing",
+      cxxopts::value<double>()->default_value("0.1"))(
+      "split-seed", "seed of the split by take",
+      cxxopts::value<std::uint64_t>()->default_value("0"))("no-progress",
+                                                           "plain log lines even on a terminal");
   cxxopts::ParseResult a;
   if (!parse_or_help(o, argc, argv, a)) return false;
   apply_log_level(a);
@@ -95,8 +110,9 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
 
 std::string losses_text(const IterationLosses& l) {
   char buf[256];
-  std::snprintf(buf, sizeof buf, "rec %.4f kl %.3f neutral %.4f adv %.4f sty %.3f cont %.3f total %.4f",
-                l.rec, l.kl, l.neutral, l.adv, l.sty, l.cont, l.total);
+  std::snprintf(buf, sizeof buf,
+                "rec %.4f kl %.3f neutral %.4f adv %.4f sty %.3f cont %.3f total %.4f", l.rec, l.kl,
+                l.neutral, l.adv, l.sty, l.cont, l.total);
   return buf;
 }
 
@@ -133,15 +149,14 @@ int cmd_train(int argc, char** argv) {
 
   TrainingRun run(std::move(data), c.model, c.run, c.resume);
   if (!c.resume.empty())
-    spdlog::info("resuming {} at epoch {} step {} ({} iterations done)", c.resume, run.state().epoch,
-                 run.state().step, run.state().iterations);
+    spdlog::info("resuming {} at epoch {} step {} ({} iterations done)", c.resume,
+                 run.state().epoch, run.state().step, run.state().iterations);
   const bool tty = c.progress;
   run.on_progress = [tty](const Progress& p) {
     if (!tty && p.step != p.steps && p.iterations % 50 != 0) return;
-    const std::string line =
-        fmt::format("epoch {}/{} step {}/{} | {:.0f} clips/s | ETA {} | {}", p.epoch + 1, p.epochs,
-                    p.step, p.steps, p.clips_per_second, duration_text(p.eta_seconds),
-                    losses_text(p.losses));
+    const std::string line = fmt::format("epoch {}/{} step {}/{} | {:.0f} clips/s | ETA {} | {}",
+                                         p.epoch + 1, p.epochs, p.step, p.steps, p.clips_per_second,
+                                         duration_text(p.eta_seconds), losses_text(p.losses));
     if (tty) {
       std::fprintf(stderr, "\r\033[K%s", line.c_str());
       std::fflush(stderr);
@@ -151,8 +166,8 @@ int cmd_train(int argc, char** argv) {
   };
   run.on_epoch = [tty](const EpochSummary& e) {
     if (tty) std::fprintf(stderr, "\r\033[K");
-    spdlog::info("epoch {} done in {:.1f} s: mean {} | validation rec {:.4f}", e.epoch + 1, e.seconds,
-                 losses_text(e.mean), e.validation_rec);
+    spdlog::info("epoch {} done in {:.1f} s: mean {} | validation rec {:.4f}", e.epoch + 1,
+                 e.seconds, losses_text(e.mean), e.validation_rec);
   };
   run.on_checkpoint = [tty](const std::string& path) {
     if (tty) std::fprintf(stderr, "\r\033[K");
@@ -166,15 +181,19 @@ int cmd_train(int argc, char** argv) {
     end = run.run(&g_stop);
   } catch (const ValueError& e) {
     if (tty) std::fprintf(stderr, "\n");
-    throw ValueError(cat("training stopped at epoch ", run.state().epoch + 1, " step ", run.state().step,
-                         ": ", e.what(), "; the last good checkpoint (if any) is ", c.out));
+    throw ValueError(cat("training stopped at epoch ", run.state().epoch + 1, " step ",
+                         run.state().step, ": ", e.what(),
+                         "; the last good checkpoint (if any) is ", c.out));
   }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (tty) std::fprintf(stderr, "\n");
-  const char* how = end == RunEnd::Finished ? "finished" : end == RunEnd::Stopped ? "interrupted" : "paused";
+  const char* how = end == RunEnd::Finished  ? "finished"
+                    : end == RunEnd::Stopped ? "interrupted"
+                                             : "paused";
   spdlog::info("training {} after {} iterations ({} epochs) in {}; checkpoint {}", how,
-               run.state().iterations, run.state().epoch, duration_text(run.state().elapsed_seconds), c.out);
+               run.state().iterations, run.state().epoch,
+               duration_text(run.state().elapsed_seconds), c.out);
   return 0;
 }
 

@@ -60,38 +60,43 @@ std::vector<Pair> read_pairs(const std::string& path, const std::string& out_dir
         if (cells[static_cast<std::size_t>(i)] == "out") oi = i;
       }
       if (ci < 0 || si < 0 || oi < 0)
-        throw IoError(cat(path, ":", line_no, ": expected a header with the columns content,style,out"));
+        throw IoError(
+            cat(path, ":", line_no, ": expected a header with the columns content,style,out"));
       continue;
     }
     const int need = std::max(ci, std::max(si, oi));
     if (static_cast<int>(cells.size()) <= need)
-      throw IoError(cat(path, ":", line_no, ": expected ", need + 1, " columns, got ", cells.size()));
+      throw IoError(
+          cat(path, ":", line_no, ": expected ", need + 1, " columns, got ", cells.size()));
     auto input = [&](const std::string& p) {
       const std::filesystem::path fp(p);
       return fp.is_absolute() ? p : (base / fp).string();
     };
-    pairs.push_back({input(cells[static_cast<std::size_t>(ci)]), input(cells[static_cast<std::size_t>(si)]),
-                     (std::filesystem::path(out_dir) / cells[static_cast<std::size_t>(oi)]).string()});
+    pairs.push_back(
+        {input(cells[static_cast<std::size_t>(ci)]), input(cells[static_cast<std::size_t>(si)]),
+         (std::filesystem::path(out_dir) / cells[static_cast<std::size_t>(oi)]).string()});
   }
   if (pairs.empty()) throw IoError(cat(path, ": no pairs"));
   return pairs;
 }
 
 bool parse_args(int argc, char** argv, TransferConfig& c) {
-  cxxopts::Options o("nmd transfer",
-                     "Perform the content of one BVH clip in the style of another.\n"
-                     "  nmd transfer --model M --content C.bvh --style S.bvh --out O.bvh\n"
-                     "  nmd transfer --model M --pairs pairs.csv --out-dir D   (columns content,style,out)");
+  cxxopts::Options o(
+      "nmd transfer",
+      "Perform the content of one BVH clip in the style of another.\n"
+      "  nmd transfer --model M --content C.bvh --style S.bvh --out O.bvh\n"
+      "  nmd transfer --model M --pairs pairs.csv --out-dir D   (columns content,style,out)");
   add_common_options(o);
   o.add_options()("model", "trained model (.safetensors)", cxxopts::value<std::string>())(
       "content", "clip whose action is kept", cxxopts::value<std::string>())(
       "style", "clip whose style is taken", cxxopts::value<std::string>())(
       "out", "output BVH", cxxopts::value<std::string>())(
       "pairs", "CSV of pairs (columns content,style,out)", cxxopts::value<std::string>())(
-      "out-dir", "folder of the outputs of --pairs", cxxopts::value<std::string>()->default_value("."))(
+      "out-dir", "folder of the outputs of --pairs",
+      cxxopts::value<std::string>()->default_value("."))(
       "strength", "0 = the content clip's own style ... 1 = the style clip's",
-      cxxopts::value<double>()->default_value("1"))(
-      "hop", "window hop in frames", cxxopts::value<long>()->default_value("8"));
+      cxxopts::value<double>()->default_value("1"))("hop", "window hop in frames",
+                                                    cxxopts::value<long>()->default_value("8"));
   cxxopts::ParseResult a;
   if (!parse_or_help(o, argc, argv, a)) return false;
   apply_log_level(a);
@@ -111,7 +116,8 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   } else {
     if (!a.count("content") || !a.count("style") || !a.count("out"))
       throw UsageError("give --content, --style and --out (or --pairs)");
-    c.pairs.push_back({a["content"].as<std::string>(), a["style"].as<std::string>(), a["out"].as<std::string>()});
+    c.pairs.push_back(
+        {a["content"].as<std::string>(), a["style"].as<std::string>(), a["out"].as<std::string>()});
   }
   return true;
 }
@@ -134,7 +140,8 @@ int cmd_transfer(int argc, char** argv) {
     const auto parent = std::filesystem::path(p.out).parent_path();
     if (!parent.empty()) std::filesystem::create_directories(parent);
     io::write_bvh(p.out, out);
-    spdlog::info("{} in the style of {} -> {} ({} frames)", p.content, p.style, p.out, out.num_frames());
+    spdlog::info("{} in the style of {} -> {} ({} frames)", p.content, p.style, p.out,
+                 out.num_frames());
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (c.pairs.size() > 1) spdlog::info("{} pairs in {:.2f} s", c.pairs.size(), s);

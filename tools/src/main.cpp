@@ -15,6 +15,7 @@ int cmd_data(int argc, char** argv);
 int cmd_train(int argc, char** argv);
 int cmd_transfer(int argc, char** argv);
 int cmd_encode(int argc, char** argv);
+int cmd_export(int argc, char** argv);
 }  // namespace nmd::tools
 
 namespace {
@@ -29,6 +30,7 @@ const Command kCommands[] = {
     {"train", "train an NMD model on a data set", nmd::tools::cmd_train},
     {"transfer", "perform a clip's content in another clip's style", nmd::tools::cmd_transfer},
     {"encode", "print the content and style codes of clips (CSV)", nmd::tools::cmd_encode},
+    {"export", "copy a checkpoint without its training state", nmd::tools::cmd_export},
     {"version", "print the version", [](int, char**) {
        std::printf("nmd 0.1.0\n");
        return 0;

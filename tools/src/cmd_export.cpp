@@ -1,0 +1,35 @@
+// `nmd export`: copies a checkpoint without its training state (Adam moments,
+// generators, counters), the small file to ship or embed.
+#include <spdlog/spdlog.h>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "nmd/core/error.hpp"
+#include "nmd/model/checkpoint.hpp"
+
+namespace nmd::tools {
+
+int cmd_export(int argc, char** argv) {
+  cxxopts::Options o("nmd export",
+                     "Write a model-only copy of a checkpoint (no training state).\n"
+                     "  nmd export IN.safetensors OUT.safetensors");
+  o.add_options()("h,help", "print this help")(
+      "log-level", "trace, debug, info, warn, error or off",
+      cxxopts::value<std::string>()->default_value("info"))(
+      "files", "input and output", cxxopts::value<std::vector<std::string>>());
+  o.parse_positional({"files"});
+  cxxopts::ParseResult a;
+  if (!parse_or_help(o, argc, argv, a)) return 0;
+  apply_log_level(a);
+  const auto files =
+      a.count("files") ? a["files"].as<std::vector<std::string>>() : std::vector<std::string>{};
+  if (files.size() != 2) throw UsageError("give exactly two files: IN.safetensors OUT.safetensors");
+  LoadedModel m = load_checkpoint(files[0]);
+  save_checkpoint(files[1], *m.model, m.data, nullptr);
+  spdlog::info(
+      "{} -> {} (model only{})", files[0], files[1],
+      m.state ? cat(", dropped the training state of ", m.state->iterations, " iterations") : "");
+  return 0;
+}
+
+}  // namespace nmd::tools
