@@ -7,3 +7,6 @@ nmd_add_test(test_nmd
 nmd_add_test(test_nmd_f64
   SOURCES train_step_test.cpp losses_test.cpp
   LIBS nmd::model_f64)
+nmd_add_test(test_pipeline
+  SOURCES pipeline_test.cpp
+  LIBS nmd::pipeline)
