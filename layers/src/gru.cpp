@@ -16,8 +16,9 @@ struct GruCell {
   using Grads = kernels::GruGrads<Scalar>;
   using Params = kernels::GruParams<Scalar>;
 
-  static Params params(const RecurrentBase& l) {
-    return {l.weight_ih_l0.value, l.weight_hh_l0.value, l.bias_ih_l0.value, l.bias_hh_l0.value};
+  static Params params(const Matrix& w_ih, const Matrix& w_hh, const Matrix& b_ih,
+                       const Matrix& b_hh) {
+    return {w_ih, w_hh, b_ih, b_hh};
   }
   static Index param_rows(const kernels::SeqShape& s, int) { return 3 * s.H; }
   static Index param_cols(const kernels::SeqShape& s, int j) {
@@ -52,8 +53,8 @@ GruResult GRU::forward_constant(ag::Var x, Index steps, ag::Var h0) {
 }
 
 GruResult GRU::run(ag::Var x, const kernels::SeqShape& s, ag::Var h0) {
-  auto& op = detail::acquire(pool_, *x.tape, *this, "gru");
-  const detail::RecurrentVars out = op.apply(x, s, h0, {});
+  auto& op = detail::acquire(pool_, *x.tape, "gru");
+  const detail::RecurrentVars out = op.apply(*this, x, s, h0, {});
   return {out.y, out.h};
 }
 

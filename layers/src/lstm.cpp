@@ -16,8 +16,9 @@ struct LstmCell {
   using Grads = kernels::LstmGrads<Scalar>;
   using Params = kernels::LstmParams<Scalar>;
 
-  static Params params(const RecurrentBase& l) {
-    return {l.weight_ih_l0.value, l.weight_hh_l0.value, l.bias_ih_l0.value, l.bias_hh_l0.value};
+  static Params params(const Matrix& w_ih, const Matrix& w_hh, const Matrix& b_ih,
+                       const Matrix& b_hh) {
+    return {w_ih, w_hh, b_ih, b_hh};
   }
   static Index param_rows(const kernels::SeqShape& s, int) { return 4 * s.H; }
   static Index param_cols(const kernels::SeqShape& s, int j) {
@@ -53,8 +54,8 @@ LstmResult LSTM::forward_constant(ag::Var x, Index steps, ag::Var h0, ag::Var c0
 }
 
 LstmResult LSTM::run(ag::Var x, const kernels::SeqShape& s, ag::Var h0, ag::Var c0) {
-  auto& op = detail::acquire(pool_, *x.tape, *this, "lstm");
-  const detail::RecurrentVars out = op.apply(x, s, h0, c0);
+  auto& op = detail::acquire(pool_, *x.tape, "lstm");
+  const detail::RecurrentVars out = op.apply(*this, x, s, h0, c0);
   return {out.y, out.h, out.c};
 }
 

@@ -55,9 +55,9 @@ class RecurrentOp final : public ag::CustomOp {
     Matrix g[4];  // this thread's gradients of w_ih, w_hh, b_ih, b_hh
   };
 
-  RecurrentOp(RecurrentBase& layer, const char* name) : layer_(layer), name_(name) {
-    state_grad_.target = &dc_last_;
-  }
+  // The op keeps no reference to its layer (layers are movable): apply() reads
+  // the layer, backward() reads the parameters from the tape.
+  explicit RecurrentOp(const char* name) : name_(name) { state_grad_.target = &dc_last_; }
 
   // Is this op's node on `tape` still waiting for its backward?
   bool pending_on(const ag::Tape& tape) const {
@@ -65,15 +65,16 @@ class RecurrentOp final : public ag::CustomOp {
   }
 
   // Records the nodes and runs the forward. Returns {y, h_last, c_last (LSTM)}.
-  RecurrentVars apply(ag::Var x, const kernels::SeqShape& s, ag::Var h0, ag::Var c0) {
+  RecurrentVars apply(RecurrentBase& layer, ag::Var x, const kernels::SeqShape& s, ag::Var h0,
+                      ag::Var c0) {
     ag::Tape& tape = *x.tape;
     s_ = s;
     has_h0_ = h0.valid();
     has_c0_ = c0.valid();
     const ag::Var params =
         tape.push(Cell::kParamsName, 0, 0,
-                  {tape.param(layer_.weight_ih_l0), tape.param(layer_.weight_hh_l0),
-                   tape.param(layer_.bias_ih_l0), tape.param(layer_.bias_hh_l0)},
+                  {tape.param(layer.weight_ih_l0), tape.param(layer.weight_hh_l0),
+                   tape.param(layer.bias_ih_l0), tape.param(layer.bias_hh_l0)},
                   nullptr);
     ag::Var in[4] = {x, params, {}, {}};  // no heap: a step allocates nothing once sized
     int n_in = 2;
@@ -83,7 +84,7 @@ class RecurrentOp final : public ag::CustomOp {
     tape_ = &tape;
     node_ = y.id;
     kernels::ensure_size(c_last_, Cell::kHasCell ? s.H : 0, s.B);
-    forward(tape.value(x.id), has_h0_ ? &tape.value(h0.id) : nullptr,
+    forward(layer, tape.value(x.id), has_h0_ ? &tape.value(h0.id) : nullptr,
             has_c0_ ? &tape.value(c0.id) : nullptr, tape.mutable_value(y));
     kernels::ensure_size(dc_last_, c_last_.rows(), c_last_.cols());
     dc_last_.setZero();
@@ -110,7 +111,8 @@ class RecurrentOp final : public ag::CustomOp {
     Matrix* pgrad[4];
     for (int j = 0; j < 4; ++j)
       pgrad[j] = tape.needs_grad(pnode.inputs[j]) ? &tape.grad(pnode.inputs[j]) : nullptr;
-    const auto params = Cell::params(layer_);
+    const auto params = Cell::params(tape.value(pnode.inputs[0]), tape.value(pnode.inputs[1]),
+                                     tape.value(pnode.inputs[2]), tape.value(pnode.inputs[3]));
     const Index steps = s.constant_input ? 1 : s.T;
 
     if (threads_used_ == 1) {
@@ -181,10 +183,12 @@ class RecurrentOp final : public ag::CustomOp {
   StateGrad state_grad_;
 
  private:
-  void forward(const Matrix& x, const Matrix* h0, const Matrix* c0, Matrix& y) {
+  void forward(const RecurrentBase& layer, const Matrix& x, const Matrix* h0, const Matrix* c0,
+               Matrix& y) {
     const kernels::SeqShape s = s_;
-    const auto params = Cell::params(layer_);
-    const int nt = static_cast<int>(std::min<Index>(layer_.num_threads(), s.B));
+    const auto params = Cell::params(layer.weight_ih_l0.value, layer.weight_hh_l0.value,
+                                     layer.bias_ih_l0.value, layer.bias_hh_l0.value);
+    const int nt = static_cast<int>(std::min<Index>(layer.num_threads(), s.B));
     threads_used_ = nt;
     if (slots_.size() < static_cast<std::size_t>(nt)) slots_.resize(static_cast<std::size_t>(nt));
     if (nt == 1) {
@@ -210,7 +214,6 @@ class RecurrentOp final : public ag::CustomOp {
     });
   }
 
-  RecurrentBase& layer_;
   const char* name_;
   kernels::SeqShape s_;
   bool has_h0_ = false, has_c0_ = false;
@@ -224,10 +227,10 @@ class RecurrentOp final : public ag::CustomOp {
 // The op of the pool not pending a backward on tape (a new one if all are).
 template <class Cell>
 RecurrentOp<Cell>& acquire(std::vector<std::unique_ptr<RecurrentOp<Cell>>>& pool,
-                           const ag::Tape& tape, RecurrentBase& layer, const char* name) {
+                           const ag::Tape& tape, const char* name) {
   for (auto& op : pool)
     if (!op->pending_on(tape)) return *op;
-  pool.push_back(std::make_unique<RecurrentOp<Cell>>(layer, name));
+  pool.push_back(std::make_unique<RecurrentOp<Cell>>(name));
   return *pool.back();
 }
 

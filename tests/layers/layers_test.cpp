@@ -255,6 +255,27 @@ TEST_CASE("A layer applied twice on one tape keeps both applications' state", "[
     CHECK(max_rel_error(both[k], ga[k] + gb[k]) < kThreadTol);
 }
 
+TEST_CASE("A layer moved after use still computes its own results", "[layers][lstm]") {
+  Matrix xm(3, 8), w(4, 8);
+  nmd::Rng data(10);
+  data.fill_uniform(xm, -1, 1);
+  data.fill_uniform(w, -1, 1);
+  auto run = [&](nmd::layers::LSTM& lstm) {
+    for (Param* p : lstm.params()) p->zero_grad();
+    Tape tape;
+    const Var y = lstm.forward(tape.constant(xm), 2).y;
+    WeightedSum wsum({w});
+    tape.backward(wsum.apply(tape, {y}));
+    return std::vector<Matrix>{y.value(), lstm.weight_hh_l0.grad, lstm.bias_ih_l0.grad};
+  };
+  nmd::Rng r1(21), r2(21);
+  nmd::layers::LSTM used("a", 3, 4, r1), fresh("a", 3, 4, r2);
+  run(used);  // fills the op pool, whose ops must not point back at `used`
+  nmd::layers::LSTM moved(std::move(used));
+  const auto a = run(moved), b = run(fresh);
+  for (std::size_t k = 0; k < a.size(); ++k) CHECK(max_rel_error(a[k], b[k]) < kThreadTol);
+}
+
 TEST_CASE("Parameters are named and initialised as in PyTorch", "[layers][init]") {
   nmd::Rng rng(4);
   nmd::layers::LSTM lstm("content_encoder.lstm", 124, 128, rng);
