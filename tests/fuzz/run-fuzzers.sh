@@ -29,10 +29,12 @@ for f in "${fuzzers[@]}"; do
   corpus="$build/corpus/$kind"
   mkdir -p "$corpus" "$build/crashes/$kind"
   cp -n "$repo/tests/fuzz/corpus/$kind/"* "$corpus/" 2>/dev/null || true
-  if [[ "$kind" == bvh && -d "$data/xia-test" ]]; then
-    # A real hierarchy with its first frames: a seed of a few kilobytes.
-    for bvh in "$data"/xia-test/angry_01_000.bvh; do
-      awk '/^Frame Time/ {print; n = 1; next} n && n++ > 2 {exit} {print}' "$bvh" > "$corpus/xia_head.bvh"
+  if [[ "$kind" == bvh ]]; then
+    # Real hierarchies with their first two frames: seeds of a few kilobytes.
+    for bvh in "$data/xia-test/angry_01_000.bvh" "$repo/data/bandai-namco-2/data/dataset-2_walk_normal_001.bvh"; do
+      [[ -f "$bvh" ]] || continue
+      awk '/^Frames:/ {print "Frames: 2"; next} /^Frame Time/ {print; n = 1; next} n && n++ > 2 {exit} {print}' \
+        "$bvh" > "$corpus/head_$(basename "$bvh")"
     done
   fi
   dict=()

@@ -17,3 +17,10 @@ nmd_add_test(test_io
     $<TARGET_OBJECTS:nmd_io_noexcept_tu>
   LIBS nmd::io
 )
+
+# `nmd convert` checked from outside, on a real Xia file.
+if(TARGET nmd)
+  add_test(NAME "test_io:nmd convert round trip"
+    COMMAND ${CMAKE_COMMAND} -DNMD=$<TARGET_FILE:nmd> -DIN=${NMD_DEFAULT_DATA_DIR}/xia-test/angry_01_000.bvh
+            -DOUT=${CMAKE_CURRENT_BINARY_DIR}/convert_test -P ${CMAKE_CURRENT_SOURCE_DIR}/convert_test.cmake)
+endif()
