@@ -38,6 +38,10 @@ Param leaf(const std::string& name, const Matrix& v) {
 // differs from the float64 fixture by 3.0e-5 on gru_I3_H5_B2_T32 and its LSTM/GRU
 // gradients by up to 2.3e-5 on small shapes (near-floor entries are sums of
 // cancelling terms).
+// Runs that differ only in summation order (threads, pooled applications) are
+// compared with a floor of 1e-2: a float weight gradient sums T*B products, so its
+// near-zero entries carry absolute rounding errors near 1e-7.
+constexpr double kThreadFloor = 1e-2;
 #ifdef NMD_SCALAR_DOUBLE
 constexpr double kTol = 1e-10, kGradTol = 1e-10, kThreadTol = 1e-11;
 #else
@@ -201,7 +205,7 @@ TEST_CASE("1, 2 and 3 threads agree to float rounding", "[layers][threads]") {
       REQUIRE(many.size() == one.size());
       for (std::size_t k = 0; k < one.size(); ++k) {
         INFO((which == 0 ? "lstm" : "gru") << " threads=" << threads << " result " << k);
-        CHECK(max_rel_error(many[k], one[k]) < kThreadTol);
+        CHECK(max_rel_error(many[k], one[k], kThreadFloor) < kThreadTol);
       }
     }
   }
@@ -225,7 +229,7 @@ TEST_CASE("Linear on 1 and 2 threads agrees", "[layers][threads]") {
     got[threads - 1] = {y.value(), lin.weight.grad, lin.bias.grad, x.grad};
   }
   for (std::size_t k = 0; k < got[0].size(); ++k)
-    CHECK(max_rel_error(got[1][k], got[0][k]) < kThreadTol);
+    CHECK(max_rel_error(got[1][k], got[0][k], kThreadFloor) < kThreadTol);
 }
 
 TEST_CASE("A layer applied twice on one tape keeps both applications' state", "[layers][lstm]") {
@@ -252,7 +256,7 @@ TEST_CASE("A layer applied twice on one tape keeps both applications' state", "[
   };
   const auto ga = grads_of({&a}), gb = grads_of({&b}), both = grads_of({&a, &b});
   for (std::size_t k = 0; k < both.size(); ++k)
-    CHECK(max_rel_error(both[k], ga[k] + gb[k]) < kThreadTol);
+    CHECK(max_rel_error(both[k], ga[k] + gb[k], kThreadFloor) < kThreadTol);
 }
 
 TEST_CASE("A layer moved after use still computes its own results", "[layers][lstm]") {
@@ -273,7 +277,8 @@ TEST_CASE("A layer moved after use still computes its own results", "[layers][ls
   run(used);  // fills the op pool, whose ops must not point back at `used`
   nmd::layers::LSTM moved(std::move(used));
   const auto a = run(moved), b = run(fresh);
-  for (std::size_t k = 0; k < a.size(); ++k) CHECK(max_rel_error(a[k], b[k]) < kThreadTol);
+  for (std::size_t k = 0; k < a.size(); ++k)
+    CHECK(max_rel_error(a[k], b[k], kThreadFloor) < kThreadTol);
 }
 
 TEST_CASE("Parameters are named and initialised as in PyTorch", "[layers][init]") {
