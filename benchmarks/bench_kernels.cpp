@@ -2,7 +2,9 @@
 // over T = 32 steps, forward and forward+backward, at several batch sizes on 1
 // and 2 threads; reports median and minimum time, GFLOP/s of the matrix
 // products, and the share of the machine's matrix-product peak measured at start
-// (Eigen GEMMs on 1 and 2 threads). Dimensions: I input, H hidden, B batch, T steps.
+// (Eigen GEMMs on 1 and 2 threads). With --op nmd (or all) it also times one whole
+// NMD training iteration (neutral + coupled phase) at the spec's defaults.
+// Dimensions: I input, H hidden, B batch, T steps.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -14,6 +16,7 @@
 #include <string>
 #include <thread>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include <cxxopts.hpp>
@@ -27,6 +30,10 @@
 #include "nmd/core/kernels/lstm.hpp"
 #include "nmd/layers/gru.hpp"
 #include "nmd/layers/lstm.hpp"
+#include "nmd/model/config.hpp"
+#include "nmd/model/model.hpp"
+#include "nmd/model/sampler.hpp"
+#include "nmd/model/trainer.hpp"
 
 namespace {
 
@@ -34,7 +41,7 @@ using nmd::Index;
 using nmd::Matrix;
 
 struct Config {
-  std::vector<std::string> ops{"lstm", "gru"};
+  std::vector<std::string> ops{"lstm", "gru", "nmd"};
   std::vector<Index> batches{1, 16, 32, 64, 256};
   std::vector<int> threads{1, 2};
   int reps = 50;
@@ -61,8 +68,10 @@ std::vector<T> parse_list(const std::string& text, const char* option) {
 }
 
 Config parse_args(int argc, char** argv) {
-  cxxopts::Options opts("nmd_bench_kernels", "Times the fused LSTM and GRU kernels");
-  opts.add_options()("op", "lstm, gru or all", cxxopts::value<std::string>()->default_value("all"))(
+  cxxopts::Options opts("nmd_bench_kernels",
+                        "Times the fused LSTM and GRU kernels and one NMD training iteration");
+  opts.add_options()("op", "lstm, gru, nmd or all",
+                     cxxopts::value<std::string>()->default_value("all"))(
       "batch", "comma-separated batch sizes",
       cxxopts::value<std::string>()->default_value("1,16,32,64,256"))(
       "threads", "comma-separated thread counts",
@@ -80,10 +89,10 @@ Config parse_args(int argc, char** argv) {
   }
   Config c;
   const std::string op = r["op"].as<std::string>();
-  if (op == "lstm" || op == "gru")
+  if (op == "lstm" || op == "gru" || op == "nmd")
     c.ops = {op};
   else if (op != "all")
-    throw nmd::UsageError("--op: expected lstm, gru or all, got '" + op + "'");
+    throw nmd::UsageError("--op: expected lstm, gru, nmd or all, got '" + op + "'");
   c.batches = parse_list<Index>(r["batch"].as<std::string>(), "batch");
   c.threads = parse_list<int>(r["threads"].as<std::string>(), "threads");
   c.reps = r["reps"].as<int>();
@@ -101,6 +110,31 @@ Config parse_args(int argc, char** argv) {
 
 double now_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+struct Timing {
+  double median_ms, min_ms;
+};
+
+// Median and minimum milliseconds of fn over reps runs, after 3 warm-up runs
+// (which size every buffer).
+template <typename Fn>
+Timing time_ms(int reps, Fn&& fn) {
+  for (int i = 0; i < 3; ++i) fn();
+  std::vector<double> ms;
+  for (int i = 0; i < reps; ++i) {
+    const double t0 = now_s();
+    fn();
+    ms.push_back((now_s() - t0) * 1e3);
+  }
+  std::sort(ms.begin(), ms.end());
+  return {ms[ms.size() / 2], ms.front()};
+}
+
+// The median alone.
+template <typename Fn>
+double median_ms(int reps, Fn&& fn) {
+  return time_ms(reps, std::forward<Fn>(fn)).median_ms;
 }
 
 // The matrix-product peak: each of n threads runs its own 512 x 256 x 1024 Eigen
@@ -152,6 +186,7 @@ struct Result {
   Index B, T, I, H;
   int threads;
   double median_ms, min_ms, gflops, peak_gflops;
+  double clips_per_s() const { return static_cast<double>(B) / (median_ms * 1e-3); }
 };
 
 // GEMM FLOPs (2 M N K per product) of one pass over T steps without initial
@@ -190,32 +225,83 @@ void run_case(const char* op, Index I, Index H, Index G, Index B, int threads, c
         layer.forward(tape.param(x), B);
       }
     };
-    for (int i = 0; i < 3; ++i) step();  // sizes every buffer
-    std::vector<double> ms;
-    for (int i = 0; i < cfg.reps; ++i) {
-      const double t0 = now_s();
-      step();
-      ms.push_back((now_s() - t0) * 1e3);
-    }
-    std::sort(ms.begin(), ms.end());
-    const double median = ms[ms.size() / 2];
-    out.push_back({op, bwd ? "fwd_bwd" : "fwd", B, T, I, H, threads, median, ms.front(),
-                   gemm_flops(G, I, H, B, T, bwd) / (median * 1e-3) * 1e-9, peak});
+    const Timing t = time_ms(cfg.reps, step);
+    out.push_back({op, bwd ? "fwd_bwd" : "fwd", B, T, I, H, threads, t.median_ms, t.min_ms,
+                   gemm_flops(G, I, H, B, T, bwd) / (t.median_ms * 1e-3) * 1e-9, peak});
   }
 }
 
-// Median milliseconds of fn over reps runs, after 3 warm-up runs.
-template <typename Fn>
-double median_ms(int reps, Fn&& fn) {
-  for (int i = 0; i < 3; ++i) fn();
-  std::vector<double> ms;
-  for (int i = 0; i < reps; ++i) {
-    const double t0 = now_s();
-    fn();
-    ms.push_back((now_s() - t0) * 1e3);
+// 2 M N K: the FLOPs of one M x K times K x N product.
+double mm(Index m, Index n, Index k) {
+  return 2.0 * m * n * k;
+}
+
+// GEMM FLOPs of one encoder pass (Nmd::encode_content / encode_style): LSTM(D -> H)
+// over T steps, input without gradient, then heads Linear(s) (H -> out) on the last
+// step; backward adds the heads' dW and dh.
+double encoder_flops(Index D, Index H, Index out, Index B, Index T, bool bwd) {
+  return gemm_flops(4 * H, D, H, B, T, bwd) + mm(out, B, H) * (bwd ? 3 : 1);
+}
+
+// GEMM FLOPs of one decoder pass (Nmd::decode) on a code I x B: init(I -> H),
+// GRU(I -> H) on the constant code over T steps from h0, out(H -> D) on every step.
+// Backward, as the kernels run it (a frozen GRU's weight gradients still go to a
+// scratch target, a frozen Linear's are skipped): out's dY and (trained) dW; the
+// GRU's W_hh^T dgates and dW_hh over T steps (h0 included), dW_ih, and W_ih^T dgsum
+// when the code needs a gradient; init's (trained) dW and (code) dx.
+double decoder_flops(Index I, Index H, Index D, Index B, Index T, bool bwd, bool train,
+                     bool dcode) {
+  const Index G = 3 * H;
+  double f = mm(H, B, I) + mm(G, B, I) + T * mm(G, B, H) + mm(D, T * B, H);
+  if (!bwd) return f;
+  f += mm(H, T * B, D) + 2 * T * mm(G, B, H) + mm(G, I, B);
+  if (train) f += mm(D, H, T * B) + mm(H, I, B);
+  if (dcode) f += mm(I, B, G) + mm(I, B, H);
+  return f;
+}
+
+// GEMM FLOPs of NmdTrainer::train_iteration with both phases and the clustering
+// losses (which need no products): neutral phase E_C forward, G_N forward+backward
+// on a constant code; coupled phase E_C, E_S and G_M forward+backward, and the
+// frozen G_N forward+backward to its code. Element-wise work is not counted.
+double nmd_iteration_flops(const nmd::NmdConfig& c) {
+  const Index D = c.features, H = c.hidden, B = c.batch, T = c.frames;
+  const Index C = c.content_dim, S = c.style_dim;
+  const double neutral =
+      encoder_flops(D, H, 2 * C, B, T, false) + decoder_flops(C, H, D, B, T, true, true, false);
+  const double coupled = encoder_flops(D, H, 2 * C, B, T, true) +
+                         encoder_flops(D, H, S, B, T, true) +
+                         decoder_flops(C + S, H, D, B, T, true, true, true) +
+                         decoder_flops(C, H, D, B, T, true, false, true);
+  return neutral + coupled;
+}
+
+// One whole NMD training iteration (neutral phase + coupled phase, Adam, clipping)
+// at the spec's defaults (D = 84, T = 32, B = 64, H = 128, codes 128, K = 4) on a
+// fixed random batch with fixed noise, and triplets drawn from a 4 styles x 4
+// contents grid with B / 16 windows per cell (the sampler's layout). The model keeps
+// training on the same batch, as torch_nmd_iteration.py does. GFLOP/s from
+// nmd_iteration_flops.
+void run_nmd(int threads, const Config& cfg, double peak, std::vector<Result>& out) {
+  const nmd::NmdConfig c;
+  nmd::Nmd model(c, 1);
+  model.set_num_threads(threads);
+  nmd::NmdTrainer trainer(model);
+  const Index B = c.batch, T = c.frames, D = c.features;
+  nmd::Rng rng(2);
+  Matrix batch(D, T * B), eps(c.content_dim, B);
+  rng.fill_normal(batch);
+  rng.fill_normal(eps);
+  const Index per_cell = B / (c.grid_styles * c.grid_contents);
+  std::vector<int> styles(static_cast<std::size_t>(B)), contents(styles.size());
+  for (Index i = 0; i < B; ++i) {
+    styles[static_cast<std::size_t>(i)] = static_cast<int>(i / per_cell / c.grid_contents);
+    contents[static_cast<std::size_t>(i)] = static_cast<int>(i / per_cell % c.grid_contents);
   }
-  std::sort(ms.begin(), ms.end());
-  return ms[ms.size() / 2];
+  const nmd::Triplets triplets = nmd::draw_triplets(styles, contents, c.triplets, rng);
+  const Timing t = time_ms(cfg.reps, [&] { trainer.train_iteration(batch, eps, triplets); });
+  out.push_back({"nmd", "train_iter", B, T, D, c.hidden, threads, t.median_ms, t.min_ms,
+                 nmd_iteration_flops(c) / (t.median_ms * 1e-3) * 1e-9, peak});
 }
 
 // The profile by subtraction, one thread, forward+backward: (a) the layer on the
@@ -295,6 +381,7 @@ int run(int argc, char** argv) {
                 "GEMMs", "GEMM", "elemwise", "tape", "GF/s GEMM", "GF/s all");
     for (const std::string& op : cfg.ops)
       for (Index B : cfg.batches) {
+        if (op == "nmd") break;  // no breakdown of the whole iteration
         if (op == "lstm")
           breakdown<nmd::layers::LSTM>("lstm", 124, 128, 4 * 128, B, cfg);
         else
@@ -306,7 +393,11 @@ int run(int argc, char** argv) {
   for (int t : cfg.threads)
     peak[static_cast<std::size_t>(t)] = cfg.skip_peak ? std::nan("") : measure_peak(t);
   std::vector<Result> results;
-  for (const std::string& op : cfg.ops)
+  for (const std::string& op : cfg.ops) {
+    if (op == "nmd") {  // the spec's batch, not --batch
+      for (int t : cfg.threads) run_nmd(t, cfg, peak[static_cast<std::size_t>(t)], results);
+      continue;
+    }
     for (Index B : cfg.batches)
       for (int t : cfg.threads) {
         const double pk = peak[static_cast<std::size_t>(t)];
@@ -315,6 +406,7 @@ int run(int argc, char** argv) {
         else
           run_case<nmd::layers::GRU>("gru", 256, 128, 3 * 128, B, t, cfg, pk, results);
       }
+  }
   if (cfg.json) {
     std::printf("[\n");
     for (std::size_t k = 0; k < results.size(); ++k) {
@@ -322,10 +414,11 @@ int run(int argc, char** argv) {
       std::printf(
           "  {\"op\": \"%s\", \"pass\": \"%s\", \"B\": %ld, \"T\": %ld, \"I\": %ld, \"H\": %ld, "
           "\"threads\": %d, \"median_ms\": %.4f, \"min_ms\": %.4f, \"gflops\": %.2f, "
-          "\"peak_gflops\": %.2f, \"peak_share\": %.4f}%s\n",
+          "\"peak_gflops\": %.2f, \"peak_share\": %.4f, \"clips_per_s\": %.2f}%s\n",
           r.op.c_str(), r.pass.c_str(), static_cast<long>(r.B), static_cast<long>(r.T),
           static_cast<long>(r.I), static_cast<long>(r.H), r.threads, r.median_ms, r.min_ms,
-          r.gflops, r.peak_gflops, r.gflops / r.peak_gflops, k + 1 < results.size() ? "," : "");
+          r.gflops, r.peak_gflops, r.gflops / r.peak_gflops, r.clips_per_s(),
+          k + 1 < results.size() ? "," : "");
     }
     std::printf("]\n");
     return 0;
@@ -335,13 +428,13 @@ int run(int argc, char** argv) {
   for (int t : cfg.threads)
     std::printf("matrix-product peak (Eigen GEMM 512x256x1024), %d thread(s): %.1f GFLOP/s\n", t,
                 peak[static_cast<std::size_t>(t)]);
-  std::printf("\n%-5s %-8s %5s %4s %4s %4s %8s %11s %9s %9s %7s\n", "op", "pass", "B", "T", "I",
-              "H", "threads", "median_ms", "min_ms", "GFLOP/s", "%peak");
+  std::printf("\n%-5s %-10s %5s %4s %4s %4s %8s %11s %9s %9s %7s %9s\n", "op", "pass", "B", "T",
+              "I", "H", "threads", "median_ms", "min_ms", "GFLOP/s", "%peak", "clips/s");
   for (const Result& r : results)
-    std::printf("%-5s %-8s %5ld %4ld %4ld %4ld %8d %11.3f %9.3f %9.1f %6.1f%%\n", r.op.c_str(),
-                r.pass.c_str(), static_cast<long>(r.B), static_cast<long>(r.T),
+    std::printf("%-5s %-10s %5ld %4ld %4ld %4ld %8d %11.3f %9.3f %9.1f %6.1f%% %9.1f\n",
+                r.op.c_str(), r.pass.c_str(), static_cast<long>(r.B), static_cast<long>(r.T),
                 static_cast<long>(r.I), static_cast<long>(r.H), r.threads, r.median_ms, r.min_ms,
-                r.gflops, 100.0 * r.gflops / r.peak_gflops);
+                r.gflops, 100.0 * r.gflops / r.peak_gflops, r.clips_per_s());
   return 0;
 }
 

@@ -8,8 +8,13 @@ fresh subprocess whose environment has OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE
 unset and MALLOC_MMAP_THRESHOLD_ / MALLOC_TRIM_THRESHOLD_ raised to 4294967296.
 Prints one table with both medians and the ratio PyTorch / NMD.
 
+With --op nmd (or all) it also times one whole NMD training iteration at the
+spec's defaults (nmd_bench_kernels --op nmd on 1 and 2 threads, against
+benchmarks/torch_nmd_iteration.py --json, which sets up PyTorch's best
+environment the same way) and prints clips/s and the ratio.
+
 Usage: /usr/bin/python3 benchmarks/torch_kernels.py [--bench PATH] [--reps N]
-       [--op lstm|gru|all] [--batch 1,16,32,64,256]
+       [--op lstm|gru|nmd|all] [--batch 1,16,32,64,256]
 """
 import argparse
 import json
@@ -70,10 +75,35 @@ def run_torch(args, blas_threads):
     return json.loads(out)
 
 
+def run_torch_nmd(reps):
+    """PyTorch's NMD iteration via torch_nmd_iteration.py: {"best": ..., "runs": [...]}."""
+    script = os.path.join(ROOT, "benchmarks", "torch_nmd_iteration.py")
+    out = subprocess.run([sys.executable, script, "--json", "--iters", str(reps)],
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def print_nmd(ours, torch_nmd, reps):
+    rows = sorted((r for r in ours if r["op"] == "nmd"), key=lambda r: r["threads"])
+    best = torch_nmd["best"]
+    print(f"NMD training iteration (neutral + coupled phase), D={best['features']} T={best['frames']} "
+          f"B={best['batch']} H={best['hidden']}, reps={reps}; PyTorch {best['torch']}: set_num_threads(1), "
+          f"best of OpenBLAS 1/2 threads")
+    hdr = f"{'side':18} | {'median ms':>9} {'min ms':>9} | {'clips/s':>8} | {'x PyTorch':>9} | {'GFLOP/s':>7}"
+    print(hdr)
+    print("-" * len(hdr))
+    for t in torch_nmd["runs"]:
+        print(f"{'torch blas ' + str(t['openblas_threads']):18} | {t['median_ms']:>9.2f} {t['min_ms']:>9.2f} | "
+              f"{t['clips_per_s']:>8.1f} | {best['median_ms'] / t['median_ms']:>8.2f}x | {'':>7}")
+    for r in rows:
+        print(f"{'nmd ' + str(r['threads']) + ' thread(s)':18} | {r['median_ms']:>9.2f} {r['min_ms']:>9.2f} | "
+              f"{r['clips_per_s']:>8.1f} | {best['median_ms'] / r['median_ms']:>8.2f}x | {r['gflops']:>7.1f}")
+
+
 def find_bench(path):
     if path:
         return path
-    for build in ("release", "kernels"):
+    for build in ("release", "kernels", "bench"):
         p = os.path.join(ROOT, "build", build, "benchmarks", "nmd_bench_kernels")
         if os.path.exists(p):
             return p
@@ -89,10 +119,11 @@ def main():
     ap.add_argument("--steps", type=int, default=32)
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    ops = ["lstm", "gru"] if args.op == "all" else [args.op]
+    ops = ["lstm", "gru", "nmd"] if args.op == "all" else [args.op]
     batches = [int(b) for b in args.batch.split(",")]
+    kernel_ops = [op for op in ops if op != "nmd"]
     if args.worker:
-        torch_worker(ops, batches, args.steps, args.reps)
+        torch_worker(kernel_ops, batches, args.steps, args.reps)
         return
 
     bench = find_bench(args.bench)
@@ -100,14 +131,20 @@ def main():
         [bench, "--json", "--op", args.op, "--batch", args.batch, "--threads", "1,2",
          "--reps", str(args.reps), "--steps", str(args.steps)],
         check=True, capture_output=True, text=True).stdout)
+    torch_nmd = run_torch_nmd(args.reps) if "nmd" in ops else None
     best = {}
-    for blas in (1, 2):
+    for blas in ((1, 2) if kernel_ops else ()):
         for r in run_torch(args, blas):
             key = (r["op"], r["pass"], r["B"])
             if key not in best or r["median_ms"] < best[key]["median_ms"]:
                 best[key] = dict(r, blas=blas)
+    if torch_nmd:
+        print_nmd(ours, torch_nmd, args.reps)
+        if not kernel_ops:
+            return
+        print()
     nmd = {(r["op"], r["pass"], r["B"], r["threads"]): r for r in ours}
-    peak2 = next((r["peak_gflops"] for r in ours if r["threads"] == 2), float("nan"))
+    peak2 = next((r["peak_gflops"] for r in ours if r["threads"] == 2 and r["op"] != "nmd"), float("nan"))
     print(f"T={args.steps}, reps={args.reps}; PyTorch: set_num_threads(1), best of OpenBLAS 1/2 threads; "
           f"NMD 2-thread matrix-product peak {peak2:.1f} GFLOP/s")
     hdr = (f"{'op':5} {'pass':8} {'B':>4} | {'torch ms':>9} {'blas':>4} | {'nmd 1t ms':>9} {'nmd 2t ms':>9}"
