@@ -13,6 +13,10 @@ if [[ ! -d "$src" ]]; then
   exit 1
 fi
 mkdir -p "$dest"
+# One extraction at a time: tests running in parallel may all ask for the data;
+# the others wait here and then find it extracted.
+exec 9>"$dest/.extract.lock"
+flock 9
 
 for set in bandai-namco-1 bandai-namco-2; do
   archive="$src/$set.tar.xz"

@@ -7,6 +7,8 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
 bash tools/install-deps.sh
 jobs="$(nproc)"
+# The tests read the real data; extract it once before they run in parallel.
+bash tools/extract-data.sh
 
 echo "== release build (warnings are errors)"
 cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DNMD_WERROR=ON >/dev/null
