@@ -13,32 +13,11 @@
 #include "nmd/autograd/ops.hpp"
 #include "nmd/autograd/optim.hpp"
 
-#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
+#include "common/alloc_counter.hpp"
 
-extern "C" void* __libc_malloc(std::size_t);
-extern "C" void* __libc_calloc(std::size_t, std::size_t);
-extern "C" void* __libc_realloc(void*, std::size_t);
-
-namespace {
-std::atomic<long> g_allocs{0};
-std::atomic<bool> g_counting{false};
-void count_alloc() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocs.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" void* malloc(std::size_t n) noexcept {
-  count_alloc();
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(std::size_t n, std::size_t size) noexcept {
-  count_alloc();
-  return __libc_calloc(n, size);
-}
-extern "C" void* realloc(void* p, std::size_t n) noexcept {
-  count_alloc();
-  return __libc_realloc(p, n);
-}
+#ifdef NMD_COUNT_ALLOCS
+using nmd::test::g_allocs;
+using nmd::test::g_counting;
 
 TEST_CASE("a step through every op and the optimiser allocates nothing after the first",
           "[autograd][alloc]") {

@@ -13,36 +13,12 @@
 #include "nmd/layers/linear.hpp"
 #include "nmd/layers/lstm.hpp"
 
-#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
-#define NMD_COUNT_ALLOCS 1
-
-extern "C" void* __libc_malloc(std::size_t);
-extern "C" void* __libc_calloc(std::size_t, std::size_t);
-extern "C" void* __libc_realloc(void*, std::size_t);
-
-namespace {
-std::atomic<long> g_allocs{0};
-std::atomic<bool> g_counting{false};
-void count() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocs.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" void* malloc(std::size_t n) noexcept {
-  count();
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(std::size_t n, std::size_t size) noexcept {
-  count();
-  return __libc_calloc(n, size);
-}
-extern "C" void* realloc(void* p, std::size_t n) noexcept {
-  count();
-  return __libc_realloc(p, n);
-}
-#endif
+#include "common/alloc_counter.hpp"
 
 #ifdef NMD_COUNT_ALLOCS
+using nmd::test::g_allocs;
+using nmd::test::g_counting;
+
 TEST_CASE("A training step allocates nothing after the first", "[layers][alloc]") {
   using nmd::Index;
   using nmd::Matrix;

@@ -7,6 +7,7 @@
 #include <string>
 
 #include <cxxopts.hpp>
+#include "cli.hpp"
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/io/bvh.hpp"
@@ -37,15 +38,7 @@ bool parse_args(int argc, char** argv, ConvertConfig& c) {
   o.parse_positional({"files"});
   o.positional_help("IN.bvh OUT.bvh");
   cxxopts::ParseResult a;
-  try {
-    a = o.parse(argc, argv);
-  } catch (const cxxopts::exceptions::exception& e) {
-    throw UsageError(e.what());
-  }
-  if (a.count("help")) {
-    std::printf("%s\n", o.help().c_str());
-    return false;
-  }
+  if (!parse_or_help(o, argc, argv, a)) return false;
   const std::vector<std::string> files =
       a.count("files") ? a["files"].as<std::vector<std::string>>() : std::vector<std::string>{};
   if (files.size() != 2) throw UsageError("expected IN.bvh and OUT.bvh (see --help)");

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <cxxopts.hpp>
+#include "cli.hpp"
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/io/data_path.hpp"
@@ -46,17 +47,7 @@ bool parse_args(int argc, char** argv, DataConfig& c) {
       "cache-dir", "cache folder (default: data/cache in the checkout)",
       cxxopts::value<std::string>()->default_value(""))("skipped", "list every skipped file");
   cxxopts::ParseResult a;
-  try {
-    a = o.parse(argc, argv);
-  } catch (const cxxopts::exceptions::exception& e) {
-    throw UsageError(e.what());
-  }
-  if (a.count("help")) {
-    std::printf("%s\n", o.help().c_str());
-    return false;
-  }
-  if (!a.unmatched().empty())
-    throw UsageError("unexpected argument '" + a.unmatched().front() + "'");
+  if (!parse_or_help(o, argc, argv, a)) return false;
   c.data = a["data"].as<std::string>();
   c.set = a["set"].as<std::string>();
   c.options.splits.seed = a["seed"].as<unsigned long long>();
