@@ -12,24 +12,14 @@ target_include_directories(nmd_model PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(nmd_model PUBLIC nmd::layers nmd::autograd PRIVATE nmd::options)
 
-# The same model in double (Scalar = double) over nmd_autograd_f64, so the test
+# The same model in double (Scalar = double) over nmd::layers_f64, so the test
 # against PyTorch's float64 iteration runs at tight tolerance. Tests only; never
-# link it together with nmd::model. The layers have no double build of their own,
-# so their sources are compiled in here, read from the nmd_layers target (not
-# repeated, so the two lists cannot drift apart).
+# link it together with nmd::model.
 if(NMD_BUILD_TESTS)
-  get_target_property(nmd_layer_sources nmd_layers SOURCES)
-  get_target_property(nmd_layer_dir nmd_layers SOURCE_DIR)
-  list(TRANSFORM nmd_layer_sources PREPEND "${nmd_layer_dir}/")
-  add_library(nmd_model_f64 STATIC ${NMD_MODEL_SOURCES} ${nmd_layer_sources})
+  add_library(nmd_model_f64 STATIC ${NMD_MODEL_SOURCES})
   add_library(nmd::model_f64 ALIAS nmd_model_f64)
-  target_include_directories(nmd_model_f64 PUBLIC
-    ${CMAKE_CURRENT_SOURCE_DIR}/include ${nmd_layer_dir}/include)
-  target_link_libraries(nmd_model_f64 PUBLIC nmd::autograd_f64 PRIVATE nmd::options)
-  if(NMD_OPENMP)
-    target_link_libraries(nmd_model_f64 PUBLIC OpenMP::OpenMP_CXX)
-    target_compile_definitions(nmd_model_f64 PUBLIC NMD_HAVE_OPENMP)
-  endif()
+  target_include_directories(nmd_model_f64 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(nmd_model_f64 PUBLIC nmd::layers_f64 PRIVATE nmd::options)
 endif()
 
 # nmd::pipeline: checkpoints of whole models, the training run and whole-clip

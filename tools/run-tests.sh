@@ -16,8 +16,10 @@ cmake --build build/release -j "$jobs"
 ctest --test-dir build/release --output-on-failure -j "$jobs"
 
 echo "== sanitizer build (address, undefined)"
-cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNMD_SANITIZE=ON -DNMD_WERROR=ON \
-  -DNMD_BUILD_BENCHMARKS=OFF >/dev/null
+# -O1 -g1: sanitizer reports keep function names and lines, and it compiles
+# faster than RelWithDebInfo (-O2 -g) on two cores.
+cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1" \
+  -DNMD_SANITIZE=ON -DNMD_WERROR=ON -DNMD_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build build/sanitize -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/sanitize --output-on-failure -j "$jobs"
