@@ -29,14 +29,17 @@ class Fixture {
         std::getline(in, rest);
         continue;
       }
-      if (word != "tensor") throw IoError(cat("fixture ", path, ": expected 'tensor', got '", word, "'"));
+      if (word != "tensor")
+        throw IoError(cat("fixture ", path, ": expected 'tensor', got '", word, "'"));
       std::string name;
       Index rows = 0, cols = 0;
-      if (!(in >> name >> rows >> cols)) throw IoError(cat("fixture ", path, ": bad tensor header"));
+      if (!(in >> name >> rows >> cols))
+        throw IoError(cat("fixture ", path, ": bad tensor header"));
       MatrixD m(rows, cols);
       for (Index i = 0; i < rows; ++i)
         for (Index j = 0; j < cols; ++j)
-          if (!(in >> m(i, j))) throw IoError(cat("fixture ", path, ": tensor ", name, " is truncated"));
+          if (!(in >> m(i, j)))
+            throw IoError(cat("fixture ", path, ": tensor ", name, " is truncated"));
       tensors_[name] = std::move(m);
     }
   }

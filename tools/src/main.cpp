@@ -31,7 +31,8 @@ const Command kCommands[] = {
     {"transfer", "perform a clip's content in another clip's style", nmd::tools::cmd_transfer},
     {"encode", "print the content and style codes of clips (CSV)", nmd::tools::cmd_encode},
     {"export", "copy a checkpoint without its training state", nmd::tools::cmd_export},
-    {"version", "print the version", [](int, char**) {
+    {"version", "print the version",
+     [](int, char**) {
        std::printf("nmd 0.1.0\n");
        return 0;
      }},

@@ -592,7 +592,8 @@ inline Status read_file_bytes(const std::string& path, std::vector<unsigned char
   std::size_t capacity = 1u << 16;
   if (std::fseek(f, 0, SEEK_END) == 0) {
     const long len = std::ftell(f);
-    if (len >= 0) capacity = static_cast<std::size_t>(len) + 1;  // +1: the end shows without growing
+    if (len >= 0)
+      capacity = static_cast<std::size_t>(len) + 1;  // +1: the end shows without growing
     std::fseek(f, 0, SEEK_SET);
   }
   bytes.resize(capacity);
