@@ -216,7 +216,6 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
     io::Motion back = io::resample(out, content.fps());
     const Index frames = std::min(back.num_frames(), content.num_frames());
     io::Motion result = content;
-    result.values = content.values;
     const io::FeatureLayout& l = data_.layout;
     for (int j : l.rotating) {
       const io::Joint& joint = l.skeleton.joint(j);

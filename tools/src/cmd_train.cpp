@@ -128,7 +128,6 @@ std::string duration_text(double seconds) {
 int cmd_train(int argc, char** argv) {
   TrainConfig c;
   if (!parse_args(argc, argv, c)) return 0;
-  c.model.features = 84;  // replaced by the data's D below
 
   const io::DataSetName& set = io::data_set_by_key(c.set);
   const std::string dir = io::find_set_dir(io::resolve_data_dir(c.data), set);
