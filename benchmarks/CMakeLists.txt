@@ -4,3 +4,8 @@ find_package(Threads REQUIRED)
 add_executable(nmd_bench_kernels bench_kernels.cpp)
 target_link_libraries(nmd_bench_kernels PRIVATE nmd::layers nmd::model cxxopts::cxxopts
                       Threads::Threads nmd::options)
+
+# The inference library's latency benchmark (docs/embedding.md).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/infer/CMakeLists.txt)
+  add_subdirectory(infer)
+endif()

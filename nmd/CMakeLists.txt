@@ -31,3 +31,12 @@ add_library(nmd_pipeline
 )
 add_library(nmd::pipeline ALIAS nmd_pipeline)
 target_link_libraries(nmd_pipeline PUBLIC nmd::model nmd::io PRIVATE nmd::options)
+
+# Sub-libraries, each in a folder of its own: infer (the header-only inference
+# library and its C ABI), plot (PNG figures) and eval (classifiers and the
+# CRA/SRA protocol).
+foreach(sub infer plot eval)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()
