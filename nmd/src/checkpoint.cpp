@@ -47,6 +47,7 @@ const std::vector<ConfigField>& config_fields() {
       field("hidden", &NmdConfig::hidden),
       field("content_dim", &NmdConfig::content_dim),
       field("style_dim", &NmdConfig::style_dim),
+      field("content_segments", &NmdConfig::content_segments),
       field("w_kl", &NmdConfig::w_kl),
       field("lambda_adv", &NmdConfig::lambda_adv),
       field("tau", &NmdConfig::tau),

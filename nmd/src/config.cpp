@@ -26,6 +26,8 @@ void NmdConfig::validate() const {
   require(hidden >= 1, "hidden", hidden, "needs at least 1");
   require(content_dim >= 1, "content_dim", content_dim, "needs at least 1");
   require(style_dim >= 1, "style_dim", style_dim, "needs at least 1");
+  require(content_segments >= 1 && content_segments <= frames && frames % content_segments == 0,
+          "content_segments", content_segments, "a divisor of frames");
   require(std::isfinite(w_kl) && w_kl >= 0, "w_kl", w_kl, "a finite weight >= 0");
   require(std::isfinite(lambda_adv) && lambda_adv >= 0, "lambda_adv", lambda_adv,
           "a finite weight >= 0");

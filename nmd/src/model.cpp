@@ -65,7 +65,16 @@ Nmd::Nmd(const NmdConfig& config, std::uint64_t seed)
 
 ContentCode Nmd::encode_content(ag::Var x, Index batch) {
   check_clip(x, batch, config_, "Nmd::encode_content");
-  const ag::Var h = content_encoder_.lstm.forward(x, batch).h;  // H x B, the last step
+  const layers::LstmResult r = content_encoder_.lstm.forward(x, batch);
+  const Index n = config_.content_segments, len = config_.segment_frames();
+  ag::Var h = r.h;  // H x B, the last step: segment n-1 ends there
+  if (n > 1) {
+    // The hidden state at the last frame of every segment, H x (n*B).
+    std::vector<ag::Var> ends;
+    for (Index k = 0; k < n; ++k)
+      ends.push_back(ag::slice_cols(r.y, ((k + 1) * len - 1) * batch, batch));
+    h = ag::concat_cols(ends);
+  }
   return {content_encoder_.mu.forward(h), content_encoder_.logvar.forward(h)};
 }
 
@@ -75,26 +84,62 @@ ag::Var Nmd::encode_style(ag::Var x, Index batch) {
   return ag::l2_normalize_cols(style_encoder_.out.forward(h));  // S x B, unit columns
 }
 
-ag::Var Nmd::decode(Decoder& d, ag::Var code, Index frames) {
-  const ag::Var h0 = ag::tanh(d.init.forward(code));             // H x B
-  const ag::Var y = d.gru.forward_constant(code, frames, h0).y;  // H x (T*B)
-  return d.out.forward(y);                                       // D x (T*B)
+ag::Var Nmd::decode(Decoder& d, ag::Var code) {
+  const Index n = config_.content_segments, len = config_.segment_frames();
+  const Index b = code.cols() / n;
+  if (n == 1) {
+    const ag::Var h0 = ag::tanh(d.init.forward(code));                     // H x B
+    const ag::Var y = d.gru.forward_constant(code, config_.frames, h0).y;  // H x (T*B)
+    return d.out.forward(y);                                               // D x (T*B)
+  }
+  // Step t reads the code of segment t / len: each segment's block repeated len times.
+  std::vector<ag::Var> steps;
+  for (Index k = 0; k < n; ++k) {
+    const ag::Var segment = ag::slice_cols(code, k * b, b);
+    for (Index t = 0; t < len; ++t) steps.push_back(segment);
+  }
+  const ag::Var h0 = ag::tanh(d.init.forward(steps.front()));        // H x B, from segment 0
+  const ag::Var y = d.gru.forward(ag::concat_cols(steps), b, h0).y;  // H x (T*B)
+  return d.out.forward(y);
 }
 
+namespace {
+
+// B from a content code of n*B columns; throws ShapeError naming `who` otherwise.
+Index clips_of(ag::Var z_c, const NmdConfig& c, const char* who) {
+  const Index n = c.content_segments;
+  if (z_c.rows() != c.content_dim || z_c.cols() < n || z_c.cols() % n != 0)
+    throw ShapeError(cat(who, ": z_c is ", shape_str(z_c.value()), ", expected ", c.content_dim,
+                         " x (", n, " segments * B)"));
+  return z_c.cols() / n;
+}
+
+}  // namespace
+
 ag::Var Nmd::decode_main(ag::Var z_c, ag::Var z_s) {
-  if (z_c.rows() != config_.content_dim || z_s.rows() != config_.style_dim ||
-      z_c.cols() != z_s.cols())
+  const Index b = clips_of(z_c, config_, "Nmd::decode_main");
+  if (z_s.rows() != config_.style_dim || z_s.cols() != b)
     throw ShapeError(cat("Nmd::decode_main: z_c ", shape_str(z_c.value()), " and z_s ",
-                         shape_str(z_s.value()), ", expected ", config_.content_dim, " x B and ",
-                         config_.style_dim, " x B"));
-  return decode(main_decoder_, ag::concat_rows({z_c, z_s}), config_.frames);
+                         shape_str(z_s.value()), ", expected ", config_.content_dim, " x (",
+                         config_.content_segments, " * B) and ", config_.style_dim, " x B"));
+  // The same style code on every segment.
+  const std::vector<ag::Var> repeated(static_cast<std::size_t>(config_.content_segments), z_s);
+  const ag::Var styles = config_.content_segments == 1 ? z_s : ag::concat_cols(repeated);
+  return decode(main_decoder_, ag::concat_rows({z_c, styles}));
 }
 
 ag::Var Nmd::decode_neutral(ag::Var z_c) {
-  if (z_c.rows() != config_.content_dim)
-    throw ShapeError(cat("Nmd::decode_neutral: z_c is ", shape_str(z_c.value()), ", expected ",
-                         config_.content_dim, " x B"));
-  return decode(neutral_decoder_, z_c, config_.frames);
+  clips_of(z_c, config_, "Nmd::decode_neutral");
+  return decode(neutral_decoder_, z_c);
+}
+
+ag::Var Nmd::flatten_segments(ag::Var z_c) const {
+  const Index n = config_.content_segments;
+  const Index b = clips_of(z_c, config_, "Nmd::flatten_segments");
+  if (n == 1) return z_c;
+  std::vector<ag::Var> parts;
+  for (Index k = 0; k < n; ++k) parts.push_back(ag::slice_cols(z_c, k * b, b));
+  return ag::concat_rows(parts);
 }
 
 std::vector<ag::Param*> Nmd::params() {

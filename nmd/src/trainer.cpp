@@ -63,7 +63,7 @@ void NmdTrainer::neutral_phase(const Matrix& batch, const Matrix& eps, Iteration
   {
     // E_C's sample is a constant of this phase.
     const ag::NoGradGuard no_grad(tape_);
-    const ContentCode code = model_.encode_content(x, eps.cols());
+    const ContentCode code = model_.encode_content(x, eps.cols() / c.content_segments);
     z_c = ag::reparameterize(code.mu, code.logvar, tape_.constant(eps));
   }
   const ag::Var loss = ag::mse(model_.decode_neutral(z_c), x);
@@ -76,7 +76,7 @@ void NmdTrainer::neutral_phase(const Matrix& batch, const Matrix& eps, Iteration
 void NmdTrainer::coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
                                IterationLosses& out) {
   const NmdConfig& c = model_.config();
-  const Index b = eps.cols();
+  const Index b = eps.cols() / c.content_segments;
   const PhaseGroups phase(rest_, neutral_);
   tape_.clear();
   const ag::Var x = tape_.constant(batch);
@@ -98,8 +98,9 @@ void NmdTrainer::coupled_phase(const Matrix& batch, const Matrix& eps, const Tri
   }
   if (c.use_clustering) {
     const ag::Var sty = clustering_loss(z_s, triplets.sty_pos, triplets.sty_neg);
-    const ag::Var cont =
-        clustering_loss(ag::l2_normalize_cols(code.mu), triplets.cont_pos, triplets.cont_neg);
+    // A clip's n segment codes compared as one vector.
+    const ag::Var cont = clustering_loss(ag::l2_normalize_cols(model_.flatten_segments(code.mu)),
+                                         triplets.cont_pos, triplets.cont_neg);
     total = ag::add(total, ag::scale(ag::add(sty, cont), static_cast<Scalar>(c.beta)));
     out.sty = sty.item();
     out.cont = cont.item();
@@ -115,12 +116,13 @@ void NmdTrainer::coupled_phase(const Matrix& batch, const Matrix& eps, const Tri
 IterationLosses NmdTrainer::train_iteration(const Matrix& batch, const Matrix& eps,
                                             const Triplets& triplets) {
   const NmdConfig& c = model_.config();
-  const Index b = eps.cols();
-  if (eps.rows() != c.content_dim || b < 1 || batch.rows() != c.features ||
+  const Index n = c.content_segments;
+  const Index b = eps.cols() / n;
+  if (eps.rows() != c.content_dim || b < 1 || eps.cols() != n * b || batch.rows() != c.features ||
       batch.cols() != c.frames * b)
     throw ShapeError(cat("NmdTrainer: batch ", shape_str(batch), " and eps ", shape_str(eps),
                          ", expected ", c.features, " x (", c.frames, " * B) and ", c.content_dim,
-                         " x B"));
+                         " x (", n, " * B)"));
   if (c.use_clustering && triplets.batch != b)
     throw ShapeError(cat("NmdTrainer: triplets for a batch of ", triplets.batch, ", the batch has ",
                          b, " clips"));
@@ -133,7 +135,7 @@ IterationLosses NmdTrainer::train_iteration(const Matrix& batch, const Matrix& e
 IterationLosses NmdTrainer::train_iteration(const Matrix& batch, const Triplets& triplets,
                                             Rng& rng) {
   const NmdConfig& c = model_.config();
-  eps_.resize(c.content_dim, batch.cols() / c.frames);
+  eps_.resize(c.content_dim, c.content_segments * (batch.cols() / c.frames));
   rng.fill_normal(eps_);
   return train_iteration(batch, eps_, triplets);
 }

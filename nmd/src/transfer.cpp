@@ -132,10 +132,9 @@ Matrix Stylizer::content_codes(const io::Motion& motion, Index hop, std::vector<
   const Matrix x = windows(features(motion), hop, s);
   tape_.clear();
   ag::NoGradGuard no_grad(tape_);
-  const Matrix mu =
-      model_.encode_content(tape_.constant(x), static_cast<Index>(s.size())).mu.value();
+  const ag::Var mu = model_.encode_content(tape_.constant(x), static_cast<Index>(s.size())).mu;
   if (starts != nullptr) *starts = s;
-  return mu;
+  return model_.flatten_segments(mu).value();
 }
 
 Matrix Stylizer::transfer_features(const Matrix& content_features, const Vector& style,

@@ -129,6 +129,55 @@ TEST_CASE("forward passes have the documented shapes and unit style codes", "[nm
   REQUIRE_THROWS_AS(model.decode_neutral(z_s), nmd::ShapeError);
 }
 
+TEST_CASE("content segments: one code per segment, read and used where the segment is",
+          "[nmd][model]") {
+  nmd::NmdConfig c = tiny_config();
+  c.content_segments = 3;  // T = 6: segments of 2 frames
+  nmd::Nmd model(c, 2);
+  nmd::ag::Tape tape;
+  const Matrix clips = random_batch(c, 3);
+  const nmd::ContentCode code = model.encode_content(tape.constant(clips), c.batch);
+  REQUIRE(code.mu.rows() == c.content_dim);
+  REQUIRE(code.mu.cols() == 3 * c.batch);
+  REQUIRE(code.logvar.cols() == 3 * c.batch);
+  // Segment 0's code reads frames 0-1 only: changing frame 4 leaves it and moves segment 2's.
+  Matrix later = clips;
+  later.col(4 * c.batch).array() += 1;
+  const nmd::ContentCode moved = model.encode_content(tape.constant(later), c.batch);
+  REQUIRE(moved.mu.value().col(0) == code.mu.value().col(0));
+  REQUIRE(moved.mu.value().col(2 * c.batch) != code.mu.value().col(2 * c.batch));
+
+  const auto z_s = model.encode_style(tape.constant(clips), c.batch);
+  const auto y = model.decode_main(code.mu, z_s);
+  REQUIRE(y.cols() == c.frames * c.batch);
+  // Segment 2's code (clip 0) feeds steps 4-5 only: the steps before it are unchanged.
+  Matrix mu2 = code.mu.value();
+  mu2.col(2 * c.batch).array() += 1;
+  const auto y2 = model.decode_main(tape.constant(mu2), z_s);
+  for (Index t = 0; t < c.frames; ++t) {
+    const bool after = t >= 4;
+    REQUIRE((y2.value().col(t * c.batch) != y.value().col(t * c.batch)) == after);
+    REQUIRE(y2.value().col(t * c.batch + 1) == y.value().col(t * c.batch + 1));
+  }
+  const auto flat = model.flatten_segments(code.mu);
+  REQUIRE(flat.rows() == 3 * c.content_dim);
+  REQUIRE(flat.cols() == c.batch);
+  REQUIRE(flat.value().block(2 * c.content_dim, 1, c.content_dim, 1) ==
+          code.mu.value().col(2 * c.batch + 1));
+  // A code of the wrong column count, and a segment count that does not divide T, are refused.
+  REQUIRE_THROWS_WITH(model.decode_neutral(tape.constant(Matrix::Zero(c.content_dim, 7))),
+                      Catch::Contains("segments"));
+  nmd::NmdConfig bad = c;
+  bad.content_segments = 4;
+  REQUIRE_THROWS_WITH(bad.validate(), Catch::Contains("content_segments = 4"));
+  // The trainer's noise has one column per segment and clip.
+  nmd::NmdTrainer trainer(model);
+  nmd::Rng rng(1), labels(4);
+  const auto losses = trainer.train_iteration(
+      clips, nmd::draw_triplets(kStyles, kContents, c.triplets, labels), rng);
+  REQUIRE(std::isfinite(losses.total));
+}
+
 TEST_CASE("a seed builds the same model; configs out of range are refused", "[nmd][model]") {
   const nmd::NmdConfig c = tiny_config();
   nmd::Nmd a(c, 5), b(c, 5), other(c, 6);

@@ -49,7 +49,8 @@ int cmd_encode(int argc, char** argv) {
   out.precision(9);
   const NmdConfig& cfg = m.model->config();
   out << "file,code,window_start";
-  for (Index i = 0; i < std::max(cfg.content_dim, cfg.style_dim); ++i) out << ",v" << i;
+  for (Index i = 0; i < std::max(cfg.content_segments * cfg.content_dim, cfg.style_dim); ++i)
+    out << ",v" << i;
   out << "\n";
   for (const std::string& path : a["inputs"].as<std::vector<std::string>>()) {
     const io::Motion motion = io::read_bvh(path);

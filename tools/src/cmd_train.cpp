@@ -66,6 +66,8 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       cxxopts::value<double>()->default_value("0.005"))(
       "hidden", "hidden size of every recurrent layer",
       cxxopts::value<long>()->default_value(std::to_string(d.hidden)))(
+      "content-segments", "content codes per window (a divisor of the window's 32 frames)",
+      cxxopts::value<long>()->default_value(std::to_string(d.content_segments)))(
       "no-neutral-decoder", "ablation: no neutral phase and no adversarial term")(
       "no-clustering-loss", "ablation: no L_sty and L_cont")(
       "validation", "fraction of takes held out for validation",
@@ -92,6 +94,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.lr = a["lr"].as<double>();
   c.model.lr_neutral = a["lr-neutral"].as<double>();
   c.model.hidden = a["hidden"].as<long>();
+  c.model.content_segments = a["content-segments"].as<long>();
   c.model.use_neutral_decoder = a.count("no-neutral-decoder") == 0;
   c.model.use_clustering = a.count("no-clustering-loss") == 0;
   c.run.out = c.out;

@@ -2,7 +2,7 @@
 // spec's defaults (docs/model.md says why each is what it is). A plain struct: the
 // command line fills it, the checkpoint stores it, validate() checks it.
 // Dimensions: D features (4 J), T frames, H hidden, C content code, S style code,
-// B batch, K triplets per anchor.
+// B batch, K triplets per anchor, n content segments per window.
 #pragma once
 
 #include <cstdint>
@@ -18,6 +18,11 @@ struct NmdConfig {
   Index hidden = 128;       // H of the two LSTM encoders and the two GRU decoders
   Index content_dim = 128;  // C, the variational content code
   Index style_dim = 128;    // S, the unit style code
+  // n content codes per window (a divisor of T): code k is read from E_C's hidden
+  // state at the last frame of segment k = frames [k T/n, (k+1) T/n) and feeds the
+  // decoders on that segment's steps. 1 is the paper's single code per clip; more
+  // lets the content code carry the action's timing (docs/model.md).
+  Index content_segments = 1;
 
   // ---- losses of the coupled phase ------------------------------------------------
   double w_kl = 1e-3;       // weight of KL(q(z_c | M) || N(0, I))
@@ -48,6 +53,8 @@ struct NmdConfig {
 
   // The StepLR period in epochs (lr_step_epochs, or a third of the schedule).
   int step_epochs() const;
+  // Frames per content segment, T / n.
+  Index segment_frames() const { return frames / content_segments; }
   // Throws nmd::UsageError naming the first field out of range.
   void validate() const;
 };

@@ -2,7 +2,9 @@
 // neutral decoder G_N, built from the layers library with the checkpoint's
 // PyTorch names (content_encoder.lstm.weight_ih_l0, ..., neutral_decoder.out.bias).
 // Dimensions: D features, T frames, B batch, H hidden, C content code, S style code.
-// Sequences are D x (T*B), step t in columns [t*B, (t+1)*B); codes are C x B, S x B.
+// Sequences are D x (T*B), step t in columns [t*B, (t+1)*B); style codes are S x B;
+// content codes are C x (n*B) with n = config.content_segments, segment k in
+// columns [k*B, (k+1)*B) (the same layout as a sequence of n steps).
 #pragma once
 
 #include <cstdint>
@@ -17,7 +19,8 @@
 
 namespace nmd {
 
-// E_C: LSTM(D -> H) over the clip; its last hidden state -> mu, logvar (C each).
+// E_C: LSTM(D -> H) over the clip; its hidden state at the last frame of each of
+// the n segments -> mu, logvar (C each per segment).
 struct ContentEncoder {
   ContentEncoder(const NmdConfig& c, Rng& rng);
   layers::LSTM lstm;
@@ -33,8 +36,9 @@ struct StyleEncoder {
   std::vector<ag::Param*> params();
 };
 
-// G_M / G_N: GRU(I -> H) fed the code at every step, h0 = tanh(init(code)), then
-// Linear(H -> D) on every step's output. I = C + S (main) or C (neutral).
+// G_M / G_N: GRU(I -> H) fed at step t the code of t's segment, h0 = tanh(init(code
+// of segment 0)), then Linear(H -> D) on every step's output. I = C + S (main: the
+// style code is the same on every segment) or C (neutral).
 struct Decoder {
   Decoder(const std::string& prefix, Index code_dim, const NmdConfig& c, Rng& rng);
   layers::Linear init;
@@ -44,8 +48,8 @@ struct Decoder {
 };
 
 struct ContentCode {
-  ag::Var mu;      // C x B
-  ag::Var logvar;  // C x B
+  ag::Var mu;      // C x (n*B)
+  ag::Var logvar;  // C x (n*B)
 };
 
 class Nmd {
@@ -56,15 +60,18 @@ class Nmd {
   Nmd(const Nmd&) = delete;
   Nmd& operator=(const Nmd&) = delete;
 
-  // x: D x (T*B) -> mu, logvar (C x B). The encoders throw ShapeError unless x is
-  // D x (T*B) with the config's D and T.
+  // x: D x (T*B) -> mu, logvar (C x (n*B)). The encoders throw ShapeError unless x
+  // is D x (T*B) with the config's D and T.
   ContentCode encode_content(ag::Var x, Index batch);
   // x: D x (T*B) -> unit style code z_s (S x B).
   ag::Var encode_style(ag::Var x, Index batch);
-  // [z_c; z_s] ((C+S) x B) -> D x (T*B).
+  // z_c (C x (n*B)), z_s (S x B) -> D x (T*B).
   ag::Var decode_main(ag::Var z_c, ag::Var z_s);
-  // z_c (C x B) -> D x (T*B).
+  // z_c (C x (n*B)) -> D x (T*B).
   ag::Var decode_neutral(ag::Var z_c);
+  // The n segment codes of each clip stacked into one column: C x (n*B) -> (n*C) x B
+  // (what L_cont compares, and what `nmd encode` and the latent plots show).
+  ag::Var flatten_segments(ag::Var z_c) const;
 
   // Every parameter in checkpoint order (PyTorch's state_dict order).
   std::vector<ag::Param*> params();
@@ -79,7 +86,8 @@ class Nmd {
   const NmdConfig& config() const { return config_; }
 
  private:
-  static ag::Var decode(Decoder& d, ag::Var code, Index frames);
+  // code: I x (n*B), one column block per segment.
+  ag::Var decode(Decoder& d, ag::Var code);
 
   NmdConfig config_;
   Rng rng_;  // only for the initialisation; declared before the modules it feeds

@@ -39,7 +39,7 @@ class NmdTrainer {
   // StepLR over both. The model is borrowed and must outlive the trainer.
   explicit NmdTrainer(Nmd& model);
 
-  // batch: D x (T*B); eps: C x B, the reparameterisation noise of both phases;
+  // batch: D x (T*B); eps: C x (n*B), the reparameterisation noise of both phases;
   // triplets: in-batch partners (ignored without the clustering losses).
   // Throws ShapeError for mismatched shapes, and ValueError when a phase's loss or
   // gradient norm is not finite: that phase then updates nothing (an earlier

@@ -33,7 +33,8 @@ class Stylizer {
   Matrix features(const io::Motion& motion) const;
   // The unit style code (S) of a clip: the mean of its windows' codes, re-normalised.
   Vector style_code(const io::Motion& motion, Index hop = 8);
-  // The content code mu (C) of every window of a clip, C x windows, and the
+  // The content code mu of every window of a clip, (n*C) x windows (its n segment
+  // codes stacked, Nmd::flatten_segments), and the
   // window starts (frames at 30 fps).
   Matrix content_codes(const io::Motion& motion, Index hop, std::vector<Index>* starts = nullptr);
 
