@@ -46,6 +46,7 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.use_neutral_decoder = fl("use_neutral_decoder") != 0;
   c.use_clustering = fl("use_clustering") != 0;
   c.batch = ix("batch");
+  if (f.has("config.content_segments")) c.content_segments = ix("content_segments");
   c.grid_styles = 2;
   c.grid_contents = 2;
   return c;
@@ -177,4 +178,8 @@ TEST_CASE("the no-neutral-decoder ablation matches PyTorch", "[nmd][train_step]"
 TEST_CASE("the no-clustering ablation (adversarial clamp active) matches PyTorch",
           "[nmd][train_step]") {
   run_case("step_tiny_no_clustering.txt", 1);
+}
+
+TEST_CASE("four content segments per window match PyTorch", "[nmd][train_step]") {
+  run_case("step_tiny_segments.txt", 1);
 }

@@ -11,7 +11,8 @@ Files: step_tiny.txt (the full model, two iterations, both phases clipped, the
 clamp of the adversarial term not active), step_tiny_no_neutral.txt (ablation
 without G_N), step_tiny_no_clustering.txt (ablation without L_sty/L_cont, with
 tau small enough that the clamp is active and the adversarial term sends no
-gradient). The ablations start from step_tiny.txt's initial weights.
+gradient), step_tiny_segments.txt (4 content codes per window). The ablations
+and the segments case start from step_tiny.txt's initial weights.
 """
 import argparse
 import dataclasses
@@ -34,7 +35,7 @@ CONTENTS = [0, 1, 0, 1, 1, 0, 1, 0]
 LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "total"]
 CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "triplets", "w_kl",
                "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
-               "use_neutral_decoder", "use_clustering"]
+               "use_neutral_decoder", "use_clustering", "content_segments"]
 
 
 def make_case(cfg, seed, iterations, full):
@@ -54,12 +55,13 @@ def make_case(cfg, seed, iterations, full):
     for it in range(1, iterations + 1):
         # Data on the scale of z-scored features, shrunk so L_neutral stays under tau = 1.
         batch = 0.6 * torch.randn(cfg.frames, BATCH, cfg.features, generator=gen, dtype=torch.float64)
-        eps = torch.randn(BATCH, cfg.content_dim, generator=gen, dtype=torch.float64)
+        eps = torch.randn(cfg.content_segments * BATCH, cfg.content_dim, generator=gen,
+                          dtype=torch.float64)
         trip = random_triplets(STYLES, CONTENTS, cfg.triplets, gen)
         res = train_iteration(model, opt_n, opt_r, batch, eps, trip, cfg)
         p = f"it{it}."
         t[p + "batch"] = to_columns(batch)  # D x (T*B)
-        t[p + "eps"] = eps.t()              # C x B
+        t[p + "eps"] = eps.t()              # C x (n*B)
         for k, v in trip.items():
             t[p + k] = v.double()           # K x B, row k, column = anchor
         for k in LOSS_KEYS:
@@ -100,6 +102,7 @@ def main():
         "step_tiny": (NmdConfig(**TINY, clip_norm=0.1), 2, True),
         "step_tiny_no_neutral": (NmdConfig(**TINY, use_neutral_decoder=False), 1, False),
         "step_tiny_no_clustering": (NmdConfig(**TINY, tau=0.3, use_clustering=False), 1, False),
+        "step_tiny_segments": (NmdConfig(**TINY, content_segments=4), 1, False),
     }
     for name, (cfg, iterations, full) in cases.items():
         t = make_case(cfg, seed, iterations, full)

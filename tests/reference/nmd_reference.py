@@ -23,6 +23,7 @@ class NmdConfig:
     hidden: int = 128           # H of every LSTM / GRU
     content_dim: int = 128      # C
     style_dim: int = 128        # S
+    content_segments: int = 1   # n content codes per window (a divisor of T)
     triplets: int = 4           # K partners per anchor and loss
     w_kl: float = 1e-3
     lambda_adv: float = 1.0
@@ -36,17 +37,21 @@ class NmdConfig:
 
 
 class ContentEncoder(nn.Module):
-    """LSTM over the clip; its last hidden state -> mu, logvar heads."""
+    """LSTM over the clip; its hidden state at the last frame of each of the n
+    segments -> mu, logvar heads."""
 
     def __init__(self, cfg):
         super().__init__()
+        self.segments = cfg.content_segments
         self.lstm = nn.LSTM(cfg.features, cfg.hidden)
         self.mu = nn.Linear(cfg.hidden, cfg.content_dim)
         self.logvar = nn.Linear(cfg.hidden, cfg.content_dim)
 
-    def forward(self, x):  # x: (T, B, D) -> mu, logvar: (B, C)
-        _, (h, _) = self.lstm(x)
-        return self.mu(h[-1]), self.logvar(h[-1])
+    def forward(self, x):  # x: (T, B, D) -> mu, logvar: (n*B, C), row k*B + b
+        y, _ = self.lstm(x)
+        length = x.shape[0] // self.segments
+        ends = y[length - 1::length].reshape(-1, y.shape[2])  # (n*B, H)
+        return self.mu(ends), self.logvar(ends)
 
 
 class StyleEncoder(nn.Module):
@@ -63,18 +68,21 @@ class StyleEncoder(nn.Module):
 
 
 class Decoder(nn.Module):
-    """GRU whose input is the code at every step, h0 = tanh(init(code)),
-    then a linear layer on every step's output."""
+    """GRU whose input at step t is the code of t's segment, h0 = tanh(init(code
+    of segment 0)), then a linear layer on every step's output."""
 
     def __init__(self, code_dim, cfg):
         super().__init__()
+        self.segments = cfg.content_segments
         self.init = nn.Linear(code_dim, cfg.hidden)
         self.gru = nn.GRU(code_dim, cfg.hidden)
         self.out = nn.Linear(cfg.hidden, cfg.features)
 
-    def forward(self, code, frames):  # code: (B, I) -> (T, B, D)
-        h0 = torch.tanh(self.init(code)).unsqueeze(0)
-        y, _ = self.gru(code.unsqueeze(0).expand(frames, -1, -1), h0)
+    def forward(self, code, frames):  # code: (n*B, I) -> (T, B, D)
+        n = self.segments
+        seg = code.reshape(n, code.shape[0] // n, code.shape[1])  # (n, B, I)
+        h0 = torch.tanh(self.init(seg[0])).unsqueeze(0)
+        y, _ = self.gru(seg.repeat_interleave(frames // n, dim=0), h0)
         return self.out(y)
 
 
@@ -114,6 +122,11 @@ def from_columns(m, frames):
     return m.t().reshape(frames, tb // frames, d).contiguous()
 
 
+def flatten_segments(z, n):
+    """(n*B, C), row k*B + b -> (B, n*C), a clip's segment codes side by side."""
+    return z.reshape(n, z.shape[0] // n, z.shape[1]).permute(1, 0, 2).reshape(z.shape[0] // n, -1)
+
+
 def kl_normal(mu, logvar):
     """KL(N(mu, exp(logvar)) || N(0, I)), summed over the code, mean over the batch."""
     return (-0.5 * (1 + logvar - mu.pow(2) - logvar.exp()).sum(dim=1)).mean()
@@ -136,7 +149,7 @@ def _grads(params_by_name, names):
 def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
     """One iteration: the neutral phase then the coupled phase on one batch.
 
-    batch: (T, B, D); eps: (B, C); trip: dict of (K, B) long tensors
+    batch: (T, B, D); eps: (n*B, C); trip: dict of (K, B) long tensors
     sty_pos, sty_neg, cont_pos, cont_neg. Returns a dict with every loss term,
     the pre-clip gradient norms, and the pre-clip gradients of each phase."""
     frames = batch.shape[0]
@@ -165,7 +178,8 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
     mu, logvar = model.content_encoder(batch)
     zc = mu + eps * torch.exp(0.5 * logvar)
     zs = model.style_encoder(batch)
-    rec = F.mse_loss(model.main_decoder(torch.cat([zc, zs], dim=1), frames), batch)
+    n = cfg.content_segments
+    rec = F.mse_loss(model.main_decoder(torch.cat([zc, zs.repeat(n, 1)], dim=1), frames), batch)
     kl = kl_normal(mu, logvar)
     total = rec + cfg.w_kl * kl
     zero = torch.zeros((), dtype=batch.dtype)
@@ -177,7 +191,8 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
         out["neutral_coupled"] = loss_n2.detach()
     if cfg.use_clustering:
         sty = clustering_loss(zs, trip["sty_pos"], trip["sty_neg"])
-        cont = clustering_loss(F.normalize(mu, dim=1), trip["cont_pos"], trip["cont_neg"])
+        cont = clustering_loss(F.normalize(flatten_segments(mu, n), dim=1), trip["cont_pos"],
+                               trip["cont_neg"])
         total = total + cfg.beta * (sty + cont)
     total.backward()
     out["grads"].update(_grads(named, rest_names))
