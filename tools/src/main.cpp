@@ -16,6 +16,7 @@ int cmd_train(int argc, char** argv);
 int cmd_transfer(int argc, char** argv);
 int cmd_encode(int argc, char** argv);
 int cmd_export(int argc, char** argv);
+int cmd_train_classifiers(int argc, char** argv);
 }  // namespace nmd::tools
 
 namespace {
@@ -31,6 +32,8 @@ const Command kCommands[] = {
     {"transfer", "perform a clip's content in another clip's style", nmd::tools::cmd_transfer},
     {"encode", "print the content and style codes of clips (CSV)", nmd::tools::cmd_encode},
     {"export", "copy a checkpoint without its training state", nmd::tools::cmd_export},
+    {"train-classifiers", "train the content and style classifiers of nmd eval",
+     nmd::tools::cmd_train_classifiers},
     {"version", "print the version",
      [](int, char**) {
        std::printf("nmd 0.1.0\n");

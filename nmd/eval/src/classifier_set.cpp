@@ -1,0 +1,141 @@
+// Saving and loading the classifier set as safetensors: parameters as F32
+// tensors, statistics as vectors, sizes, vocabularies and notes as metadata.
+#include "nmd/eval/classifier_set.hpp"
+
+#include "nmd/core/error.hpp"
+#include "nmd/io/safetensors.hpp"
+
+namespace nmd::eval {
+namespace {
+
+constexpr const char* kFormat = "nmd-classifiers-1";
+constexpr const char* kNets[] = {"content", "style", "style_dyn"};
+
+std::string join(const std::vector<std::string>& items) {
+  std::string out;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    if (items[i].find(',') != std::string::npos)
+      throw ValueError(cat("classifiers: label '", items[i], "' contains a comma"));
+    out += (i ? "," : "") + items[i];
+  }
+  return out;
+}
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  if (s.empty()) return out;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = s.find(',', start);
+    out.push_back(s.substr(start, comma - start));
+    if (comma == std::string::npos) return out;
+    start = comma + 1;
+  }
+}
+
+Index parse_index(const io::Checkpoint& ck, const std::string& key) {
+  const std::string& text = ck.metadata(key);
+  try {
+    std::size_t used = 0;
+    const long long v = std::stoll(text, &used);
+    if (used == text.size()) return static_cast<Index>(v);
+  } catch (const std::exception&) {
+  }
+  throw IoError(
+      cat("classifiers ", ck.path(), ": metadata ", key, " = '", text, "' is not an integer"));
+}
+
+const std::unique_ptr<MotionClassifier>& net_of(const ClassifierSet& set, int k) {
+  return k == 0 ? set.content : k == 1 ? set.style : set.style_dyn;
+}
+
+}  // namespace
+
+std::vector<std::string> rotating_joint_names(const io::FeatureLayout& layout) {
+  std::vector<std::string> out;
+  for (int j : layout.rotating) out.push_back(layout.skeleton.joint(j).name);
+  return out;
+}
+
+void save_classifiers(const std::string& path, const ClassifierSet& set) {
+  io::SafetensorsWriter w;
+  w.set_metadata("format", kFormat);
+  w.set_metadata("data_set", set.data_set);
+  w.set_metadata("frames", std::to_string(set.frames));
+  w.set_metadata("hop", std::to_string(set.hop));
+  w.set_metadata("contents", join(set.contents));
+  w.set_metadata("styles", join(set.styles));
+  w.set_metadata("rotating_joints", join(set.rotating_joints));
+  for (const auto& [key, value] : set.notes) w.set_metadata("note." + key, value);
+  w.add_vector("stats.mean", set.stats.mean);
+  w.add_vector("stats.stddev", set.stats.stddev);
+  w.add_vector("stats.dyn_std", set.stats.dyn_std);
+  for (int k = 0; k < 3; ++k) {
+    const std::unique_ptr<MotionClassifier>& net = net_of(set, k);
+    if (!net) throw ValueError(cat("save_classifiers: the ", kNets[k], " classifier is missing"));
+    const std::string n = kNets[k];
+    w.set_metadata(n + ".hidden", std::to_string(net->config().hidden));
+    w.set_metadata(n + ".classes", std::to_string(net->config().classes));
+    w.set_metadata(n + ".input", input_name(net->config().input));
+    for (ag::Param* p : net->params()) w.add(p->name, p->value);
+  }
+  w.write(path);
+}
+
+ClassifierSet load_classifiers(const std::string& path) {
+  const io::Checkpoint ck = io::Checkpoint::load(path);
+  if (!ck.has_metadata("format") || ck.metadata("format") != kFormat)
+    throw IoError(cat("classifiers ", path, ": not a classifier file (metadata format is not ",
+                      kFormat, "; train one with nmd train-classifiers)"));
+  ClassifierSet set;
+  set.data_set = ck.metadata("data_set");
+  set.frames = parse_index(ck, "frames");
+  set.hop = parse_index(ck, "hop");
+  set.contents = split(ck.metadata("contents"));
+  set.styles = split(ck.metadata("styles"));
+  set.rotating_joints = split(ck.metadata("rotating_joints"));
+  for (const auto& [key, value] : ck.all_metadata())
+    if (key.rfind("note.", 0) == 0) set.notes[key.substr(5)] = value;
+  const Index d = 4 * static_cast<Index>(set.rotating_joints.size());
+  set.stats.mean = ck.vector("stats.mean", d);
+  set.stats.stddev = ck.vector("stats.stddev", d);
+  set.stats.dyn_std = ck.vector("stats.dyn_std", d);
+  for (int k = 0; k < 3; ++k) {
+    const std::string n = kNets[k];
+    ClassifierConfig c;
+    c.features = d;
+    c.frames = set.frames;
+    c.hidden = parse_index(ck, n + ".hidden");
+    c.classes = parse_index(ck, n + ".classes");
+    try {
+      c.input = parse_input(ck.metadata(n + ".input"));
+    } catch (const ValueError& e) {
+      throw IoError(cat("classifiers ", path, ": ", e.what()));
+    }
+    const Index want = static_cast<Index>(k == 0 ? set.contents.size() : set.styles.size());
+    if (c.classes != want)
+      throw IoError(
+          cat("classifiers ", path, ": ", n, " has ", c.classes, " classes for ", want, " labels"));
+    auto net = std::make_unique<MotionClassifier>(n, c, 0);
+    for (ag::Param* p : net->params()) p->value = ck.matrix(p->name, p->rows(), p->cols());
+    (k == 0 ? set.content : k == 1 ? set.style : set.style_dyn) = std::move(net);
+  }
+  return set;
+}
+
+void check_layout(const ClassifierSet& set, const io::FeatureLayout& layout,
+                  const std::string& what) {
+  const std::vector<std::string> names = rotating_joint_names(layout);
+  if (names == set.rotating_joints) return;
+  std::string diff;
+  const std::size_t n = std::max(names.size(), set.rotating_joints.size());
+  for (std::size_t i = 0; i < n && diff.empty(); ++i) {
+    const std::string a = i < set.rotating_joints.size() ? set.rotating_joints[i] : "(none)";
+    const std::string b = i < names.size() ? names[i] : "(none)";
+    if (a != b) diff = cat("feature joint ", i, " is '", b, "', the classifiers read '", a, "'");
+  }
+  throw ValueError(cat(what, ": not the feature layout of the classifiers (", names.size(),
+                       " against ", set.rotating_joints.size(), " rotating joints; ", diff, ")"));
+}
+
+}  // namespace nmd::eval
