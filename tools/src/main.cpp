@@ -17,6 +17,7 @@ int cmd_transfer(int argc, char** argv);
 int cmd_encode(int argc, char** argv);
 int cmd_export(int argc, char** argv);
 int cmd_train_classifiers(int argc, char** argv);
+int cmd_eval(int argc, char** argv);
 }  // namespace nmd::tools
 
 namespace {
@@ -34,6 +35,8 @@ const Command kCommands[] = {
     {"export", "copy a checkpoint without its training state", nmd::tools::cmd_export},
     {"train-classifiers", "train the content and style classifiers of nmd eval",
      nmd::tools::cmd_train_classifiers},
+    {"eval", "CRA / SRA / SRA-dyn of models on heterogeneous test pairs, with a report",
+     nmd::tools::cmd_eval},
     {"version", "print the version",
      [](int, char**) {
        std::printf("nmd 0.1.0\n");

@@ -1,0 +1,57 @@
+// The evaluation report: every number of a run of the protocol with what is
+// needed to reproduce it (command line, seed, date, sha256 of every input
+// file), written as Markdown for people and JSON for programs.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "nmd/eval/protocol.hpp"
+
+namespace nmd::eval {
+
+// The lowercase hex SHA-256 of a file's bytes; throws IoError when unreadable.
+std::string sha256_file(const std::string& path);
+
+struct ReportFile {
+  std::string role;  // "classifiers", "model full", ...
+  std::string path;
+  std::string sha256;
+};
+
+struct ReportFigure {
+  std::string file;  // relative to the report folder
+  std::string caption;
+};
+
+struct EvalReport {
+  std::string command_line;
+  std::string date;  // UTC, ISO 8601
+  std::string data_dir, data_set;
+  std::uint64_t seed = 0;
+  Index pairs = 0;  // per trial
+  int trials = 0;
+  Index clips = 0;                           // test clips the pairs are drawn from
+  std::map<std::string, Index> group_clips;  // clips per action group
+  std::vector<ReportFile> files;
+  std::map<std::string, std::string> classifier_notes;
+  std::vector<std::string> contents, styles;
+  std::vector<RowResult> rows;
+  std::map<std::string, std::string> model_configs;  // model name -> one-line config summary
+  std::vector<ReportFigure> figures;
+  std::vector<std::string> remarks;  // warnings worth reading next to the numbers
+  double seconds = 0;
+};
+
+// Markdown: the table (mean +- sample std over trials, in %), the per-trial
+// values, the confusion matrices, the inputs and their checksums, the figures.
+std::string report_markdown(const EvalReport& report);
+// JSON with every number of the Markdown and the per-trial values.
+std::string report_json(const EvalReport& report);
+// Writes report.md and report.json into `dir` (created when missing), atomically.
+void write_report(const std::string& dir, const EvalReport& report);
+
+}  // namespace nmd::eval

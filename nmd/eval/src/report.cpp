@@ -1,0 +1,262 @@
+// Markdown and JSON forms of an evaluation report, and file checksums.
+#include "nmd/eval/report.hpp"
+
+#include <openssl/evp.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <memory>
+#include <sstream>
+
+#include "nmd/core/error.hpp"
+#include "nmd/io/safetensors.hpp"
+
+namespace nmd::eval {
+namespace {
+
+std::string fixed(double x, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, x);
+  return buf;
+}
+
+std::string pct(double x) {
+  return fixed(100.0 * x, 1);
+}
+
+std::string pct_stat(const MeanStd& s) {
+  return pct(s.mean) + " ± " + pct(s.std);
+}
+
+std::string json_number(double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
+std::string json_list(const std::vector<double>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + json_number(v[i]);
+  return s + "]";
+}
+
+std::string json_strings(const std::vector<std::string>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + io::json_quote(v[i]);
+  return s + "]";
+}
+
+std::string json_confusion(const Confusion& c) {
+  std::string s = "[";
+  for (int t = 0; t < c.classes(); ++t) {
+    s += t ? ",\n        [" : "\n        [";
+    for (int p = 0; p < c.classes(); ++p) s += (p ? ", " : "") + std::to_string(c.count(t, p));
+    s += "]";
+  }
+  return s + "]";
+}
+
+// A confusion matrix as a Markdown table; columns are numbered, rows named.
+void markdown_confusion(std::ostringstream& out, const std::string& title, const Confusion& c,
+                        const std::vector<std::string>& names) {
+  out << "*" << title << "* (rows: true, columns: predicted; accuracy " << pct(c.accuracy())
+      << "% of " << c.total() << ")\n\n| true \\ predicted |";
+  for (int p = 0; p < c.classes(); ++p) out << " " << p << " |";
+  out << "\n|---|";
+  for (int p = 0; p < c.classes(); ++p) out << "---:|";
+  out << "\n";
+  for (int t = 0; t < c.classes(); ++t) {
+    out << "| " << t << " " << names[static_cast<std::size_t>(t)] << " |";
+    for (int p = 0; p < c.classes(); ++p) {
+      const Index n = c.count(t, p);
+      out << " "
+          << (n == 0 ? std::string("·")
+                     : (t == p ? "**" + std::to_string(n) + "**" : std::to_string(n)))
+          << " |";
+    }
+    out << "\n";
+  }
+  out << "\n";
+}
+
+}  // namespace
+
+std::string sha256_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(cat(path, ": cannot open to compute its sha256"));
+  std::unique_ptr<EVP_MD_CTX, void (*)(EVP_MD_CTX*)> ctx(EVP_MD_CTX_new(), EVP_MD_CTX_free);
+  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1)
+    throw IoError("sha256: cannot initialise OpenSSL's digest");
+  std::vector<char> buf(1 << 16);
+  while (in) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    if (in.gcount() > 0)
+      EVP_DigestUpdate(ctx.get(), buf.data(), static_cast<std::size_t>(in.gcount()));
+  }
+  if (in.bad()) throw IoError(cat(path, ": read error while computing its sha256"));
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  EVP_DigestFinal_ex(ctx.get(), md, &len);
+  static const char* hex = "0123456789abcdef";
+  std::string s;
+  for (unsigned int i = 0; i < len; ++i) {
+    s += hex[md[i] >> 4];
+    s += hex[md[i] & 15];
+  }
+  return s;
+}
+
+std::string report_markdown(const EvalReport& r) {
+  std::ostringstream out;
+  out << "# NMD evaluation: CRA / SRA / SRA-dyn on " << r.data_set << "\n\n";
+  out << "- command: `" << r.command_line << "`\n";
+  out << "- date: " << r.date << ", " << fixed(r.seconds, 1) << " s\n";
+  out << "- data: " << r.data_dir << "\n";
+  out << "- pairs: " << r.trials << " trials of " << r.pairs << " heterogeneous pairs (seed "
+      << r.seed << ") drawn from " << r.clips << " whole original test takes (";
+  bool first = true;
+  for (const auto& [g, n] : r.group_clips) {
+    out << (first ? "" : ", ") << g << " " << n;
+    first = false;
+  }
+  out << ")\n";
+  out << "- every row is scored on the same pairs; values are mean ± sample standard deviation "
+         "(divisor n - 1) over the trials, in %; chance is "
+      << pct(1.0 / static_cast<double>(r.contents.size())) << " for CRA and "
+      << pct(1.0 / static_cast<double>(r.styles.size())) << " for SRA\n\n";
+
+  out << "| row | CRA | SRA | SRA-dyn |\n|---|---:|---:|---:|\n";
+  for (const RowResult& row : r.rows)
+    out << "| " << row.name << " | " << pct_stat(row.cra_stat) << " | " << pct_stat(row.sra_stat)
+        << " | " << pct_stat(row.sra_dyn_stat) << " |\n";
+  out << "\nCRA: the content classifier gives the content clip's content. SRA: the style "
+         "classifier gives the style clip's style. SRA-dyn: the same for the classifier that "
+         "sees every window with its mean pose removed. \"real mocap\" judges the content clip "
+         "for CRA and the style clip for SRA (the classifiers' accuracy on those clips); "
+         "\"posture swap\" is the content clip with the style clip's mean joint rotations.\n\n";
+  if (!r.remarks.empty()) {
+    out << "## Remarks\n\n";
+    for (const std::string& s : r.remarks) out << "- " << s << "\n";
+    out << "\n";
+  }
+  if (!r.model_configs.empty()) {
+    out << "## Models\n\n";
+    for (const auto& [name, config] : r.model_configs)
+      out << "- **" << name << "**: " << config << "\n";
+    out << "\n";
+  }
+
+  out << "## Per trial\n\n| row | metric |";
+  for (int t = 0; t < r.trials; ++t) out << " trial " << t + 1 << " |";
+  out << "\n|---|---|";
+  for (int t = 0; t < r.trials; ++t) out << "---:|";
+  out << "\n";
+  for (const RowResult& row : r.rows) {
+    const std::pair<const char*, const std::vector<double>*> metrics[] = {
+        {"CRA", &row.cra}, {"SRA", &row.sra}, {"SRA-dyn", &row.sra_dyn}};
+    for (const auto& [m, values] : metrics) {
+      out << "| " << row.name << " | " << m << " |";
+      for (double v : *values) out << " " << pct(v) << " |";
+      out << "\n";
+    }
+  }
+  out << "\n";
+
+  if (!r.figures.empty()) {
+    out << "## Figures\n\n";
+    for (const ReportFigure& f : r.figures)
+      out << "![" << f.caption << "](" << f.file << ")\n\n*" << f.caption << "*\n\n";
+  }
+
+  out << "## Confusion matrices (pooled over the trials)\n\n";
+  for (const RowResult& row : r.rows) {
+    out << "### " << row.name << "\n\n";
+    markdown_confusion(out, "content", row.content_confusion, r.contents);
+    markdown_confusion(out, "style", row.style_confusion, r.styles);
+    markdown_confusion(out, "style-dyn", row.style_dyn_confusion, r.styles);
+  }
+
+  out << "## Inputs\n\n| role | file | sha256 |\n|---|---|---|\n";
+  for (const ReportFile& f : r.files)
+    out << "| " << f.role << " | `" << f.path << "` | `" << f.sha256 << "` |\n";
+  if (!r.classifier_notes.empty()) {
+    out << "\nClassifier file notes:\n\n| key | value |\n|---|---|\n";
+    for (const auto& [k, v] : r.classifier_notes) out << "| " << k << " | " << v << " |\n";
+  }
+  return out.str();
+}
+
+std::string report_json(const EvalReport& r) {
+  std::ostringstream out;
+  out << "{\n";
+  out << "  \"command\": " << io::json_quote(r.command_line) << ",\n";
+  out << "  \"date\": " << io::json_quote(r.date) << ",\n";
+  out << "  \"seconds\": " << json_number(r.seconds) << ",\n";
+  out << "  \"data_dir\": " << io::json_quote(r.data_dir) << ",\n";
+  out << "  \"data_set\": " << io::json_quote(r.data_set) << ",\n";
+  out << "  \"seed\": " << r.seed << ",\n";
+  out << "  \"pairs_per_trial\": " << r.pairs << ",\n";
+  out << "  \"trials\": " << r.trials << ",\n";
+  out << "  \"clips\": " << r.clips << ",\n";
+  out << "  \"std\": \"sample (divisor n - 1)\",\n";
+  out << "  \"contents\": " << json_strings(r.contents) << ",\n";
+  out << "  \"styles\": " << json_strings(r.styles) << ",\n";
+  out << "  \"files\": [";
+  for (std::size_t i = 0; i < r.files.size(); ++i)
+    out << (i ? ",\n" : "\n") << "    {\"role\": " << io::json_quote(r.files[i].role)
+        << ", \"path\": " << io::json_quote(r.files[i].path)
+        << ", \"sha256\": " << io::json_quote(r.files[i].sha256) << "}";
+  out << "\n  ],\n  \"classifier_notes\": {";
+  {
+    bool first = true;
+    for (const auto& [k, v] : r.classifier_notes) {
+      out << (first ? "\n" : ",\n") << "    " << io::json_quote(k) << ": " << io::json_quote(v);
+      first = false;
+    }
+  }
+  out << "\n  },\n  \"model_configs\": {";
+  {
+    bool first = true;
+    for (const auto& [k, v] : r.model_configs) {
+      out << (first ? "\n" : ",\n") << "    " << io::json_quote(k) << ": " << io::json_quote(v);
+      first = false;
+    }
+  }
+  out << "\n  },\n  \"remarks\": " << json_strings(r.remarks) << ",\n";
+  out << "  \"figures\": [";
+  for (std::size_t i = 0; i < r.figures.size(); ++i)
+    out << (i ? ",\n" : "\n") << "    {\"file\": " << io::json_quote(r.figures[i].file)
+        << ", \"caption\": " << io::json_quote(r.figures[i].caption) << "}";
+  out << "\n  ],\n  \"rows\": [";
+  for (std::size_t i = 0; i < r.rows.size(); ++i) {
+    const RowResult& row = r.rows[i];
+    out << (i ? ",\n" : "\n") << "    {\n      \"name\": " << io::json_quote(row.name) << ",\n";
+    const std::pair<const char*, std::pair<const MeanStd*, const std::vector<double>*>> metrics[] =
+        {{"cra", {&row.cra_stat, &row.cra}},
+         {"sra", {&row.sra_stat, &row.sra}},
+         {"sra_dyn", {&row.sra_dyn_stat, &row.sra_dyn}}};
+    for (const auto& [m, v] : metrics)
+      out << "      \"" << m << "\": {\"mean\": " << json_number(v.first->mean)
+          << ", \"std\": " << json_number(v.first->std) << ", \"trials\": " << json_list(*v.second)
+          << "},\n";
+    out << "      \"content_confusion\": " << json_confusion(row.content_confusion) << ",\n";
+    out << "      \"style_confusion\": " << json_confusion(row.style_confusion) << ",\n";
+    out << "      \"style_dyn_confusion\": " << json_confusion(row.style_dyn_confusion)
+        << "\n    }";
+  }
+  out << "\n  ]\n}\n";
+  return out.str();
+}
+
+void write_report(const std::string& dir, const EvalReport& report) {
+  std::filesystem::create_directories(dir);
+  const std::string md = report_markdown(report), json = report_json(report);
+  io::write_file_atomic(dir + "/report.md", reinterpret_cast<const unsigned char*>(md.data()),
+                        md.size());
+  io::write_file_atomic(dir + "/report.json", reinterpret_cast<const unsigned char*>(json.data()),
+                        json.size());
+}
+
+}  // namespace nmd::eval

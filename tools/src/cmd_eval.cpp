@@ -1,0 +1,260 @@
+// `nmd eval`: the CRA/SRA/SRA-dyn protocol of the spec on one or more models:
+// heterogeneous pairs of whole test takes, the calibration rows (real mocap,
+// output = content clip, output = style clip, posture swap) and one row per
+// model on the same pairs, confusion matrices, latent PCA plots and filmstrips,
+// written as report.md and report.json.
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "nmd/core/error.hpp"
+#include "nmd/eval/figures.hpp"
+#include "nmd/eval/report.hpp"
+#include "nmd/io/data_path.hpp"
+#include "nmd/io/dataset.hpp"
+#include "nmd/model/checkpoint.hpp"
+
+namespace nmd::tools {
+namespace {
+
+struct ModelArg {
+  std::string name, path;
+};
+
+struct EvalConfig {
+  std::vector<ModelArg> models;
+  std::string classifiers, data, set = "bandai2", out;
+  Index pairs = 300;
+  int trials = 5;
+  std::uint64_t seed = 0;
+  int threads = 2;
+  TransferOptions transfer;
+  bool figures = true;
+  Index filmstrip_pairs = 4;
+  std::string command_line;
+  bool progress = true;
+};
+
+// "NAME=PATH", or PATH alone (named by its file stem).
+ModelArg parse_model(const std::string& arg) {
+  const auto eq = arg.find('=');
+  ModelArg m;
+  if (eq == std::string::npos) {
+    m.path = arg;
+    m.name = std::filesystem::path(arg).stem().string();
+  } else {
+    m.name = arg.substr(0, eq);
+    m.path = arg.substr(eq + 1);
+  }
+  if (m.name.empty() || m.path.empty())
+    throw UsageError(cat("--model '", arg, "': expected PATH or NAME=PATH"));
+  return m;
+}
+
+bool parse_args(int argc, char** argv, EvalConfig& c) {
+  cxxopts::Options o(
+      "nmd eval",
+      "Evaluate style-transfer models with the CRA / SRA / SRA-dyn protocol on heterogeneous\n"
+      "pairs of whole test takes, with calibration rows on the same pairs.\n"
+      "  nmd eval --model M [--model NAME=M2 ...] --classifiers C --out report/");
+  add_common_options(o);
+  o.add_options()("model", "model to evaluate, PATH or NAME=PATH (repeatable)",
+                  cxxopts::value<std::vector<std::string>>())(
+      "classifiers", "classifier file from nmd train-classifiers (required)",
+      cxxopts::value<std::string>())("out", "report folder (required)",
+                                     cxxopts::value<std::string>())(
+      "data", "data folder (default $NMD_DATA, then ../shared/data)",
+      cxxopts::value<std::string>()->default_value(""))(
+      "set", "data set: bandai2, bandai1 or xia",
+      cxxopts::value<std::string>()->default_value("bandai2"))(
+      "pairs", "heterogeneous pairs per trial", cxxopts::value<long>()->default_value("300"))(
+      "trials", "trials", cxxopts::value<int>()->default_value("5"))(
+      "seed", "seed of the pair sampler", cxxopts::value<std::uint64_t>()->default_value("0"))(
+      "hop", "window hop of the transfers in frames", cxxopts::value<long>()->default_value("8"))(
+      "filmstrip-pairs", "pairs shown in each model's filmstrip (0: none)",
+      cxxopts::value<long>()->default_value("4"))("no-figures", "skip the PNG figures")(
+      "no-progress", "plain log lines even on a terminal");
+  cxxopts::ParseResult a;
+  if (!parse_or_help(o, argc, argv, a)) return false;
+  apply_log_level(a);
+  if (!a.count("classifiers"))
+    throw UsageError("--classifiers is required (train them with nmd train-classifiers)");
+  if (!a.count("out")) throw UsageError("--out is required (the report folder)");
+  if (a.count("model"))
+    for (const std::string& m : a["model"].as<std::vector<std::string>>())
+      c.models.push_back(parse_model(m));
+  for (std::size_t i = 0; i < c.models.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (c.models[i].name == c.models[j].name)
+        throw UsageError(cat("two models named '", c.models[i].name, "' (use NAME=PATH)"));
+  c.classifiers = a["classifiers"].as<std::string>();
+  c.out = a["out"].as<std::string>();
+  c.data = a["data"].as<std::string>();
+  c.set = a["set"].as<std::string>();
+  c.pairs = a["pairs"].as<long>();
+  c.trials = a["trials"].as<int>();
+  c.seed = a["seed"].as<std::uint64_t>();
+  c.threads = thread_count(a);
+  c.transfer.hop = a["hop"].as<long>();
+  c.figures = a.count("no-figures") == 0;
+  c.filmstrip_pairs = a["filmstrip-pairs"].as<long>();
+  if (c.pairs < 1) throw UsageError(cat("--pairs must be at least 1, got ", c.pairs));
+  if (c.trials < 1) throw UsageError(cat("--trials must be at least 1, got ", c.trials));
+  if (c.transfer.hop < 1) throw UsageError("--hop must be at least 1");
+  if (c.filmstrip_pairs < 0) throw UsageError("--filmstrip-pairs must be >= 0");
+  c.progress = a.count("no-progress") == 0 && stderr_is_tty();
+  c.command_line = joined_command_line(argc, argv);
+  return true;
+}
+
+std::string utc_now() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buf;
+}
+
+// The configuration values that tell the models of a table apart.
+std::string config_summary(const NmdConfig& config) {
+  static const char* keys[] = {"hidden", "content_dim",         "style_dim",     "content_segments",
+                               "w_kl",   "lambda_adv",          "tau",           "beta",
+                               "epochs", "use_neutral_decoder", "use_clustering"};
+  std::string s;
+  for (const auto& [k, v] : config_to_metadata(config))
+    for (const char* want : keys)
+      if (k == std::string("config.") + want || k == want)
+        s += (s.empty() ? "" : ", ") + k + "=" + v;
+  return s;
+}
+
+void log_row(const eval::RowResult& r) {
+  spdlog::info("{:<24} CRA {:5.1f} ± {:4.1f}  SRA {:5.1f} ± {:4.1f}  SRA-dyn {:5.1f} ± {:4.1f}",
+               r.name, 100 * r.cra_stat.mean, 100 * r.cra_stat.std, 100 * r.sra_stat.mean,
+               100 * r.sra_stat.std, 100 * r.sra_dyn_stat.mean, 100 * r.sra_dyn_stat.std);
+}
+
+}  // namespace
+
+int cmd_eval(int argc, char** argv) {
+  EvalConfig c;
+  if (!parse_args(argc, argv, c)) return 0;
+  const auto start = std::chrono::steady_clock::now();
+
+  eval::ClassifierSet classifiers = eval::load_classifiers(c.classifiers);
+  classifiers.content->set_num_threads(c.threads);
+  classifiers.style->set_num_threads(c.threads);
+  classifiers.style_dyn->set_num_threads(c.threads);
+  if (classifiers.data_set != c.set)
+    throw UsageError(cat("the classifiers in ", c.classifiers, " were trained on ",
+                         classifiers.data_set, ", not on --set ", c.set));
+
+  const io::DataSetName& set = io::data_set_by_key(c.set);
+  const std::string dir = io::find_set_dir(io::resolve_data_dir(c.data), set);
+  spdlog::info("reading {} from {}", set.key, dir);
+  const io::Dataset ds = io::Dataset::build(dir, set, io::DatasetOptions{});
+  eval::check_layout(classifiers, ds.layout(), "data set " + dir);
+  if (ds.contents() != classifiers.contents || ds.styles() != classifiers.styles)
+    throw ValueError(cat("the label vocabularies of ", dir, " differ from the classifiers'"));
+
+  const std::vector<eval::EvalClip> clips = eval::test_clips(ds, dir, true);
+  std::vector<std::vector<eval::ClipPair>> trials =
+      eval::sample_trials(eval::clip_labels(clips), c.pairs, c.trials, c.seed);
+  spdlog::info("{} test clips; {} trials of {} heterogeneous pairs (seed {})", clips.size(),
+               c.trials, c.pairs, c.seed);
+
+  eval::EvalReport report;
+  report.command_line = c.command_line;
+  report.date = utc_now();
+  report.data_dir = dir;
+  report.data_set = set.key;
+  report.seed = c.seed;
+  report.pairs = c.pairs;
+  report.trials = c.trials;
+  report.clips = static_cast<Index>(clips.size());
+  std::vector<std::string> group_names;
+  eval::content_groups(ds.contents(), &group_names);
+  for (const eval::EvalClip& clip : clips)
+    ++report.group_clips[group_names[static_cast<std::size_t>(clip.label.group)]];
+  report.contents = ds.contents();
+  report.styles = ds.styles();
+  report.classifier_notes = classifiers.notes;
+  report.files.push_back({"classifiers", c.classifiers, eval::sha256_file(c.classifiers)});
+
+  eval::Protocol protocol(classifiers, clips, trials);
+  report.rows.push_back(protocol.real_mocap());
+  report.rows.push_back(protocol.output_content_clip());
+  report.rows.push_back(protocol.output_style_clip());
+  report.rows.push_back(protocol.posture_swap_row());
+  for (const eval::RowResult& r : report.rows) log_row(r);
+
+  std::filesystem::create_directories(c.out);
+  const bool tty = c.progress;
+  for (const ModelArg& m : c.models) {
+    const auto model_start = std::chrono::steady_clock::now();
+    report.files.push_back({"model " + m.name, m.path, eval::sha256_file(m.path)});
+    LoadedModel loaded = load_checkpoint(m.path);
+    loaded.model->set_num_threads(c.threads);
+    eval::check_layout(classifiers, loaded.data.layout, "model " + m.path);
+    const double stats_gap = (loaded.data.mean - ds.mean()).cwiseAbs().maxCoeff();
+    if (stats_gap > 1e-4)
+      report.remarks.push_back(cat("model ", m.name,
+                                   ": its z-score mean differs from the data "
+                                   "set's by up to ",
+                                   stats_gap, " (trained on another split or data?)"));
+    report.model_configs[m.name] = config_summary(loaded.model->config());
+    Stylizer stylizer(*loaded.model, loaded.data);
+    eval::RowResult row =
+        protocol.model_row(m.name, stylizer, ds.layout(), c.transfer, [&](Index done, Index total) {
+          if (tty && (done % 10 == 0 || done == total)) {
+            std::fprintf(stderr, "\r\033[K%s: %ld/%ld pairs", m.name.c_str(),
+                         static_cast<long>(done), static_cast<long>(total));
+            std::fflush(stderr);
+          }
+        });
+    if (tty) std::fprintf(stderr, "\r\033[K");
+    log_row(row);
+    report.rows.push_back(std::move(row));
+    if (c.figures) {
+      const std::string prefix = m.name + "-";
+      for (const std::string& f : eval::write_latent_figures(
+               stylizer, clips, ds.contents(), ds.styles(), m.name,
+               (std::filesystem::path(c.out) / prefix).string(), c.transfer.hop)) {
+        const std::string file = std::filesystem::path(f).filename().string();
+        const bool content = file.find("content-pca") != std::string::npos;
+        report.figures.push_back({file, cat(m.name, ": PCA of the ",
+                                            content ? "content codes (every test window), "
+                                                      "coloured by content"
+                                                    : "style codes (every test clip), "
+                                                      "coloured by style")});
+      }
+      if (c.filmstrip_pairs > 0) {
+        const std::vector<eval::ClipPair>& first = trials.front();
+        const std::vector<eval::ClipPair> shown(
+            first.begin(),
+            first.begin() + static_cast<std::ptrdiff_t>(std::min<Index>(
+                                c.filmstrip_pairs, static_cast<Index>(first.size()))));
+        const std::string file = prefix + "filmstrip.png";
+        eval::write_filmstrip(stylizer, clips, shown, ds.contents(), ds.styles(), m.name,
+                              (std::filesystem::path(c.out) / file).string(), c.transfer);
+        report.figures.push_back(
+            {file, cat(m.name, ": the first ", shown.size(),
+                       " pairs of trial 1 (content clip, style clip, result; the first 96 "
+                       "frames, every 8th)")});
+      }
+    }
+    spdlog::info(
+        "{} done in {:.1f} s", m.name,
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - model_start).count());
+  }
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  eval::write_report(c.out, report);
+  spdlog::info("report written to {}/report.md and report.json in {:.1f} s", c.out, report.seconds);
+  return 0;
+}
+
+}  // namespace nmd::tools
