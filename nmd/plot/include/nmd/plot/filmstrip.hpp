@@ -27,12 +27,14 @@ struct FilmstripOptions {
 
 // One row per clip, frames every frame_step left to right, drawn as side-view
 // stick figures (bones from each joint to its parent; parents[j] < 0 for the
-// root), projected on the plane of the up axis and the horizontal axis of
-// largest extent (over every frame of every row); one scale for the whole strip
-// so rows are comparable; a caption above each row and the frame number in each
-// cell. With remove_root_motion each figure stays centred in its cell (the
-// root's horizontal position is subtracted frame by frame); without it, the
-// root's position in the clip's first frame is, so travel shows as drift.
+// root), projected on the plane of the up axis and the horizontal axis of largest
+// extent (over every frame of every row); one scale for the whole strip so rows
+// are comparable; a caption above each row and the frame number in each cell.
+// With remove_root_motion each figure stays centred in its cell (the mean
+// horizontal position of its joints is subtracted frame by frame); without it,
+// the clip's first-frame centre is, so travel shows as drift. A root that stays
+// fixed while its children move (a placeholder at the world origin, such as
+// Bandai-Namco's joint_Root) is left out of the figure.
 // Throws nmd::ShapeError when a frame does not have parents.size() joints,
 // nmd::ValueError for a bad parent index, option or non-finite position.
 Image filmstrip(const std::vector<StickClip>& rows, const std::vector<int>& parents,
