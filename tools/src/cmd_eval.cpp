@@ -145,6 +145,10 @@ int cmd_eval(int argc, char** argv) {
   if (!parse_args(argc, argv, c)) return 0;
   const auto start = std::chrono::steady_clock::now();
 
+  // Missing inputs fail now, not after the data set and the calibration rows.
+  for (const ModelArg& m : c.models)
+    if (!std::filesystem::is_regular_file(m.path))
+      throw IoError(cat("model ", m.name, ": ", m.path, ": no such file"));
   eval::ClassifierSet classifiers = eval::load_classifiers(c.classifiers);
   classifiers.content->set_num_threads(c.threads);
   classifiers.style->set_num_threads(c.threads);

@@ -27,7 +27,7 @@ int window_label(const io::Dataset& dataset, Index id, Target target);
 InputStats input_stats(const io::Dataset& dataset, const std::vector<Index>& train_windows);
 
 struct ClassifierTrainOptions {
-  int epochs = 8;
+  int epochs = 3;
   Index batch = 128;
   Index hidden = 96;
   double lr = 2e-3;
