@@ -1,0 +1,171 @@
+// The C ABI (nmd_c.h) over nmd/infer.hpp. Built with -fno-exceptions -fno-rtti
+// and hidden visibility: only the nmd_* functions are exported. Errors are kept
+// per thread (a thread_local buffer), so concurrent callers never race on them.
+#define NMD_C_BUILDING 1
+#include "nmd_c.h"
+
+#include <cstdio>
+#include <new>
+
+#include "nmd/infer.hpp"
+
+struct nmd_model {
+  nmd::infer::Model model;
+};
+struct nmd_session {
+  nmd::infer::Session session;
+};
+struct nmd_stream {
+  nmd::infer::Stream stream;
+};
+
+namespace {
+
+thread_local char g_error[512] = "";
+
+int report(const nmd::infer::Status& s) noexcept {
+  if (s.ok()) return NMD_OK;
+  std::snprintf(g_error, sizeof g_error, "%s", s.message);
+  return static_cast<int>(s.code);
+}
+
+int invalid(const char* what) noexcept {
+  return report(nmd::infer::Status::failure(nmd::infer::Code::kInvalidArgument, what));
+}
+
+int finish_model(nmd_model* m, const nmd::infer::Status& s, nmd_model** out) noexcept {
+  if (!s) {
+    const int code = report(s);
+    delete m;
+    return code;
+  }
+  *out = m;
+  return NMD_OK;
+}
+
+}  // namespace
+
+extern "C" {
+
+const char* nmd_last_error(void) {
+  return g_error;
+}
+
+int nmd_model_create_from_file(const char* path, nmd_model** out) {
+  if (out == nullptr) return invalid("nmd_model_create_from_file: out is null");
+  *out = nullptr;
+  auto* m = new (std::nothrow) nmd_model;
+  if (m == nullptr) return invalid("nmd_model_create_from_file: out of memory");
+  return finish_model(m, m->model.load_file(path), out);
+}
+
+int nmd_model_create_from_memory(const void* data, size_t size, nmd_model** out) {
+  if (out == nullptr) return invalid("nmd_model_create_from_memory: out is null");
+  *out = nullptr;
+  auto* m = new (std::nothrow) nmd_model;
+  if (m == nullptr) return invalid("nmd_model_create_from_memory: out of memory");
+  return finish_model(m, m->model.load_buffer(data, size), out);
+}
+
+void nmd_model_destroy(nmd_model* model) {
+  delete model;
+}
+
+int nmd_model_get_info(const nmd_model* model, nmd_model_info* info) {
+  if (model == nullptr || info == nullptr) return invalid("nmd_model_get_info: null argument");
+  const nmd::infer::ModelConfig& c = model->model.config();
+  info->features = static_cast<int32_t>(c.features);
+  info->joints = static_cast<int32_t>(c.joints());
+  info->window_frames = static_cast<int32_t>(c.frames);
+  info->style_dim = static_cast<int32_t>(c.style_dim);
+  info->content_segments = static_cast<int32_t>(c.content_segments);
+  info->weight_bytes = static_cast<int64_t>(model->model.weight_bytes());
+  return NMD_OK;
+}
+
+const char* nmd_model_joint_name(const nmd_model* model, int32_t j) {
+  if (model == nullptr || j < 0 || static_cast<std::size_t>(j) >= model->model.joint_names().size())
+    return nullptr;
+  return model->model.joint_names()[static_cast<std::size_t>(j)].c_str();
+}
+
+int nmd_session_create(const nmd_model* model, int32_t hop, nmd_session** out) {
+  if (model == nullptr || out == nullptr) return invalid("nmd_session_create: null argument");
+  *out = nullptr;
+  auto* s = new (std::nothrow) nmd_session;
+  if (s == nullptr) return invalid("nmd_session_create: out of memory");
+  nmd::infer::SessionOptions options;
+  if (hop != 0) options.hop = hop;
+  const nmd::infer::Status st = s->session.init(model->model, options);
+  if (!st) {
+    delete s;
+    return report(st);
+  }
+  *out = s;
+  return NMD_OK;
+}
+
+void nmd_session_destroy(nmd_session* session) {
+  delete session;
+}
+
+int nmd_encode_style(nmd_session* session, const float* clip, int64_t frames, float* code) {
+  if (session == nullptr) return invalid("nmd_encode_style: session is null");
+  return report(session->session.encode_style(clip, frames, code));
+}
+
+int nmd_transfer(nmd_session* session, const float* content, int64_t frames, const float* code,
+                 float* out) {
+  if (session == nullptr) return invalid("nmd_transfer: session is null");
+  return report(session->session.transfer(content, frames, code, out));
+}
+
+int nmd_blend_styles(const float* x, const float* y, float a, int32_t style_dim, float* out) {
+  return report(nmd::infer::blend_styles(x, y, a, style_dim, out));
+}
+
+int nmd_stream_create(const nmd_model* model, int32_t hop, int32_t delay, nmd_stream** out) {
+  if (model == nullptr || out == nullptr) return invalid("nmd_stream_create: null argument");
+  *out = nullptr;
+  auto* s = new (std::nothrow) nmd_stream;
+  if (s == nullptr) return invalid("nmd_stream_create: out of memory");
+  nmd::infer::StreamOptions options;
+  if (hop != 0) options.hop = hop;
+  options.delay = delay;
+  const nmd::infer::Status st = s->stream.init(model->model, options);
+  if (!st) {
+    delete s;
+    return report(st);
+  }
+  *out = s;
+  return NMD_OK;
+}
+
+void nmd_stream_destroy(nmd_stream* stream) {
+  delete stream;
+}
+
+int nmd_stream_set_style(nmd_stream* stream, const float* code) {
+  if (stream == nullptr) return invalid("nmd_stream_set_style: stream is null");
+  return report(stream->stream.set_style(code));
+}
+
+int nmd_stream_push(nmd_stream* stream, const float* frame, float* out, int32_t* stylised) {
+  if (stream == nullptr) return invalid("nmd_stream_push: stream is null");
+  bool done = false;
+  const int code = report(stream->stream.push_frame(frame, out, &done));
+  if (stylised != nullptr) *stylised = done ? 1 : 0;
+  return code;
+}
+
+int nmd_stream_reset(nmd_stream* stream) {
+  if (stream == nullptr) return invalid("nmd_stream_reset: stream is null");
+  stream->stream.reset();
+  return NMD_OK;
+}
+
+int32_t nmd_stream_delay(const nmd_stream* stream) {
+  return stream == nullptr ? -1 : static_cast<int32_t>(stream->stream.delay());
+}
+
+}  // extern "C"

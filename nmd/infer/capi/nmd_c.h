@@ -1,0 +1,101 @@
+/* The C ABI of the NMD inference library (libnmd_c): for hosts that bind C
+ * (Unity's P/Invoke, Godot's GDExtension, plain C engines). A thin wrapper over
+ * nmd/infer.hpp; docs/embedding.md describes the data layout and threading.
+ *
+ * Every function returns NMD_OK (0) or an error code; on error,
+ * nmd_last_error() returns a message for the calling thread. A model is
+ * immutable once created and may be shared by sessions and streams on any
+ * threads; a session or stream belongs to one thread at a time. After a
+ * session or stream is created, no call allocates.
+ *
+ * Frames: D = 4 J floats, the unit quaternions (w, x, y, z) of the model's J
+ * rotating joints (nmd_model_joint_name) in order; a clip of F frames is F * D
+ * floats, frame f at offset f * D. A style code is S floats (unit length). */
+#ifndef NMD_C_H
+#define NMD_C_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(_WIN32)
+#if defined(NMD_C_BUILDING)
+#define NMD_C_API __declspec(dllexport)
+#else
+#define NMD_C_API __declspec(dllimport)
+#endif
+#else
+#define NMD_C_API __attribute__((visibility("default")))
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+enum {
+  NMD_OK = 0,
+  NMD_ERROR_IO = 1,               /* the checkpoint file cannot be read */
+  NMD_ERROR_FORMAT = 2,           /* not a valid NMD checkpoint */
+  NMD_ERROR_INVALID_ARGUMENT = 3, /* null pointer, frame count < 1, option out of range */
+  NMD_ERROR_NOT_READY = 4,        /* no style set on a stream, or an unusable handle */
+  NMD_ERROR_NUMERIC = 5           /* non-finite input, or a style code of zero length */
+};
+
+typedef struct nmd_model nmd_model;
+typedef struct nmd_session nmd_session;
+typedef struct nmd_stream nmd_stream;
+
+typedef struct nmd_model_info {
+  int32_t features;         /* D = 4 J floats per frame */
+  int32_t joints;           /* J */
+  int32_t window_frames;    /* T, frames per model window */
+  int32_t style_dim;        /* S, floats per style code */
+  int32_t content_segments; /* content codes per window */
+  int64_t weight_bytes;     /* memory held by the model */
+} nmd_model_info;
+
+/* The message of the calling thread's last failed call ("" if none). */
+NMD_C_API const char* nmd_last_error(void);
+
+/* Models: load (validated once), query, destroy. */
+NMD_C_API int nmd_model_create_from_file(const char* path, nmd_model** out);
+NMD_C_API int nmd_model_create_from_memory(const void* data, size_t size, nmd_model** out);
+NMD_C_API void nmd_model_destroy(nmd_model* model);
+NMD_C_API int nmd_model_get_info(const nmd_model* model, nmd_model_info* info);
+/* Name of rotating joint j (0 <= j < J), or NULL. Valid while the model lives. */
+NMD_C_API const char* nmd_model_joint_name(const nmd_model* model, int32_t j);
+
+/* Sessions: whole clips, windows every `hop` frames (0: the default 8). The
+ * model must outlive the session. */
+NMD_C_API int nmd_session_create(const nmd_model* model, int32_t hop, nmd_session** out);
+NMD_C_API void nmd_session_destroy(nmd_session* session);
+/* code (S floats) = the unit style code of a clip of `frames` frames. */
+NMD_C_API int nmd_encode_style(nmd_session* session, const float* clip, int64_t frames,
+                               float* code);
+/* out (frames * D floats) = the content clip in the style of `code`. */
+NMD_C_API int nmd_transfer(nmd_session* session, const float* content, int64_t frames,
+                           const float* code, float* out);
+/* out = normalize((1 - a) x + a y), S floats; out may alias x or y. */
+NMD_C_API int nmd_blend_styles(const float* x, const float* y, float a, int32_t style_dim,
+                               float* out);
+
+/* Streams: live frames. hop 0 = 8; delay -1 = 2 hop - 1 frames (see
+ * nmd/infer/stream.hpp: hop - 1 <= delay <= T - 1). */
+NMD_C_API int nmd_stream_create(const nmd_model* model, int32_t hop, int32_t delay,
+                                nmd_stream** out);
+NMD_C_API void nmd_stream_destroy(nmd_stream* stream);
+NMD_C_API int nmd_stream_set_style(nmd_stream* stream, const float* code);
+/* Pushes frame t (D floats); out (D floats) = frame t - delay, stylised (and
+ * *stylised = 1) once the first window has run, else the input passed through.
+ * stylised may be NULL. */
+NMD_C_API int nmd_stream_push(nmd_stream* stream, const float* frame, float* out,
+                              int32_t* stylised);
+/* Forgets the frames pushed so far (a cut); keeps the style. */
+NMD_C_API int nmd_stream_reset(nmd_stream* stream);
+/* The stream's delay in frames, or -1 for a null stream. */
+NMD_C_API int32_t nmd_stream_delay(const nmd_stream* stream);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* NMD_C_H */

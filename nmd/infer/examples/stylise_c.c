@@ -1,0 +1,130 @@
+/* Example host in C: loads the shipped model through the C ABI (from a file and
+ * from memory), encodes the style of one synthetic clip, transfers another to
+ * it, blends two styles and streams frames. Exits 1 if any call fails or an
+ * output is not a unit quaternion, so CI catches a broken ABI.
+ * Usage: nmd_example_c MODEL.safetensors */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "nmd_c.h"
+
+/* A clip of `frames` frames: every joint swings about its own axis, with the
+ * given speed (radians per frame) and amplitude (radians). */
+static void make_clip(float* clip, int frames, int joints, float speed, float amplitude) {
+  for (int f = 0; f < frames; ++f)
+    for (int j = 0; j < joints; ++j) {
+      const float angle = amplitude * sinf(speed * (float)f + 0.7f * (float)j);
+      const float ax = (float)(j % 3 == 0), ay = (float)(j % 3 == 1), az = (float)(j % 3 == 2);
+      float* q = clip + ((size_t)f * (size_t)joints + (size_t)j) * 4;
+      q[0] = cosf(angle / 2), q[1] = ax * sinf(angle / 2), q[2] = ay * sinf(angle / 2),
+      q[3] = az * sinf(angle / 2);
+    }
+}
+
+/* 1 if every quaternion of `frames` frames is finite and of unit length. */
+static int all_unit(const float* x, int frames, int joints) {
+  for (int i = 0; i < frames * joints; ++i) {
+    const float* q = x + (size_t)i * 4;
+    const float n = sqrtf(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (!(fabsf(n - 1.0f) < 1e-4f)) return 0;
+  }
+  return 1;
+}
+
+static int check(int code, const char* what) {
+  if (code != NMD_OK)
+    fprintf(stderr, "nmd_example_c: %s failed (%d): %s\n", what, code, nmd_last_error());
+  return code == NMD_OK;
+}
+
+static unsigned char* read_all(const char* path, size_t* size) {
+  FILE* f = fopen(path, "rb");
+  if (!f) return NULL;
+  fseek(f, 0, SEEK_END);
+  const long n = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  unsigned char* bytes = n > 0 ? (unsigned char*)malloc((size_t)n) : NULL;
+  *size = bytes && fread(bytes, 1, (size_t)n, f) == (size_t)n ? (size_t)n : 0;
+  fclose(f);
+  return bytes;
+}
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    fprintf(stderr, "usage: nmd_example_c MODEL.safetensors\n");
+    return 2;
+  }
+  nmd_model* model = NULL;
+  if (!check(nmd_model_create_from_file(argv[1], &model), "nmd_model_create_from_file")) return 1;
+  nmd_model_info info;
+  if (!check(nmd_model_get_info(model, &info), "nmd_model_get_info")) return 1;
+  printf("model: %d joints (%d floats a frame), windows of %d frames, style codes of %d, %.2f MB\n",
+         info.joints, info.features, info.window_frames, info.style_dim,
+         (double)info.weight_bytes / 1e6);
+  printf("joints: %s ... %s\n", nmd_model_joint_name(model, 0),
+         nmd_model_joint_name(model, info.joints - 1));
+
+  /* The same checkpoint from memory, as a game would load it from its assets. */
+  size_t size = 0;
+  unsigned char* bytes = read_all(argv[1], &size);
+  nmd_model* from_memory = NULL;
+  int ok = bytes != NULL &&
+           check(nmd_model_create_from_memory(bytes, size, &from_memory), "create_from_memory");
+  free(bytes); /* the model keeps its own copy of the weights */
+  nmd_model_destroy(from_memory);
+
+  const int J = info.joints, D = info.features, S = info.style_dim;
+  const int style_frames = 90, content_frames = 45, stream_frames = 120;
+  float* style_clip = (float*)malloc(sizeof(float) * (size_t)(style_frames * D));
+  float* content = (float*)malloc(sizeof(float) * (size_t)(stream_frames * D));
+  float* out = (float*)malloc(sizeof(float) * (size_t)(stream_frames * D));
+  float* code = (float*)malloc(sizeof(float) * (size_t)S);
+  float* own = (float*)malloc(sizeof(float) * (size_t)S);
+  make_clip(style_clip, style_frames, J, 0.35f, 0.6f); /* quick and wide */
+  make_clip(content, stream_frames, J, 0.08f, 0.2f);   /* slow and small */
+
+  nmd_session* session = NULL;
+  ok = ok && check(nmd_session_create(model, 0, &session), "nmd_session_create");
+  ok = ok && check(nmd_encode_style(session, style_clip, style_frames, code), "nmd_encode_style");
+  ok = ok && check(nmd_transfer(session, content, content_frames, code, out), "nmd_transfer");
+  if (ok && !all_unit(out, content_frames, J)) {
+    fprintf(stderr, "nmd_example_c: the transfer's output is not unit quaternions\n");
+    ok = 0;
+  }
+  /* Half-way between the content clip's own style and the style clip's. */
+  ok = ok && check(nmd_encode_style(session, content, content_frames, own), "encode own style");
+  ok = ok && check(nmd_blend_styles(own, code, 0.5f, S, own), "nmd_blend_styles");
+  ok = ok && check(nmd_transfer(session, content, content_frames, own, out), "blended transfer");
+  /* A null clip is refused with a message, not a crash. */
+  if (ok && (nmd_transfer(session, NULL, 10, code, out) != NMD_ERROR_INVALID_ARGUMENT ||
+             nmd_last_error()[0] == '\0')) {
+    fprintf(stderr, "nmd_example_c: a null clip was not refused\n");
+    ok = 0;
+  }
+
+  nmd_stream* stream = NULL;
+  int stylised_frames = 0;
+  ok = ok && check(nmd_stream_create(model, 0, -1, &stream), "nmd_stream_create");
+  ok = ok && check(nmd_stream_set_style(stream, code), "nmd_stream_set_style");
+  for (int f = 0; ok && f < stream_frames; ++f) {
+    int32_t stylised = 0;
+    ok = check(nmd_stream_push(stream, content + (size_t)f * (size_t)D, out + (size_t)f * (size_t)D,
+                               &stylised),
+               "nmd_stream_push");
+    stylised_frames += stylised;
+  }
+  if (ok && (!all_unit(out, stream_frames, J) || stylised_frames == 0)) {
+    fprintf(stderr, "nmd_example_c: the stream's output is wrong\n");
+    ok = 0;
+  }
+  if (ok)
+    printf("transfer of %d frames ok; stream: delay %d frames, %d of %d frames stylised\n",
+           content_frames, nmd_stream_delay(stream), stylised_frames, stream_frames);
+
+  nmd_stream_destroy(stream);
+  nmd_session_destroy(session);
+  nmd_model_destroy(model);
+  free(style_clip), free(content), free(out), free(code), free(own);
+  return ok ? 0 : 1;
+}

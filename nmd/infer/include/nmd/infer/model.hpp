@@ -1,0 +1,321 @@
+// The weights of a trained NMD model for inference, loaded once from the
+// safetensors checkpoint the trainer writes (docs/formats.md, docs/data.md):
+// names, shapes, dtypes and the configuration metadata are validated here, so
+// no later call has to check them. Immutable after load: one Model may be
+// shared by any number of Sessions and Streams on any threads.
+// Dimensions: D features (4 J), T window frames, H hidden, C content code,
+// S style code, n content segments per window (n divides T).
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "nmd/core/kernels/gru.hpp"
+#include "nmd/core/kernels/lstm.hpp"
+#include "nmd/infer/status.hpp"
+#include "nmd/io/safetensors_reader.hpp"
+
+namespace nmd::infer {
+
+using Index = nmd::Index;
+using Mat = MatrixT<float>;
+
+// The sizes of the model, from the checkpoint's config.* metadata.
+struct ModelConfig {
+  Index features = 0;          // D = 4 J: a frame is J unit quaternions (w, x, y, z)
+  Index frames = 0;            // T, frames per window
+  Index hidden = 0;            // H
+  Index content_dim = 0;       // C
+  Index style_dim = 0;         // S
+  Index content_segments = 1;  // n: content codes per window (config.content_segments)
+
+  Index joints() const noexcept { return features / 4; }
+  Index segment_frames() const noexcept { return frames / content_segments; }
+};
+
+struct LinearWeights {
+  Mat w;  // O x I
+  Mat b;  // O x 1
+};
+
+struct LstmWeights {
+  Mat w_ih, w_hh, b_ih, b_hh;  // 4H x I, 4H x H, 4H x 1, 4H x 1 (gates i, f, g, o)
+  kernels::LstmParams<float> params() const noexcept { return {w_ih, w_hh, b_ih, b_hh}; }
+};
+
+struct GruWeights {
+  Mat w_ih, w_hh, b_ih, b_hh;  // 3H x I, 3H x H, 3H x 1, 3H x 1 (gates r, z, n)
+  kernels::GruParams<float> params() const noexcept { return {w_ih, w_hh, b_ih, b_hh}; }
+};
+
+class Model {
+ public:
+  // Reads and validates a checkpoint file. Allocates (the weights); on failure
+  // the model is empty and status.message (also error()) says what is wrong.
+  Status load_file(const char* path) noexcept {
+    clear();
+    std::vector<unsigned char> bytes;
+    if (path == nullptr) return fail(Code::kInvalidArgument, "checkpoint path is null");
+    const io::Status s = io::read_file_bytes(path, bytes);
+    if (!s) return fail(Code::kIoError, std::string("checkpoint ") + path + ": " + s.message);
+    return load_buffer(bytes.data(), bytes.size());
+  }
+
+  // The same from a checkpoint held in memory (e.g. packed in a game's assets);
+  // the weights are copied, so the buffer may be freed afterwards.
+  Status load_buffer(const void* data, std::size_t size) noexcept {
+    clear();
+    if (data == nullptr) return fail(Code::kInvalidArgument, "checkpoint buffer is null");
+    io::SafetensorsView view;
+    const io::Status s = view.parse(static_cast<const unsigned char*>(data), size);
+    if (!s) return fail(Code::kFormatError, "checkpoint: " + s.message);
+    const Status r = load_view(view);
+    if (!r) {
+      const std::string keep = error_;
+      clear();
+      error_ = keep;
+      return {r.code, error_.c_str()};
+    }
+    loaded_ = true;
+    return Status::success();
+  }
+
+  bool loaded() const noexcept { return loaded_; }
+  const ModelConfig& config() const noexcept { return config_; }
+  // The message of the last failed load ("" after a successful one).
+  const std::string& error() const noexcept { return error_; }
+
+  // Names of the J rotating joints, in feature order: quaternion j of a frame
+  // is entries [4j, 4j+4) and belongs to joint_names()[j].
+  const std::vector<std::string>& joint_names() const noexcept { return joint_names_; }
+
+  // Bytes of the weights and statistics kept in memory (the unused neutral
+  // decoder and log-variance head are validated but not kept).
+  std::size_t weight_bytes() const noexcept {
+    std::size_t n = 0;
+    for (const Mat* m : all_matrices()) n += static_cast<std::size_t>(m->size()) * sizeof(float);
+    return n;
+  }
+
+  // The weights, with the checkpoint's (PyTorch's) semantics.
+  const LstmWeights& content_lstm() const noexcept { return content_lstm_; }
+  const LinearWeights& content_mu() const noexcept { return content_mu_; }
+  const LstmWeights& style_lstm() const noexcept { return style_lstm_; }
+  const LinearWeights& style_out() const noexcept { return style_out_; }
+  const LinearWeights& decoder_init() const noexcept { return decoder_init_; }
+  const GruWeights& decoder_gru() const noexcept { return decoder_gru_; }
+  const LinearWeights& decoder_out() const noexcept { return decoder_out_; }
+  // The z-score statistics of the training set (D x 1 each; stddev > 0).
+  const Mat& mean() const noexcept { return mean_; }
+  const Mat& stddev() const noexcept { return stddev_; }
+
+ private:
+  std::vector<const Mat*> all_matrices() const {
+    return {&content_lstm_.w_ih,
+            &content_lstm_.w_hh,
+            &content_lstm_.b_ih,
+            &content_lstm_.b_hh,
+            &content_mu_.w,
+            &content_mu_.b,
+            &style_lstm_.w_ih,
+            &style_lstm_.w_hh,
+            &style_lstm_.b_ih,
+            &style_lstm_.b_hh,
+            &style_out_.w,
+            &style_out_.b,
+            &decoder_init_.w,
+            &decoder_init_.b,
+            &decoder_gru_.w_ih,
+            &decoder_gru_.w_hh,
+            &decoder_gru_.b_ih,
+            &decoder_gru_.b_hh,
+            &decoder_out_.w,
+            &decoder_out_.b,
+            &mean_,
+            &stddev_};
+  }
+
+  void clear() noexcept { *this = Model(); }
+
+  Status fail(Code code, std::string message) noexcept {
+    error_ = std::move(message);
+    return {code, error_.c_str()};
+  }
+
+  // config.<key> as a positive integer; `fallback` when absent (0: required).
+  Status config_int(const io::SafetensorsView& v, const char* key, Index fallback, Index& out) {
+    const std::string name = std::string("config.") + key;
+    const std::string* text = v.find_metadata(name);
+    if (text == nullptr) {
+      if (fallback > 0) {
+        out = fallback;
+        return Status::success();
+      }
+      return fail(Code::kFormatError, "checkpoint: missing metadata '" + name + "'");
+    }
+    char* end = nullptr;
+    const long long value = std::strtoll(text->c_str(), &end, 10);
+    if (text->empty() || end != text->c_str() + text->size() || value < 1 || value > (1 << 20))
+      return fail(Code::kFormatError, "checkpoint: metadata '" + name + "' is '" + *text +
+                                          "', expected a positive integer");
+    out = static_cast<Index>(value);
+    return Status::success();
+  }
+
+  // Checks tensor `name` is rows x cols of floats (a column also as [rows]) and
+  // finite; copies it into dst (column-major) unless dst is null.
+  Status tensor(const io::SafetensorsView& v, const std::string& name, Index rows, Index cols,
+                Mat* dst) {
+    const io::TensorInfo* t = v.find(name);
+    if (t == nullptr) return fail(Code::kFormatError, "checkpoint: missing tensor '" + name + "'");
+    const auto r = static_cast<std::uint64_t>(rows), c = static_cast<std::uint64_t>(cols);
+    const bool shape_ok = (t->shape.size() == 2 && t->shape[0] == r && t->shape[1] == c) ||
+                          (cols == 1 && t->shape.size() == 1 && t->shape[0] == r);
+    if (!shape_ok)
+      return fail(Code::kFormatError, "checkpoint: tensor '" + name + "' has shape " +
+                                          io::shape_string(t->shape) + ", expected [" +
+                                          std::to_string(rows) + "," + std::to_string(cols) + "]");
+    Mat scratch;
+    Mat& m = dst != nullptr ? *dst : scratch;
+    m.resize(rows, cols);
+    const io::Status s =
+        v.copy_float(*t, m.data(), static_cast<std::size_t>(m.size()), /*col_major=*/true);
+    if (!s) return fail(Code::kFormatError, "checkpoint: " + s.message);
+    if (!m.allFinite())
+      return fail(Code::kFormatError, "checkpoint: tensor '" + name + "' has non-finite entries");
+    return Status::success();
+  }
+
+  Status lstm(const io::SafetensorsView& v, const std::string& prefix, LstmWeights* w) {
+    const Index D = config_.features, H = config_.hidden;
+    Status s;
+    if (!(s = tensor(v, prefix + ".weight_ih_l0", 4 * H, D, w ? &w->w_ih : nullptr))) return s;
+    if (!(s = tensor(v, prefix + ".weight_hh_l0", 4 * H, H, w ? &w->w_hh : nullptr))) return s;
+    if (!(s = tensor(v, prefix + ".bias_ih_l0", 4 * H, 1, w ? &w->b_ih : nullptr))) return s;
+    return tensor(v, prefix + ".bias_hh_l0", 4 * H, 1, w ? &w->b_hh : nullptr);
+  }
+
+  Status linear(const io::SafetensorsView& v, const std::string& prefix, Index in, Index out,
+                LinearWeights* w) {
+    Status s;
+    if (!(s = tensor(v, prefix + ".weight", out, in, w ? &w->w : nullptr))) return s;
+    return tensor(v, prefix + ".bias", out, 1, w ? &w->b : nullptr);
+  }
+
+  // G_M with w, or G_N validated only (w null).
+  Status decoder(const io::SafetensorsView& v, const std::string& prefix, Index code,
+                 LinearWeights* init, GruWeights* gru, LinearWeights* out) {
+    const Index D = config_.features, H = config_.hidden;
+    Status s;
+    if (!(s = linear(v, prefix + ".init", code, H, init))) return s;
+    const std::string g = prefix + ".gru";
+    if (!(s = tensor(v, g + ".weight_ih_l0", 3 * H, code, gru ? &gru->w_ih : nullptr))) return s;
+    if (!(s = tensor(v, g + ".weight_hh_l0", 3 * H, H, gru ? &gru->w_hh : nullptr))) return s;
+    if (!(s = tensor(v, g + ".bias_ih_l0", 3 * H, 1, gru ? &gru->b_ih : nullptr))) return s;
+    if (!(s = tensor(v, g + ".bias_hh_l0", 3 * H, 1, gru ? &gru->b_hh : nullptr))) return s;
+    return linear(v, prefix + ".out", H, D, out);
+  }
+
+  Status load_view(const io::SafetensorsView& v) {
+    const std::string* format = v.find_metadata("format");
+    if (format == nullptr || *format != "nmd-checkpoint-1")
+      return fail(
+          Code::kFormatError,
+          "checkpoint: not an NMD checkpoint (metadata 'format' is not 'nmd-checkpoint-1')");
+    ModelConfig& c = config_;
+    Status s;
+    if (!(s = config_int(v, "features", 0, c.features))) return s;
+    if (!(s = config_int(v, "frames", 0, c.frames))) return s;
+    if (!(s = config_int(v, "hidden", 0, c.hidden))) return s;
+    if (!(s = config_int(v, "content_dim", 0, c.content_dim))) return s;
+    if (!(s = config_int(v, "style_dim", 0, c.style_dim))) return s;
+    if (!(s = config_int(v, "content_segments", 1, c.content_segments))) return s;
+    if (c.features % 4 != 0)
+      return fail(Code::kFormatError,
+                  "checkpoint: config.features = " + std::to_string(c.features) +
+                      " is not 4 x joints (quaternion features)");
+    if (c.frames % c.content_segments != 0)
+      return fail(Code::kFormatError,
+                  "checkpoint: config.content_segments = " + std::to_string(c.content_segments) +
+                      " does not divide config.frames = " + std::to_string(c.frames));
+    const Index C = c.content_dim, S = c.style_dim, H = c.hidden, D = c.features;
+    if (!(s = lstm(v, "content_encoder.lstm", &content_lstm_))) return s;
+    if (!(s = linear(v, "content_encoder.mu", H, C, &content_mu_))) return s;
+    if (!(s = linear(v, "content_encoder.logvar", H, C, nullptr))) return s;
+    if (!(s = lstm(v, "style_encoder.lstm", &style_lstm_))) return s;
+    if (!(s = linear(v, "style_encoder.out", H, S, &style_out_))) return s;
+    if (!(s = decoder(v, "main_decoder", C + S, &decoder_init_, &decoder_gru_, &decoder_out_)))
+      return s;
+    if (!(s = decoder(v, "neutral_decoder", C, nullptr, nullptr, nullptr))) return s;
+    if (!(s = tensor(v, "normalization.mean", D, 1, &mean_))) return s;
+    if (!(s = tensor(v, "normalization.std", D, 1, &stddev_))) return s;
+    if (!(stddev_.array() > 0.0f).all())
+      return fail(Code::kFormatError, "checkpoint: normalization.std has a non-positive entry");
+    return read_joint_names(v);
+  }
+
+  // The rotating joints' names: layout.rotating indexes the joints of the
+  // skeleton.bvh metadata (ROOT / JOINT lines in file order).
+  Status read_joint_names(const io::SafetensorsView& v) {
+    const io::TensorInfo* t = v.find("layout.rotating");
+    const std::string* bvh = v.find_metadata("skeleton.bvh");
+    if (t == nullptr || bvh == nullptr)
+      return fail(Code::kFormatError,
+                  "checkpoint: missing tensor 'layout.rotating' or metadata 'skeleton.bvh'");
+    const Index J = config_.joints();
+    std::vector<std::int64_t> rotating(static_cast<std::size_t>(J));
+    const io::Status s = v.copy_int(*t, rotating.data(), rotating.size());
+    if (!s) return fail(Code::kFormatError, "checkpoint: layout.rotating: " + s.message);
+    const std::vector<std::string> names = bvh_joint_names(*bvh);
+    for (std::int64_t j : rotating) {
+      if (j < 0 || j >= static_cast<std::int64_t>(names.size()))
+        return fail(Code::kFormatError, "checkpoint: layout.rotating: joint " + std::to_string(j) +
+                                            " out of range (the skeleton has " +
+                                            std::to_string(names.size()) + " joints)");
+      joint_names_.push_back(names[static_cast<std::size_t>(j)]);
+    }
+    return Status::success();
+  }
+
+  // Joint names of a BVH hierarchy: the rest of each ROOT / JOINT line up to '{'.
+  static std::vector<std::string> bvh_joint_names(const std::string& bvh) {
+    std::vector<std::string> names;
+    std::size_t pos = 0;
+    while (pos < bvh.size()) {
+      std::size_t end = bvh.find('\n', pos);
+      if (end == std::string::npos) end = bvh.size();
+      std::string line = bvh.substr(pos, end - pos);
+      pos = end + 1;
+      const std::size_t a = line.find_first_not_of(" \t\r");
+      if (a == std::string::npos) continue;
+      const std::size_t b = line.find_first_of(" \t", a);
+      if (b == std::string::npos) continue;
+      std::string word = line.substr(a, b - a);
+      for (char& ch : word) ch = static_cast<char>(ch >= 'a' && ch <= 'z' ? ch - 32 : ch);
+      if (word == "MOTION") break;
+      if (word != "ROOT" && word != "JOINT") continue;
+      std::string name = line.substr(b);
+      const std::size_t brace = name.find('{');
+      if (brace != std::string::npos) name.resize(brace);
+      const std::size_t first = name.find_first_not_of(" \t\r");
+      const std::size_t last = name.find_last_not_of(" \t\r");
+      names.push_back(first == std::string::npos ? "" : name.substr(first, last - first + 1));
+    }
+    return names;
+  }
+
+  bool loaded_ = false;
+  ModelConfig config_;
+  std::string error_;
+  std::vector<std::string> joint_names_;
+  LstmWeights content_lstm_, style_lstm_;
+  LinearWeights content_mu_, style_out_, decoder_init_, decoder_out_;
+  GruWeights decoder_gru_;
+  Mat mean_, stddev_;
+};
+
+}  // namespace nmd::infer

@@ -1,0 +1,187 @@
+// One window of T frames through the model at batch 1, on the kernels of
+// core/kernels, plus the per-frame pieces shared by whole-clip transfer and
+// streaming: sign continuity and z-scores of input frames, and the overlap
+// blend of decoded windows (hemisphere-aligned weighted sums, re-normalised),
+// exactly as nmd transfer (nmd/src/transfer.cpp) does them.
+// Dimensions: D features, T frames, H hidden, C content, S style code, n segments
+// of L = T / n frames. A window is D x T column-major (frame k in column k).
+#pragma once
+
+#include <cmath>
+#include <cstring>
+
+#include "nmd/core/kernels/gru.hpp"
+#include "nmd/core/kernels/linear.hpp"
+#include "nmd/core/kernels/lstm.hpp"
+#include "nmd/infer/model.hpp"
+
+namespace nmd::infer::detail {
+
+using CMap = Eigen::Map<const Mat>;
+using MMap = Eigen::Map<Mat>;
+
+// out = in with each quaternion negated when it points away from prev's (or,
+// for a first frame without prev, when its w < 0): the rule the training
+// features follow. False (out unspecified) when `in` has a non-finite entry.
+inline bool sign_continuous(const float* in, const float* prev, float* out, Index D) noexcept {
+  for (Index j = 0; j + 3 < D; j += 4) {
+    float dot = 0;
+    for (Index i = 0; i < 4; ++i) {
+      if (!std::isfinite(in[j + i])) return false;
+      dot += prev != nullptr ? in[j + i] * prev[j + i] : 0.0f;
+    }
+    const bool flip = prev != nullptr ? dot < 0 : in[j] < 0;
+    for (Index i = 0; i < 4; ++i) out[j + i] = flip ? -in[j + i] : in[j + i];
+  }
+  return true;
+}
+
+// z = (raw - mean) / std, one frame.
+inline void zscore(const float* raw, const Mat& mean, const Mat& stddev, float* z,
+                   Index D) noexcept {
+  for (Index i = 0; i < D; ++i) z[i] = (raw[i] - mean(i, 0)) / stddev(i, 0);
+}
+
+// acc += w q, each quaternion of q first flipped into acc's hemisphere.
+inline void blend_add(const float* q, float w, float* acc, Index D) noexcept {
+  for (Index j = 0; j + 3 < D; j += 4) {
+    float dot = 0;
+    for (Index i = 0; i < 4; ++i) dot += acc[j + i] * q[j + i];
+    const float sign = dot < 0 ? -1.0f : 1.0f;
+    for (Index i = 0; i < 4; ++i) acc[j + i] += w * (sign * q[j + i]);
+  }
+}
+
+// acc /= weight, then every quaternion re-normalised ((1, 0, 0, 0) if it vanished).
+inline void blend_finish(float* acc, float weight, Index D) noexcept {
+  for (Index i = 0; i < D; ++i) acc[i] /= weight;
+  for (Index j = 0; j + 3 < D; j += 4) {
+    float* q = acc + j;
+    const float n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (n > 1e-8f) {
+      for (Index i = 0; i < 4; ++i) q[i] /= n;
+    } else {
+      q[0] = 1, q[1] = q[2] = q[3] = 0;
+    }
+  }
+}
+
+// x / max(||x||, 1e-12): the style encoder's normalisation (ag::l2_normalize_cols).
+inline void l2_normalize(float* x, Index n) noexcept {
+  MMap v(x, n, 1);
+  v /= std::max(v.norm(), 1e-12f);
+}
+
+// The model's forward pass over one window with buffers sized by init().
+class WindowRunner {
+ public:
+  // Sizes every buffer for the model (the only allocation); the model is
+  // borrowed and must outlive the runner.
+  void init(const Model& m) {
+    model_ = &m;
+    const ModelConfig& c = m.config();
+    D_ = c.features, T_ = c.frames, H_ = c.hidden, C_ = c.content_dim, S_ = c.style_dim;
+    n_ = c.content_segments, L_ = c.segment_frames();
+    lstm_y_.resize(H_, T_);
+    lstm_c_.resize(H_, 1);
+    lstm_ws_.size(lstm_shape());
+    segment_h_.resize(H_, n_);
+    codes_.resize(C_, n_);
+    code_in_.resize(C_ + S_, 1);
+    h0_.resize(H_, 1);
+    gru_y_.resize(H_, T_);
+    gru_ws_.size(gru_shape());
+    decoded_.resize(D_, T_);
+  }
+
+  // The content codes mu (C x n) of a z-scored window x (D x T): segment k's
+  // code reads the LSTM's hidden state at the segment's last frame.
+  void encode_content(const float* x) noexcept {
+    kernels::lstm_forward<float>(model_->content_lstm().params(), CMap(x, D_, T_), lstm_shape(),
+                                 nullptr, nullptr, lstm_y_, lstm_c_, lstm_ws_);
+    for (Index k = 0; k < n_; ++k) segment_h_.col(k) = lstm_y_.col((k + 1) * L_ - 1);
+    content_from_hidden(segment_h_.data());
+  }
+
+  // The content codes from the encoder's hidden states at the n segment ends
+  // (H x n), for a caller that ran the encoder itself (the stream does, a step
+  // per frame).
+  void content_from_hidden(const float* segment_h) noexcept {
+    const LinearWeights& mu = model_->content_mu();
+    kernels::linear_forward<float>(mu.w, mu.b, CMap(segment_h, H_, n_), codes_);
+  }
+
+  // The unit style code (S) of a z-scored window x (D x T), into code.
+  void encode_style(const float* x, float* code) noexcept {
+    kernels::lstm_forward<float>(model_->style_lstm().params(), CMap(x, D_, T_), lstm_shape(),
+                                 nullptr, nullptr, lstm_y_, lstm_c_, lstm_ws_);
+    const LinearWeights& out = model_->style_out();
+    kernels::linear_forward<float>(out.w, out.b, CMap(lstm_y_.col(T_ - 1).data(), H_, 1),
+                                   MMap(code, S_, 1));
+    l2_normalize(code, S_);
+  }
+
+  // G_M on the codes of the last encode_content and the style code `style`
+  // (S): decoded() frames [first, T) become raw (de-normalised) features.
+  // Steps of segment k take [z_c(k); z_s]; h0 = tanh(init([z_c(0); z_s])).
+  void decode(const float* style, Index first = 0) noexcept {
+    const LinearWeights& init = model_->decoder_init();
+    const GruWeights& gru = model_->decoder_gru();
+    for (Index k = 0; k < n_; ++k) {
+      code_in_.topRows(C_) = codes_.col(k);
+      code_in_.bottomRows(S_) = CMap(style, S_, 1);
+      if (k == 0) {
+        kernels::linear_forward<float>(init.w, init.b, code_in_, h0_);
+        h0_ = h0_.array().tanh().matrix();
+      }
+      const float* h_prev = k == 0 ? h0_.data() : gru_y_.col(k * L_ - 1).data();
+      kernels::gru_forward<float>(gru.params(), code_in_, gru_shape(), h_prev,
+                                  gru_y_.middleCols(k * L_, L_), gru_ws_);
+    }
+    const LinearWeights& out = model_->decoder_out();
+    const Index cols = T_ - first;
+    kernels::linear_forward<float>(out.w, out.b, CMap(gru_y_.col(first).data(), H_, cols),
+                                   decoded_.rightCols(cols));
+    const Mat& mean = model_->mean();
+    const Mat& sd = model_->stddev();
+    for (Index k = first; k < T_; ++k)
+      decoded_.col(k) = (decoded_.col(k).array() * sd.array() + mean.array()).matrix();
+  }
+
+  // Bytes of the buffers (the kernels' workspaces include their backward
+  // buffers, which inference leaves untouched).
+  std::size_t bytes() const noexcept {
+    std::size_t n = 0;
+    for (const Mat* m :
+         {&lstm_y_,       &lstm_c_,         &lstm_ws_.gates, &lstm_ws_.cell, &lstm_ws_.tcell,
+          &lstm_ws_.gx,   &lstm_ws_.dgates, &lstm_ws_.dgsum, &lstm_ws_.dh,   &lstm_ws_.dc,
+          &lstm_ws_.bias, &lstm_ws_.dbias,  &segment_h_,     &codes_,        &code_in_,
+          &h0_,           &gru_y_,          &gru_ws_.act,    &gru_ws_.hn,    &gru_ws_.gh,
+          &gru_ws_.gx,    &gru_ws_.dgx,     &gru_ws_.dgh,    &gru_ws_.dgsum, &gru_ws_.dh,
+          &gru_ws_.db,    &decoded_})
+      n += static_cast<std::size_t>(m->size()) * sizeof(float);
+    return n;
+  }
+
+  const Mat& codes() const noexcept { return codes_; }      // C x n
+  const Mat& decoded() const noexcept { return decoded_; }  // D x T
+
+ private:
+  kernels::SeqShape lstm_shape() const noexcept { return {D_, H_, 1, T_, false}; }
+  kernels::SeqShape gru_shape() const noexcept { return {C_ + S_, H_, 1, L_, true}; }
+
+  const Model* model_ = nullptr;
+  Index D_ = 0, T_ = 0, H_ = 0, C_ = 0, S_ = 0, n_ = 1, L_ = 0;
+  Mat lstm_y_;  // H x T: the encoder's hidden states
+  Mat lstm_c_;  // H x 1: its last cell state (unused, the kernel writes it)
+  kernels::LstmWorkspace<float> lstm_ws_;
+  Mat segment_h_;  // H x n: hidden state at each segment's last frame
+  Mat codes_;      // C x n: mu of each segment
+  Mat code_in_;    // (C+S) x 1: [z_c(k); z_s]
+  Mat h0_;         // H x 1
+  Mat gru_y_;      // H x T: the decoder's hidden states
+  kernels::GruWorkspace<float> gru_ws_;
+  Mat decoded_;  // D x T: raw output features
+};
+
+}  // namespace nmd::infer::detail
