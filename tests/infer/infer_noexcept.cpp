@@ -1,0 +1,116 @@
+// See infer_noexcept.hpp. Compiled with -fno-exceptions -fno-rtti
+// (tests/infer/CMakeLists.txt); the guard's macros come before any Eigen header.
+#define EIGEN_RUNTIME_NO_MALLOC 1
+namespace nmd::test {
+inline long g_eigen_violations = 0;
+}
+// Counted instead of aborting, and active although NDEBUG is defined.
+#define eigen_assert(x)                          \
+  do {                                           \
+    if (!(x)) ++::nmd::test::g_eigen_violations; \
+  } while (false)
+
+#include "infer_noexcept.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+
+#include "nmd/infer.hpp"
+
+namespace nmd::test {
+namespace {
+
+using nmd::infer::Code;
+using nmd::infer::Index;
+
+// frames x D floats of unit quaternions that wander smoothly (signs flipping
+// now and then, as an engine's may).
+std::vector<float> wandering_clip(Index frames, Index joints, float speed) {
+  std::vector<float> clip(static_cast<std::size_t>(frames * joints * 4));
+  for (Index f = 0; f < frames; ++f)
+    for (Index j = 0; j < joints; ++j) {
+      float* q = clip.data() + (f * joints + j) * 4;
+      const float a = speed * static_cast<float>(f) + 0.3f * static_cast<float>(j);
+      q[0] = std::cos(a), q[1] = 0.5f * std::sin(a), q[2] = 0.5f * std::sin(0.7f * a),
+      q[3] = 0.3f * std::cos(1.3f * a);
+      const float n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+      const float sign = (f / 17 + j) % 2 ? -1.0f : 1.0f;
+      for (int i = 0; i < 4; ++i) q[i] *= sign / n;
+    }
+  return clip;
+}
+
+}  // namespace
+
+NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoint_bytes,
+                                     void (*begin)(), void (*end)()) {
+  NoAllocReport r;
+  nmd::infer::Model model;
+  nmd::infer::Status s = model.load_buffer(checkpoint_bytes.data(), checkpoint_bytes.size());
+  if (!s) {
+    r.error = s.message;
+    return r;
+  }
+  nmd::infer::Session session;
+  nmd::infer::Stream stream;
+  if (!session.init(model) || !stream.init(model)) {
+    r.error = "init failed";
+    return r;
+  }
+  const Index J = model.config().joints(), D = model.config().features;
+  const Index S = model.config().style_dim, C = model.config().content_dim;
+  const Index n = model.config().content_segments;
+  const std::vector<float> style_clip = wandering_clip(120, J, 0.2f);
+  const std::vector<float> content = wandering_clip(200, J, 0.05f);
+  std::vector<float> code(static_cast<std::size_t>(S)), blended(code.size());
+  std::vector<float> codes(static_cast<std::size_t>(C * n));
+  std::vector<float> out(content.size()), frame(static_cast<std::size_t>(D));
+  std::vector<float> bad(static_cast<std::size_t>(D), std::numeric_limits<float>::quiet_NaN());
+
+  auto expect = [&](const nmd::infer::Status& st, Code want) {
+    ++r.calls;
+    if (st.code != want) ++r.failed_calls;
+  };
+  g_eigen_violations = 0;
+  Eigen::internal::set_is_malloc_allowed(false);
+  begin();
+  expect(session.encode_style(style_clip.data(), 120, code.data()), Code::kOk);
+  expect(session.encode_style(style_clip.data(), 7, blended.data()), Code::kOk);
+  expect(nmd::infer::blend_styles(code.data(), blended.data(), 0.3f, S, blended.data()), Code::kOk);
+  for (const Index frames : {Index(1), Index(20), Index(32), Index(77), Index(200)})
+    expect(session.transfer(content.data(), frames, blended.data(), out.data()), Code::kOk);
+  expect(session.content_codes(content.data(), 200, 50, codes.data()), Code::kOk);
+  expect(stream.set_style(code.data()), Code::kOk);
+  for (Index t = 0; t < 200; ++t) {
+    expect(stream.push_frame(content.data() + t * D, frame.data()), Code::kOk);
+    if (t == 100) expect(stream.set_style(blended.data()), Code::kOk);
+  }
+  stream.reset();
+  expect(stream.push_frame(content.data(), frame.data()), Code::kOk);
+  // Failures cost no allocation either.
+  expect(session.transfer(nullptr, 10, code.data(), out.data()), Code::kInvalidArgument);
+  expect(session.transfer(content.data(), 0, code.data(), out.data()), Code::kInvalidArgument);
+  expect(session.transfer(bad.data(), 1, code.data(), out.data()), Code::kNumericError);
+  expect(stream.push_frame(bad.data(), frame.data()), Code::kNumericError);
+  expect(stream.set_style(bad.data()), Code::kNumericError);
+  end();
+  Eigen::internal::set_is_malloc_allowed(true);
+  r.guard_violations = g_eigen_violations;
+  session.transfer(content.data(), 200, blended.data(), out.data());
+  r.transfer = out;
+
+  // The guard is live: a fresh matrix while forbidden is counted.
+  g_eigen_violations = 0;
+  Eigen::internal::set_is_malloc_allowed(false);
+  {
+    Eigen::MatrixXf fresh(64, 64);
+    fresh.setZero();
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  r.guard_detects = g_eigen_violations > 0;
+  return r;
+}
+
+}  // namespace nmd::test
