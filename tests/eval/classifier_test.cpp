@@ -67,7 +67,7 @@ TEST_CASE("a clip is cut into windows every hop frames", "[eval][classifier]") {
 }
 
 TEST_CASE("trained on a few real takes, the classifiers learn and survive a file round trip",
-          "[eval][classifier][real]") {
+          "[eval][classifier][real][slow]") {
   // Two takes of every (content, style) cell of four contents (two action
   // groups, both hands, so the mirrors keep their labels) and two styles.
   const std::string src = test::bandai_dir(2);

@@ -1,7 +1,7 @@
 // The rows of the protocol: the posture swap construction, and the calibration
 // rows wired as they should be (output = content clip has the real-mocap CRA on
 // the same pairs, output = style clip its SRA), with small untrained classifiers
-// over synthetic clips.
+// over synthetic clips; the still-pose row and its fixed style-dyn answer.
 #include <catch2/catch.hpp>
 #include <cmath>
 
@@ -120,4 +120,23 @@ TEST_CASE("calibration rows: output = content / style clip reproduce the real-mo
   }
   // A posture swap row is scored on the same pairs (and counts every pair).
   REQUIRE(protocol.posture_swap_row().content_confusion.total() == 36);
+
+  // A still output has no dynamics: the style-dyn classifier answers one class
+  // for every pair, the one it gives an all-zero input.
+  const RowResult still = protocol.still_pose_row();
+  const int fixed = argmax(set.style_dyn->window_logits(Matrix::Zero(d, 32), 1, set.stats).col(0));
+  REQUIRE(still.style_dyn_confusion.counts().col(fixed).sum() == 36);
+}
+
+TEST_CASE("still pose: the style clip's mean pose, unit quaternions, every frame",
+          "[eval][posture]") {
+  Rng rng(4);
+  const Matrix style = random_quaternions(8, 30, rng);
+  const Matrix still = still_pose(style, 50);
+  REQUIRE(still.cols() == 50);
+  Vector want = style.rowwise().mean();
+  want.segment<4>(0).normalize();
+  want.segment<4>(4).normalize();
+  for (Index f = 0; f < 50; ++f) REQUIRE((still.col(f) - want).norm() < 1e-6);
+  REQUIRE_THROWS_AS(still_pose(style, 0), ShapeError);
 }

@@ -194,6 +194,7 @@ int cmd_eval(int argc, char** argv) {
   report.rows.push_back(protocol.output_content_clip());
   report.rows.push_back(protocol.output_style_clip());
   report.rows.push_back(protocol.posture_swap_row());
+  report.rows.push_back(protocol.still_pose_row());
   for (const eval::RowResult& r : report.rows) log_row(r);
 
   std::filesystem::create_directories(c.out);

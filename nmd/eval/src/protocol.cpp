@@ -101,6 +101,22 @@ Matrix posture_swap(const Matrix& content, const Matrix& style) {
   return out;
 }
 
+Matrix still_pose(const Matrix& style, Index frames) {
+  if (style.rows() % 4 != 0 || style.cols() == 0 || frames < 1)
+    throw ShapeError(cat("still_pose: features ", shape_str(style), " for ", frames, " frames"));
+  Vector pose = style.rowwise().mean();
+  for (Index j = 0; j < pose.size(); j += 4) {
+    const Scalar n = pose.segment<4>(j).norm();
+    if (n > Scalar(1e-8))
+      pose.segment<4>(j) /= n;
+    else
+      pose.segment<4>(j) << 1, 0, 0, 0;
+  }
+  Matrix out(style.rows(), frames);
+  out.colwise() = pose;
+  return out;
+}
+
 Matrix transfer_output(Stylizer& stylizer, const io::Motion& content, const Vector& style_code,
                        const io::FeatureLayout& layout, const TransferOptions& options) {
   const io::Motion out = stylizer.transfer(content, style_code, options);
@@ -155,6 +171,16 @@ RowResult Protocol::posture_swap_row() {
     const Prediction q = classify(
         classifiers_, posture_swap(clips_[static_cast<std::size_t>(p.content_clip)].features,
                                    clips_[static_cast<std::size_t>(p.style_clip)].features));
+    return PairJudgement{q, q};
+  });
+}
+
+RowResult Protocol::still_pose_row() {
+  return score("style pose held still", [&](const ClipPair& p) {
+    const EvalClip& content = clips_[static_cast<std::size_t>(p.content_clip)];
+    const Prediction q =
+        classify(classifiers_, still_pose(clips_[static_cast<std::size_t>(p.style_clip)].features,
+                                          content.features.cols()));
     return PairJudgement{q, q};
   });
 }

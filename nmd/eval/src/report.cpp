@@ -135,7 +135,11 @@ std::string report_markdown(const EvalReport& r) {
          "classifier gives the style clip's style. SRA-dyn: the same for the classifier that "
          "sees every window with its mean pose removed. \"real mocap\" judges the content clip "
          "for CRA and the style clip for SRA (the classifiers' accuracy on those clips); "
-         "\"posture swap\" is the content clip with the style clip's mean joint rotations.\n\n";
+         "\"posture swap\" is the content clip with the style clip's mean joint rotations; \"style "
+         "pose held "
+         "still\" is the style clip's mean pose for the content clip's length, the output of a "
+         "model that moves nothing (its SRA-dyn is what the style-dyn classifier's answer for "
+         "no movement earns).\n\n";
   if (!r.remarks.empty()) {
     out << "## Remarks\n\n";
     for (const std::string& s : r.remarks) out << "- " << s << "\n";

@@ -75,6 +75,13 @@ RowResult score_row(const std::string& name, const std::vector<std::vector<ClipP
 // every joint's quaternion re-normalised. Raw D x F features in and out.
 Matrix posture_swap(const Matrix& content, const Matrix& style);
 
+// The style clip's mean pose (each joint's quaternion re-normalised) held still
+// for `frames` frames: the output of a model that transfers posture and no
+// movement at all. Its dynamics input is zero, so the style-dyn classifier
+// gives it one fixed class whatever the pose: the SRA-dyn that a static output
+// earns by that bias alone.
+Matrix still_pose(const Matrix& style, Index frames);
+
 // The model's output for a pair as a reader of `nmd transfer`'s BVH file sees
 // it: Stylizer::transfer of the content motion with the style clip's code, then
 // the motion's features in `layout` (sign-continuous quaternions, raw).
@@ -92,6 +99,7 @@ class Protocol {
   RowResult output_content_clip();
   RowResult output_style_clip();
   RowResult posture_swap_row();
+  RowResult still_pose_row();  // the style clip's mean pose for the content clip's length
   // One model (its stylizer and the layout of the classifiers' features).
   RowResult model_row(const std::string& name, Stylizer& stylizer, const io::FeatureLayout& layout,
                       const TransferOptions& options,
