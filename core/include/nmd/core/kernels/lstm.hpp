@@ -56,18 +56,15 @@ struct LstmWorkspace {
   }
 };
 
-// Forward over the whole sequence. h0, c0: H x B column-major, or null for zeros.
+// The recurrence of lstm_forward, once ws (sized for s) holds the input
+// projection W_ih x in ws.gates (ws.gx with constant_input). For callers that
+// share one projection between sequences: the inference stream steps several
+// windows on the same frame. h0, c0: H x B column-major, or null for zeros.
 template <typename S>
-void lstm_forward(const LstmParams<S>& p, const ConstMatRef<S>& x, const SeqShape& s, const S* h0,
-                  const S* c0, MatRef<S> y, MatRef<S> c_last, LstmWorkspace<S>& ws) noexcept {
+void lstm_forward_recurrence(const LstmParams<S>& p, const SeqShape& s, const S* h0, const S* c0,
+                             MatRef<S> y, MatRef<S> c_last, LstmWorkspace<S>& ws) noexcept {
   const Index H = s.H, B = s.B, T = s.T;
-  ws.size(s);
   ws.bias = p.b_ih + p.b_hh;
-  // The input projection of all steps as one GEMM (or once for a constant input).
-  if (s.constant_input)
-    ws.gx.noalias() = p.w_ih * x;
-  else
-    ws.gates.noalias() = p.w_ih * x;
   const S* bias = ws.bias.data();
   for (Index t = 0; t < T; ++t) {
     auto g = ws.gates.middleCols(t * B, B);  // 4H x B, contiguous
@@ -96,6 +93,19 @@ void lstm_forward(const LstmParams<S>& p, const ConstMatRef<S>& x, const SeqShap
     }
   }
   c_last = ws.cell.middleCols((T - 1) * B, B);
+}
+
+// Forward over the whole sequence. h0, c0: H x B column-major, or null for zeros.
+template <typename S>
+void lstm_forward(const LstmParams<S>& p, const ConstMatRef<S>& x, const SeqShape& s, const S* h0,
+                  const S* c0, MatRef<S> y, MatRef<S> c_last, LstmWorkspace<S>& ws) noexcept {
+  ws.size(s);
+  // The input projection of all steps as one GEMM (or once for a constant input).
+  if (s.constant_input)
+    ws.gx.noalias() = p.w_ih * x;
+  else
+    ws.gates.noalias() = p.w_ih * x;
+  lstm_forward_recurrence(p, s, h0, c0, y, c_last, ws);
 }
 
 // Back-propagation through time. dy: H x (T*B), d(loss)/d(h_t) from outside
