@@ -52,6 +52,7 @@ class Stream {
     slots_ = (T_ + hop_ - 1) / hop_;
     starts_.assign(static_cast<std::size_t>(slots_), -1);
     x_.resize(D_, 1);
+    projection_.resize(4 * H_, 1);
     h_.resize(H_, slots_);
     c_.resize(H_, slots_);
     h_next_.resize(H_, slots_);
@@ -127,6 +128,7 @@ class Stream {
   std::size_t memory_bytes() const noexcept {
     std::size_t n = runner_.bytes();
     for (const Mat* m : {&x_,
+                         &projection_,
                          &h_,
                          &c_,
                          &h_next_,
@@ -173,15 +175,20 @@ class Stream {
       c_.col(w).setZero();
     }
     detail::zscore(raw, model_->mean(), model_->stddev(), x_.data(), D_);
-    // One kernel call per window at batch 1: Eigen's matrix-vector products
-    // need no heap, where a batch of the slots would take its GEMM blocking
-    // buffers from the heap (and measured no faster: it packs the weights on
-    // every call). A slot whose window has ended (or not begun) rests.
-    for (Index w = 0; w < slots_; ++w)
-      if (in_window(t, w))
-        kernels::lstm_forward<float>(model_->content_lstm().params(), x_, step_shape(),
-                                     h_.col(w).data(), c_.col(w).data(), h_next_.col(w),
-                                     c_next_.col(w), lstm_ws_);
+    // Every window sees the same frame: one input projection W_ih x for all.
+    // Then a step per window at batch 1: Eigen's matrix-vector products need
+    // no heap, where a batch of the slots would take its GEMM blocking buffers
+    // from the heap (and measured no faster: it packs the weights on every
+    // call). A slot whose window has ended (or not begun) rests.
+    const kernels::LstmParams<float> lstm = model_->content_lstm().params();
+    projection_.noalias() = lstm.w_ih * x_;
+    for (Index w = 0; w < slots_; ++w) {
+      if (!in_window(t, w)) continue;
+      lstm_ws_.gates = projection_;
+      kernels::lstm_forward_recurrence<float>(lstm, step_shape(), h_.col(w).data(),
+                                              c_.col(w).data(), h_next_.col(w), c_next_.col(w),
+                                              lstm_ws_);
+    }
     h_.swap(h_next_);  // swaps the buffers, no copy or allocation
     c_.swap(c_next_);
     for (Index w = 0; w < slots_; ++w) {
@@ -219,6 +226,7 @@ class Stream {
   detail::WindowRunner runner_;
   std::vector<Index> starts_;  // first frame of the window in each slot (-1: none yet)
   Mat x_;                      // D x 1: the z-scored frame
+  Mat projection_;             // 4H x 1: W_ih x of the frame
   Mat h_, c_;                  // H x slots: the encoder state of each window in flight
   Mat h_next_, c_next_;        // H x slots: the step's output, swapped in
   Mat segment_h_;  // H x (n slots): hidden states at segment ends, slot w at [w n, (w+1) n)
