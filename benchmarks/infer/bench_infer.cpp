@@ -1,0 +1,167 @@
+// Latency of the inference library on one thread (docs/embedding.md): transfer
+// of one clip of T frames (batch 1, one window), style encoding of one clip, and
+// the per-frame cost of a stream (every frame timed: the median, the mean, and
+// the frames that run a window). Medians of many repetitions; the machine is
+// shared, so torch_infer.py runs PyTorch in the same run and quotes ratios.
+// Usage: nmd_bench_infer [--model PATH] [--reps N] [--frames F] [--json]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cxxopts.hpp>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include "nmd/infer.hpp"
+
+namespace {
+
+using nmd::infer::Index;
+using Clock = std::chrono::steady_clock;
+
+double micros(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::micro>(b - a).count();
+}
+
+struct Stats {
+  double median = 0, mean = 0, min = 0, p99 = 0, max = 0;
+};
+
+Stats stats(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  Stats s;
+  s.median = v[v.size() / 2];
+  s.mean = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+  s.min = v.front();
+  s.p99 = v[std::min(v.size() - 1, v.size() * 99 / 100)];
+  s.max = v.back();
+  return s;
+}
+
+// Smoothly varying unit quaternions (the values do not change the cost).
+std::vector<float> clip(Index frames, Index joints) {
+  std::vector<float> c(static_cast<std::size_t>(frames * joints * 4));
+  for (Index i = 0; i < frames * joints; ++i) {
+    const float a = 0.05f * static_cast<float>(i);
+    float* q = c.data() + 4 * i;
+    q[0] = std::cos(a), q[1] = std::sin(a) * 0.6f, q[2] = std::sin(a) * 0.8f, q[3] = 0;
+  }
+  return c;
+}
+
+template <typename F>
+std::vector<double> time_reps(int reps, F&& fn) {
+  for (int i = 0; i < 10; ++i) fn();  // warm caches and branch predictors
+  std::vector<double> us;
+  us.reserve(static_cast<std::size_t>(reps));
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = Clock::now();
+    fn();
+    us.push_back(micros(t0, Clock::now()));
+  }
+  return us;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cxxopts::Options opts("nmd_bench_infer", "latency of the NMD inference library, one thread");
+  opts.add_options()("model", "checkpoint",
+                     cxxopts::value<std::string>()->default_value(
+                         std::string(NMD_SOURCE_DIR) + "/docs/models/nmd-bandai2.safetensors"))(
+      "reps", "repetitions", cxxopts::value<int>()->default_value("2000"))(
+      "frames", "frames streamed", cxxopts::value<int>()->default_value("4000"))(
+      "json", "one JSON object instead of a table")("h,help", "help");
+  const auto args = opts.parse(argc, argv);
+  if (args.count("help")) {
+    std::printf("%s\n", opts.help().c_str());
+    return 0;
+  }
+  nmd::infer::Model model;
+  const nmd::infer::Status loaded = model.load_file(args["model"].as<std::string>().c_str());
+  if (!loaded) {
+    std::fprintf(stderr, "nmd_bench_infer: %s\n", loaded.message);
+    return 1;
+  }
+  const int reps = args["reps"].as<int>();
+  const Index T = model.config().frames, J = model.config().joints(), D = model.config().features;
+  const Index stream_frames = args["frames"].as<int>();
+  const std::vector<float> content = clip(std::max(T, stream_frames), J);
+  std::vector<float> code(static_cast<std::size_t>(model.config().style_dim));
+  std::vector<float> out(content.size());
+  nmd::infer::Session session;
+  nmd::infer::Stream stream;
+  if (!session.init(model) || !stream.init(model) ||
+      !session.encode_style(content.data(), T, code.data()) || !stream.set_style(code.data())) {
+    std::fprintf(stderr, "nmd_bench_infer: init failed\n");
+    return 1;
+  }
+
+  const Stats transfer =
+      stats(time_reps(reps, [&] { session.transfer(content.data(), T, code.data(), out.data()); }));
+  const Stats style =
+      stats(time_reps(reps, [&] { session.encode_style(content.data(), T, code.data()); }));
+  // 10 s of motion at 30 fps as one clip: 38 windows.
+  const Stats long_clip = stats(time_reps(std::max(reps / 20, 20), [&] {
+    session.transfer(content.data(), std::min<Index>(300, stream_frames), code.data(), out.data());
+  }));
+
+  // Every streamed frame timed; frames that run a window are every hop-th.
+  for (Index t = 0; t < 2 * T; ++t) stream.push_frame(content.data() + t * D, out.data());
+  stream.reset();
+  std::vector<double> all, window_frames, plain_frames;
+  for (Index t = 0; t < stream_frames; ++t) {
+    const auto t0 = Clock::now();
+    stream.push_frame(content.data() + t * D, out.data());
+    const double us = micros(t0, Clock::now());
+    if (t < T) continue;  // warm-up frames run no window
+    all.push_back(us);
+    ((t - (T - 1)) % stream.hop() == 0 ? window_frames : plain_frames).push_back(us);
+  }
+  const Stats frame = stats(all), win = stats(window_frames), plain = stats(plain_frames);
+  // The cost per frame amortised over a hop (one window decode per hop
+  // frames): the median over hop-frame cycles of their mean, robust to the
+  // shared machine's outliers where the plain mean is not.
+  std::vector<double> cycles;
+  const std::size_t hop = static_cast<std::size_t>(stream.hop());
+  for (std::size_t i = 0; i + hop <= all.size(); i += hop)
+    cycles.push_back(std::accumulate(all.begin() + static_cast<std::ptrdiff_t>(i),
+                                     all.begin() + static_cast<std::ptrdiff_t>(i + hop), 0.0) /
+                     static_cast<double>(hop));
+  const Stats amortised = stats(cycles);
+
+  if (args.count("json")) {
+    std::printf(
+        "{\"transfer_clip_us\": %.3f, \"transfer_clip_min_us\": %.3f, \"style_clip_us\": %.3f, "
+        "\"style_clip_min_us\": %.3f, \"transfer_300_us\": %.3f, \"stream_frame_median_us\": %.3f, "
+        "\"stream_frame_mean_us\": %.3f, \"stream_frame_amortised_us\": %.3f, "
+        "\"stream_window_frame_us\": %.3f, "
+        "\"stream_other_frame_us\": %.3f, \"stream_frame_p99_us\": %.3f, \"stream_frame_max_us\": "
+        "%.3f, "
+        "\"frames\": %lld, \"hop\": %lld, \"delay\": %lld, \"weight_bytes\": %zu, "
+        "\"session_bytes\": %zu, \"stream_bytes\": %zu}\n",
+        transfer.median, transfer.min, style.median, style.min, long_clip.median, frame.median,
+        frame.mean, amortised.median, win.median, plain.median, frame.p99, frame.max,
+        static_cast<long long>(T), static_cast<long long>(stream.hop()),
+        static_cast<long long>(stream.delay()), model.weight_bytes(), session.memory_bytes(),
+        stream.memory_bytes());
+    return 0;
+  }
+  std::printf("NMD inference, one thread, %s (T=%lld, D=%lld), %d reps\n",
+              args["model"].as<std::string>().c_str(), static_cast<long long>(T),
+              static_cast<long long>(D), reps);
+  std::printf("  transfer of one %lld-frame clip  median %8.1f us  (min %.1f)\n",
+              static_cast<long long>(T), transfer.median, transfer.min);
+  std::printf("  style code of one %lld-frame clip median %8.1f us  (min %.1f)\n",
+              static_cast<long long>(T), style.median, style.min);
+  std::printf("  transfer of a 300-frame clip    median %8.1f us\n", long_clip.median);
+  std::printf(
+      "  stream (hop %lld, delay %lld): per frame median %.2f us, mean %.2f us; "
+      "frames running a window %.1f us, the others %.2f us; p99 %.1f us, max %.1f us\n",
+      static_cast<long long>(stream.hop()), static_cast<long long>(stream.delay()), frame.median,
+      frame.mean, win.median, plain.median, frame.p99, frame.max);
+  std::printf("  memory: model %zu bytes, a session %zu bytes, a stream %zu bytes\n",
+              model.weight_bytes(), session.memory_bytes(), stream.memory_bytes());
+  return 0;
+}
