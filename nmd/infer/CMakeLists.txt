@@ -38,7 +38,17 @@ if(NMD_BUILD_EXAMPLES)
 endif()
 
 # find_package(nmd) for projects that install us: the headers of nmd::core (with
-# Eigen), nmd::infer, and libnmd_c.
+# Eigen), nmd::infer, and libnmd_c. Off by default when nmd is a subdirectory of
+# another project (whose install would otherwise need nmd_c built).
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(nmd_install_default ON)
+else()
+  set(nmd_install_default OFF)
+endif()
+option(NMD_INSTALL "Install nmd::infer, libnmd_c and the nmd package config" ${nmd_install_default})
+if(NOT NMD_INSTALL)
+  return()
+endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 set_target_properties(nmd_core PROPERTIES EXPORT_NAME core)
