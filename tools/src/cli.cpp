@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <ctime>
 
 #include "nmd/core/error.hpp"
 
@@ -55,6 +56,13 @@ std::string joined_command_line(int argc, char** argv, const char* program) {
 
 bool stderr_is_tty() {
   return isatty(fileno(stderr)) != 0;
+}
+
+std::string utc_now() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buf;
 }
 
 }  // namespace nmd::tools

@@ -21,6 +21,9 @@ int thread_count(const cxxopts::ParseResult& args);
 // The command line as one string, for checkpoints and reports.
 std::string joined_command_line(int argc, char** argv, const char* program = "nmd");
 
+// The current time in UTC as ISO 8601, e.g. 2026-12-13T10:10:11Z (for reports).
+std::string utc_now();
+
 // True when standard error is a terminal (progress then updates one line).
 bool stderr_is_tty();
 

@@ -7,7 +7,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 
 #include "cli.hpp"
@@ -110,13 +109,6 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   c.progress = a.count("no-progress") == 0 && stderr_is_tty();
   c.command_line = joined_command_line(argc, argv);
   return true;
-}
-
-std::string utc_now() {
-  const std::time_t now = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buf;
 }
 
 // The configuration values that tell the models of a table apart.

@@ -6,7 +6,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <ctime>
 
 #include "cli.hpp"
 #include "commands.hpp"
@@ -68,13 +67,6 @@ bool parse_args(int argc, char** argv, TrainClassifiersConfig& c) {
   c.progress = a.count("no-progress") == 0 && stderr_is_tty();
   c.command_line = joined_command_line(argc, argv);
   return true;
-}
-
-std::string utc_now() {
-  const std::time_t now = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buf;
 }
 
 std::string percent(double x) {
