@@ -27,10 +27,16 @@ template <typename T>
 ConfigField field(const char* key, T NmdConfig::*member) {
   return {key,
           [member](const NmdConfig& c) {
-            std::ostringstream out;
-            out.precision(17);
-            out << c.*member;
-            return out.str();
+            // The shortest text that reads back as the same value (0.1, not
+            // 0.10000000000000001): 17 significant digits always round-trip.
+            for (int digits = 6;; ++digits) {
+              std::ostringstream out;
+              out.precision(digits);
+              out << c.*member;
+              std::istringstream in(out.str());
+              T back{};
+              if (digits >= 17 || ((in >> back) && back == c.*member)) return out.str();
+            }
           },
           [member, key](NmdConfig& c, const std::string& text) {
             std::istringstream in(text);

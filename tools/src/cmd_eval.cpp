@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include "cli.hpp"
@@ -111,6 +112,20 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   return true;
 }
 
+// A number written with 17 digits by an older checkpoint (0.10000000000000001)
+// as the shortest text of the same double (0.1); anything else unchanged.
+std::string shortest(const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0') return text;
+  for (int digits = 6; digits < 17; ++digits) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) return buf;
+  }
+  return text;
+}
+
 // The configuration values that tell the models of a table apart.
 std::string config_summary(const NmdConfig& config) {
   static const char* keys[] = {"hidden", "content_dim",         "style_dim",     "content_segments",
@@ -120,7 +135,7 @@ std::string config_summary(const NmdConfig& config) {
   for (const auto& [k, v] : config_to_metadata(config))
     for (const char* want : keys)
       if (k == std::string("config.") + want || k == want)
-        s += (s.empty() ? "" : ", ") + k + "=" + v;
+        s += (s.empty() ? "" : ", ") + k + "=" + shortest(v);
   return s;
 }
 
