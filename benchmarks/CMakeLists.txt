@@ -6,6 +6,4 @@ target_link_libraries(nmd_bench_kernels PRIVATE nmd::layers nmd::model cxxopts::
                       Threads::Threads nmd::options)
 
 # The inference library's latency benchmark (docs/embedding.md).
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/infer/CMakeLists.txt)
-  add_subdirectory(infer)
-endif()
+add_subdirectory(infer)

@@ -35,8 +35,6 @@ target_link_libraries(nmd_pipeline PUBLIC nmd::model nmd::io PRIVATE nmd::option
 # Sub-libraries, each in a folder of its own: infer (the header-only inference
 # library and its C ABI), plot (PNG figures) and eval (classifiers and the
 # CRA/SRA protocol).
-foreach(sub infer plot eval)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
-    add_subdirectory(${sub})
-  endif()
-endforeach()
+add_subdirectory(infer)
+add_subdirectory(plot)
+add_subdirectory(eval)
