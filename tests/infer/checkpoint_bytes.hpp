@@ -1,5 +1,5 @@
 // Edits of a safetensors checkpoint in memory, for the load tests: a metadata
-// entry added to the header. Standard library only (the no-allocation test's
+// entry set in the header. Standard library only (the no-allocation test's
 // Catch2 side includes no Eigen).
 #pragma once
 
@@ -9,8 +9,8 @@
 
 namespace nmd::test {
 
-// The checkpoint with "key": "value" added to its __metadata__ ({} if it has
-// none). Tensor offsets are relative to the data area, so the data is unchanged.
+// The checkpoint with "key": "value" in its __metadata__, replacing the key's
+// value or adding the key ({} if it has none). Tensor offsets are relative to the data area, so the data is unchanged.
 inline std::vector<unsigned char> with_metadata(const std::vector<unsigned char>& bytes,
                                                 const std::string& key, const std::string& value) {
   if (bytes.size() < 8) return {};
@@ -22,7 +22,18 @@ inline std::vector<unsigned char> with_metadata(const std::vector<unsigned char>
   const std::string opening = "\"__metadata__\":{";
   const std::size_t at = header.find(opening);
   if (at == std::string::npos) return {};
-  header.insert(at + opening.size(), "\"" + key + "\":\"" + value + "\",");
+  // Replace the key's value when the file has it (e.g. config.content_segments
+  // in a model trained with segments), else add the key.
+  const std::string quoted = "\"" + key + "\":\"";
+  const std::size_t existing = header.find(quoted);
+  if (existing != std::string::npos) {
+    const std::size_t from = existing + quoted.size();
+    const std::size_t to = header.find('"', from);
+    if (to == std::string::npos) return {};
+    header.replace(from, to - from, value);
+  } else {
+    header.insert(at + opening.size(), quoted + value + "\",");
+  }
   std::vector<unsigned char> out(8);
   for (int i = 0; i < 8; ++i)
     out[static_cast<std::size_t>(i)] = static_cast<unsigned char>(header.size() >> (8 * i));

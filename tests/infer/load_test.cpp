@@ -61,7 +61,7 @@ TEST_CASE("the shipped model loads from a file and from memory alike", "[infer][
   CHECK(c.frames == 32);
   CHECK(c.hidden == 128);
   CHECK(c.style_dim == 128);
-  CHECK(c.content_segments == 1);  // absent from the shipped file
+  CHECK(c.content_segments == 8);  // the shipped model's 8 codes per window (docs/training.md)
   REQUIRE(file.joint_names().size() == 21);
   CHECK(file.joint_names().front() == "Hips");  // joint_Root is static, not a feature
   CHECK(file.decoder_gru().w_hh == memory.decoder_gru().w_hh);
