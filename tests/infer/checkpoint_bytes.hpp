@@ -10,7 +10,8 @@
 namespace nmd::test {
 
 // The checkpoint with "key": "value" in its __metadata__, replacing the key's
-// value or adding the key ({} if it has none). Tensor offsets are relative to the data area, so the data is unchanged.
+// value or adding the key ({} if it has none). Tensor offsets are relative to the data area, so the
+// data is unchanged.
 inline std::vector<unsigned char> with_metadata(const std::vector<unsigned char>& bytes,
                                                 const std::string& key, const std::string& value) {
   if (bytes.size() < 8) return {};
