@@ -3,9 +3,11 @@
 // and vocabularies as __metadata__ strings, optional training state.
 #include "nmd/model/checkpoint.hpp"
 
+#include <charconv>
 #include <cstdlib>
 #include <functional>
 #include <sstream>
+#include <type_traits>
 
 #include "nmd/core/error.hpp"
 #include "nmd/io/bvh.hpp"
@@ -27,15 +29,16 @@ template <typename T>
 ConfigField field(const char* key, T NmdConfig::*member) {
   return {key,
           [member](const NmdConfig& c) {
-            // The shortest text that reads back as the same value (0.1, not
-            // 0.10000000000000001): 17 significant digits always round-trip.
-            for (int digits = 6;; ++digits) {
+            // Doubles in the shortest text that reads back as the same value
+            // (0.1, not 0.10000000000000001), as the BVH writer does.
+            if constexpr (std::is_floating_point_v<T>) {
+              char buf[32];
+              const auto end = std::to_chars(buf, buf + sizeof buf, c.*member).ptr;
+              return std::string(buf, end);
+            } else {
               std::ostringstream out;
-              out.precision(digits);
               out << c.*member;
-              std::istringstream in(out.str());
-              T back{};
-              if (digits >= 17 || ((in >> back) && back == c.*member)) return out.str();
+              return out.str();
             }
           },
           [member, key](NmdConfig& c, const std::string& text) {

@@ -5,8 +5,8 @@
 // written as report.md and report.json.
 #include <spdlog/spdlog.h>
 
+#include <charconv>
 #include <chrono>
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 
@@ -118,12 +118,8 @@ std::string shortest(const std::string& text) {
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
   if (end == text.c_str() || *end != '\0') return text;
-  for (int digits = 6; digits < 17; ++digits) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-    if (std::strtod(buf, nullptr) == v) return buf;
-  }
-  return text;
+  char buf[32];
+  return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
 }
 
 // The configuration values that tell the models of a table apart.
