@@ -12,7 +12,8 @@ target_link_libraries(nmd_autograd PUBLIC nmd::core PRIVATE nmd::options)
 
 # The same sources in double (Scalar = double), for the gradient checks at tight
 # tolerance. Only the tests link it; never link it together with nmd::autograd
-# (the two define the same symbols with different Scalar types).
+# (the two define the same symbols with different Scalar types; tape.hpp makes a
+# binary that mixes them fail to link).
 if(NMD_BUILD_TESTS)
   add_library(nmd_autograd_f64 STATIC ${NMD_AUTOGRAD_SOURCES})
   add_library(nmd::autograd_f64 ALIAS nmd_autograd_f64)

@@ -33,7 +33,7 @@
 #include "nmd/model/config.hpp"
 #include "nmd/model/model.hpp"
 #include "nmd/model/sampler.hpp"
-#include "nmd/model/trainer.hpp"
+#include "nmd/model/train_step.hpp"
 
 namespace {
 
@@ -260,7 +260,7 @@ double decoder_flops(Index I, Index H, Index D, Index B, Index T, bool bwd, bool
   return f;
 }
 
-// GEMM FLOPs of NmdTrainer::train_iteration with both phases and the clustering
+// GEMM FLOPs of TrainStep::train_iteration with both phases and the clustering
 // losses (which need no products): neutral phase E_C forward, G_N forward+backward
 // on a constant code; coupled phase E_C, E_S and G_M forward+backward, and the
 // frozen G_N forward+backward to its code. Element-wise work is not counted.
@@ -286,7 +286,7 @@ void run_nmd(int threads, const Config& cfg, double peak, std::vector<Result>& o
   const nmd::NmdConfig c;
   nmd::Nmd model(c, 1);
   model.set_num_threads(threads);
-  nmd::NmdTrainer trainer(model);
+  nmd::TrainStep trainer(model);
   const Index B = c.batch, T = c.frames, D = c.features;
   nmd::Rng rng(2);
   Matrix batch(D, T * B), eps(c.content_dim, B);

@@ -10,6 +10,10 @@ add_library(nmd_io
   src/safetensors.cpp
   src/data_path.cpp
   src/dataset.cpp
+  src/dataset_cache.cpp
+  src/dataset_labels.cpp
+  src/dataset_read.cpp
+  src/model_data.cpp
 )
 add_library(nmd::io ALIAS nmd_io)
 target_include_directories(nmd_io PUBLIC

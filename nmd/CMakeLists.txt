@@ -1,40 +1,47 @@
-# nmd::model: the NMD model, its losses, the batch sampler and the trainer.
-set(NMD_MODEL_SOURCES
-  src/config.cpp
-  src/losses.cpp
-  src/model.cpp
-  src/sampler.cpp
-  src/trainer.cpp
-)
-add_library(nmd_model ${NMD_MODEL_SOURCES})
-add_library(nmd::model ALIAS nmd_model)
-target_include_directories(nmd_model PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
-target_link_libraries(nmd_model PUBLIC nmd::layers nmd::autograd PRIVATE nmd::options)
-
-# The same model in double (Scalar = double) over nmd::layers_f64, so the test
-# against PyTorch's float64 iteration runs at tight tolerance. Tests only; never
-# link it together with nmd::model.
-if(NMD_BUILD_TESTS)
-  add_library(nmd_model_f64 STATIC ${NMD_MODEL_SOURCES})
-  add_library(nmd::model_f64 ALIAS nmd_model_f64)
-  target_include_directories(nmd_model_f64 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(nmd_model_f64 PUBLIC nmd::layers_f64 PRIVATE nmd::options)
+# The NMD model and what runs it; every sub-folder is one target with its own
+# include/nmd/<name>/ (docs/architecture.md):
+#   infer     nmd::infer     header-only inference (Eigen alone)
+#   capi      nmd::c         its C ABI, libnmd_c
+#   model     nmd::model     the model, its losses, the batch sampler, one training step
+#   train     nmd::train     checkpoints and the training run (resume, progress)
+#   transfer  nmd::transfer  whole BVH clips through nmd::infer
+#   plot      nmd::plot      PNG figures
+#   eval      nmd::eval      classifiers, CRA/SRA protocol, report
+# A game that add_subdirectory's nmd gets infer and capi only (NMD_BUILD_TRAINING off).
+add_subdirectory(infer)
+add_subdirectory(capi)
+if(NMD_BUILD_TRAINING)
+  add_subdirectory(model)
+  add_subdirectory(train)
+  add_subdirectory(transfer)
+  add_subdirectory(plot)
+  add_subdirectory(eval)
 endif()
 
-# nmd::pipeline: checkpoints of whole models, the training run and whole-clip
-# style transfer, i.e. the model joined to the motion I/O.
-add_library(nmd_pipeline
-  src/checkpoint.cpp
-  src/training.cpp
-  src/transfer.cpp
-)
-add_library(nmd::pipeline ALIAS nmd_pipeline)
-target_link_libraries(nmd_pipeline PUBLIC nmd::model nmd::io PRIVATE nmd::options)
-
-# Sub-libraries, each in a folder of its own: infer (the header-only inference
-# library and its C ABI), plot (PNG figures) and eval (classifiers and the
-# CRA/SRA protocol).
-add_subdirectory(infer)
-add_subdirectory(plot)
-add_subdirectory(eval)
+# find_package(nmd) for projects that install us: the headers of nmd::core (with
+# Eigen), nmd::infer, and libnmd_c. Off by default when nmd is a subdirectory of
+# another project (whose install would otherwise need nmd_c built).
+option(NMD_INSTALL "Install nmd::infer, libnmd_c and the nmd package config" ${nmd_top_level})
+if(NOT NMD_INSTALL)
+  return()
+endif()
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set_target_properties(nmd_core PROPERTIES EXPORT_NAME core)
+install(TARGETS nmd_core nmd_infer nmd_c EXPORT nmdTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/core/include/nmd/core DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/nmd)
+install(FILES ${PROJECT_SOURCE_DIR}/io/include/nmd/io/safetensors_reader.hpp
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/nmd/io)
+install(DIRECTORY infer/include/nmd DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES capi/include/nmd_c.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(NMD_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/nmd)
+install(EXPORT nmdTargets NAMESPACE nmd:: DESTINATION ${NMD_CMAKE_DIR})
+configure_package_config_file(capi/nmdConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/nmdConfig.cmake
+  INSTALL_DESTINATION ${NMD_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/nmdConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/nmdConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/nmdConfigVersion.cmake DESTINATION ${NMD_CMAKE_DIR})

@@ -11,5 +11,5 @@ add_executable(nmd
   src/cmd_train_classifiers.cpp
   src/cmd_eval.cpp
 )
-target_link_libraries(nmd PRIVATE nmd::eval nmd::pipeline nmd::io spdlog::spdlog cxxopts::cxxopts nmd::options)
+target_link_libraries(nmd PRIVATE nmd::eval nmd::train nmd::transfer nmd::io spdlog::spdlog cxxopts::cxxopts nmd::options)
 set_target_properties(nmd PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -3,6 +3,13 @@
 
 #include <cmath>
 
+// The flavour this object was built for (tape.hpp: the float/double guard).
+#ifdef NMD_SCALAR_DOUBLE
+extern "C" const int nmd_autograd_scalar_is_double = 1;
+#else
+extern "C" const int nmd_autograd_scalar_is_float = 1;
+#endif
+
 namespace nmd::ag {
 
 const Matrix& Var::value() const {

@@ -8,9 +8,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 
 #include "nmd/core/error.hpp"
+#include "nmd/core/read_file.hpp"
+#include "nmd/core/write_file.hpp"
 
 namespace nmd::io {
 namespace {
@@ -338,16 +339,11 @@ Motion parse_bvh(std::string_view text, const std::string& source) {
 }
 
 Motion read_bvh(const std::string& path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw IoError(cat(path, ": cannot open for reading"));
-  // One read into a buffer of the file's size (no stream copies).
-  const std::streamoff size = in.tellg();
-  if (size < 0) throw IoError(cat(path, ": cannot read (not a regular file?)"));
-  std::string text(static_cast<std::size_t>(size), '\0');
-  in.seekg(0);
-  in.read(text.data(), static_cast<std::streamsize>(size));
-  if (in.gcount() != static_cast<std::streamsize>(size)) throw IoError(cat(path, ": read error"));
-  return parse_bvh(text, path);
+  std::vector<unsigned char> bytes;
+  const Status s = read_file_bytes(path, bytes, kMaxBvhBytes);
+  if (!s) throw IoError(cat(path, ": ", s.message));
+  return parse_bvh(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
+                   path);
 }
 
 std::string format_bvh(const Motion& motion) {
@@ -414,22 +410,7 @@ std::string format_bvh(const Motion& motion) {
 }
 
 void write_bvh(const std::string& path, const Motion& motion) {
-  const std::string text = format_bvh(motion);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw IoError(cat(path, ": cannot open '", tmp, "' for writing"));
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw IoError(cat(path, ": write error"));
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw IoError(cat(path, ": cannot rename '", tmp, "' into place"));
-  }
+  nmd::write_file_atomic(path, format_bvh(motion));
 }
 
 }  // namespace nmd::io

@@ -2,8 +2,7 @@
 // core, and the atomic writer.
 #include "nmd/io/safetensors.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
+#include "nmd/core/write_file.hpp"
 
 #include <cerrno>
 #include <cstring>
@@ -129,10 +128,6 @@ void put_f64(std::vector<unsigned char>& out, double d) {
   put_le(out, u, 8);
 }
 
-std::string errno_text() {
-  return std::strerror(errno);
-}
-
 }  // namespace
 
 std::string json_quote(const std::string& s) {
@@ -245,54 +240,8 @@ std::vector<unsigned char> SafetensorsWriter::serialise() const {
 
 void SafetensorsWriter::write(const std::string& path) const {
   const std::vector<unsigned char> bytes = serialise();
-  write_file_atomic(path, bytes.data(), bytes.size());
+  nmd::write_file_atomic(path, bytes.data(), bytes.size());
 }
 
-void write_file_atomic(const std::string& path, const unsigned char* data, std::size_t size) {
-  const std::size_t slash = path.find_last_of('/');
-  const std::string dir =
-      slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
-  // Same directory, so the rename is atomic (one file system); the pid keeps two
-  // processes writing the same path from sharing a temporary.
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0)
-    throw IoError("cannot write " + path + ": cannot create " + tmp + ": " + errno_text());
-  std::size_t done = 0;
-  while (done < size) {
-    const ssize_t n = ::write(fd, data + done, size - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string why = n < 0 ? errno_text() : "no progress";
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      throw IoError(
-          cat("cannot write ", path, ": write failed after ", done, " of ", size, " bytes: ", why));
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) {
-    const std::string why = errno_text();
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    throw IoError("cannot write " + path + ": fsync failed: " + why);
-  }
-  if (::close(fd) != 0) {
-    const std::string why = errno_text();
-    ::unlink(tmp.c_str());
-    throw IoError("cannot write " + path + ": close failed: " + why);
-  }
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = errno_text();
-    ::unlink(tmp.c_str());
-    throw IoError("cannot write " + path + ": rename failed: " + why);
-  }
-  // The rename is durable once the directory entry is on disk.
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-}
 
 }  // namespace nmd::io

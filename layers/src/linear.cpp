@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/kernels/linear.hpp"
 #include "threads.hpp"
 
@@ -51,8 +52,8 @@ void linear_backward(ag::Tape& tape, const ag::Node& self) {
 }  // namespace
 
 Linear::Linear(const std::string& prefix, Index in_features, Index out_features, Rng& rng)
-    : weight(prefix.empty() ? "weight" : prefix + ".weight", out_features, in_features),
-      bias(prefix.empty() ? "bias" : prefix + ".bias", out_features, 1) {
+    : weight(schema::param(prefix, schema::kWeight), out_features, in_features),
+      bias(schema::param(prefix, schema::kBias), out_features, 1) {
   if (in_features < 1 || out_features < 1)
     throw ValueError(cat("Linear '", prefix, "': sizes must be positive, got ", in_features, " -> ",
                          out_features));

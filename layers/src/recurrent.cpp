@@ -4,13 +4,11 @@
 
 #include <cmath>
 
+#include "nmd/core/checkpoint_schema.hpp"
 #include "recurrent_op.hpp"
 
 namespace nmd::layers {
 
-std::string param_name(const std::string& prefix, const std::string& name) {
-  return prefix.empty() ? name : prefix + "." + name;
-}
 
 RecurrentBase::RecurrentBase(const char* kind, const std::string& prefix, Index gates,
                              Index input_size, Index hidden_size, Rng& rng)
@@ -18,10 +16,10 @@ RecurrentBase::RecurrentBase(const char* kind, const std::string& prefix, Index 
   if (input_size < 1 || hidden_size < 1)
     throw ValueError(cat(kind, " '", prefix, "': sizes must be positive, got input ", input_size,
                          ", hidden ", hidden_size));
-  weight_ih_l0 = ag::Param(param_name(prefix, "weight_ih_l0"), gates * hidden_size, input_size);
-  weight_hh_l0 = ag::Param(param_name(prefix, "weight_hh_l0"), gates * hidden_size, hidden_size);
-  bias_ih_l0 = ag::Param(param_name(prefix, "bias_ih_l0"), gates * hidden_size, 1);
-  bias_hh_l0 = ag::Param(param_name(prefix, "bias_hh_l0"), gates * hidden_size, 1);
+  weight_ih_l0 = ag::Param(schema::param(prefix, schema::kWeightIh), gates * hidden_size, input_size);
+  weight_hh_l0 = ag::Param(schema::param(prefix, schema::kWeightHh), gates * hidden_size, hidden_size);
+  bias_ih_l0 = ag::Param(schema::param(prefix, schema::kBiasIh), gates * hidden_size, 1);
+  bias_hh_l0 = ag::Param(schema::param(prefix, schema::kBiasHh), gates * hidden_size, 1);
   const double bound = 1.0 / std::sqrt(static_cast<double>(hidden_size));  // PyTorch's default
   for (ag::Param* p : params()) rng.fill_uniform(p->value, -bound, bound);
 }

@@ -17,4 +17,4 @@ target_include_directories(nmd_eval PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 # nmd::plot draws the figures; OpenSSL's libcrypto computes the sha256 of the files a report names.
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
-target_link_libraries(nmd_eval PUBLIC nmd::pipeline PRIVATE nmd::plot OpenSSL::Crypto nmd::options)
+target_link_libraries(nmd_eval PUBLIC nmd::transfer nmd::layers nmd::io PRIVATE nmd::plot OpenSSL::Crypto nmd::options)

@@ -15,4 +15,4 @@ target_include_directories(nmd_plot PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 # stb is included as a system header so its own warnings stay out of -Werror.
 target_include_directories(nmd_plot SYSTEM PRIVATE ${NMD_STB_INCLUDE_DIR})
-target_link_libraries(nmd_plot PUBLIC nmd::io PRIVATE nmd::options)
+target_link_libraries(nmd_plot PUBLIC nmd::core PRIVATE nmd::options)

@@ -10,11 +10,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   nmd::io::SafetensorsView view;
   const nmd::io::Status s = view.parse(data, size);
-  if (s.ok == s.message.empty()) {
-    // A success carries no message and a failure always has one.
-  } else {
-    __builtin_trap();
-  }
+  // A failure always says what is wrong.
+  if (!s.ok() && (s.message == nullptr || s.message[0] == '\0')) __builtin_trap();
   if (!s) return 0;
   std::vector<double> f;
   std::vector<std::int64_t> i;

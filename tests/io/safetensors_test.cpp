@@ -95,13 +95,13 @@ TEST_CASE("safetensors stores a column-major Matrix in PyTorch's row-major order
   out.add("m", ramp(2, 3, 1.0f, 0.0f));  // m(i, j) = 3 i + j
   const std::vector<unsigned char> bytes = out.serialise();
   SafetensorsView v;
-  REQUIRE(v.parse(bytes.data(), bytes.size()).ok);
+  REQUIRE(v.parse(bytes.data(), bytes.size()).ok());
   const nmd::io::TensorInfo* t = v.find("m");
   REQUIRE(t != nullptr);
   REQUIRE(t->shape == std::vector<std::uint64_t>{2, 3});
   // Row-major copy: element k of the file is m(k / 3, k % 3) = k.
   std::vector<float> flat(6);
-  REQUIRE(v.copy_float(*t, flat.data(), 6, false).ok);
+  REQUIRE(v.copy_float(*t, flat.data(), 6, false).ok());
   for (int k = 0; k < 6; ++k) REQUIRE(flat[static_cast<std::size_t>(k)] == static_cast<float>(k));
   // And the raw bytes of element 1 are 1.0f little-endian (0x3f800000).
   const unsigned char* p = v.bytes(*t) + 4;

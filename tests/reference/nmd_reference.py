@@ -98,7 +98,7 @@ class Nmd(nn.Module):
     def neutral_params(self):
         return list(self.neutral_decoder.parameters())
 
-    def rest_params(self):
+    def coupled_params(self):
         return (list(self.content_encoder.parameters()) + list(self.style_encoder.parameters())
                 + list(self.main_decoder.parameters()))
 
@@ -107,7 +107,7 @@ def make_optimizers(model, cfg):
     """Adam for G_N (lr_neutral) and for the rest (lr); Adam keeps its state per
     parameter, so two optimisers equal one with two param groups stepped apart."""
     return (torch.optim.Adam(model.neutral_params(), lr=cfg.lr_neutral),
-            torch.optim.Adam(model.rest_params(), lr=cfg.lr))
+            torch.optim.Adam(model.coupled_params(), lr=cfg.lr))
 
 
 def to_columns(x):
@@ -196,7 +196,7 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
         total = total + cfg.beta * (sty + cont)
     total.backward()
     out["grads"].update(_grads(named, rest_names))
-    out["norm_rest"] = nn.utils.clip_grad_norm_(model.rest_params(), cfg.clip_norm)
+    out["norm_rest"] = nn.utils.clip_grad_norm_(model.coupled_params(), cfg.clip_norm)
     opt_rest.step()
     for p in model.neutral_params():
         p.requires_grad_(True)

@@ -4,15 +4,17 @@
 // code mu.
 #include <spdlog/spdlog.h>
 
-#include <cstdio>
-#include <fstream>
+#include <algorithm>
 #include <iostream>
+#include <memory>
+#include <sstream>
 
 #include "cli.hpp"
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
+#include "nmd/core/write_file.hpp"
 #include "nmd/io/bvh.hpp"
-#include "nmd/model/transfer.hpp"
+#include "nmd/transfer/stylizer.hpp"
 
 namespace nmd::tools {
 
@@ -35,39 +37,40 @@ int cmd_encode(int argc, char** argv) {
   const long hop = a["hop"].as<long>();
   if (hop < 1) throw UsageError("--hop must be at least 1");
 
-  LoadedModel m = load_checkpoint(a["model"].as<std::string>());
-  m.model->set_num_threads(thread_count(a));
-  Stylizer stylizer(*m.model, m.data);
+  const std::unique_ptr<ClipModel> m = load_clip_model(a["model"].as<std::string>());
+  Stylizer stylizer(*m);
 
-  std::ofstream file;
+  // The whole CSV is built in memory, then written atomically (or printed).
   const std::string out_path = a["out"].as<std::string>();
-  if (!out_path.empty()) {
-    file.open(out_path);
-    if (!file) throw IoError(cat(out_path, ": cannot write"));
-  }
-  std::ostream& out = out_path.empty() ? std::cout : file;
+  std::ostringstream out;
   out.precision(9);
-  const NmdConfig& cfg = m.model->config();
+  const infer::ModelConfig& cfg = m->weights.config();
   out << "file,code,window_start";
   for (Index i = 0; i < std::max(cfg.content_segments * cfg.content_dim, cfg.style_dim); ++i)
     out << ",v" << i;
   out << "\n";
   for (const std::string& path : a["inputs"].as<std::vector<std::string>>()) {
     const io::Motion motion = io::read_bvh(path);
-    stylizer.check_skeleton(motion, path);
-    const Vector zs = stylizer.style_code(motion, hop);
+    const Vector zs = stylizer.style_code(motion, hop, path);
     out << path << ",style,all";
     for (Index i = 0; i < zs.size(); ++i) out << "," << zs(i);
     out << "\n";
     std::vector<Index> starts;
-    const Matrix zc = stylizer.content_codes(motion, hop, &starts);
+    const Matrix zc = stylizer.content_codes(motion, hop, &starts, path);
     for (Index w = 0; w < zc.cols(); ++w) {
       out << path << ",content," << starts[static_cast<std::size_t>(w)];
       for (Index i = 0; i < zc.rows(); ++i) out << "," << zc(i, w);
       out << "\n";
     }
   }
-  if (!out_path.empty()) spdlog::info("codes written to {}", out_path);
+  if (out_path.empty()) {
+    std::cout << out.str();
+    std::cout.flush();
+    if (!std::cout) throw IoError("cannot write the codes to standard output");
+  } else {
+    write_file_atomic(out_path, out.str());
+    spdlog::info("codes written to {}", out_path);
+  }
   return 0;
 }
 

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 
 #include "cli.hpp"
 #include "commands.hpp"
@@ -17,7 +18,9 @@
 #include "nmd/eval/report.hpp"
 #include "nmd/io/data_path.hpp"
 #include "nmd/io/dataset.hpp"
-#include "nmd/model/checkpoint.hpp"
+#include "nmd/core/checkpoint_schema.hpp"
+#include "nmd/io/safetensors.hpp"
+#include "nmd/transfer/stylizer.hpp"
 
 namespace nmd::tools {
 namespace {
@@ -123,15 +126,17 @@ std::string shortest(const std::string& text) {
 }
 
 // The configuration values that tell the models of a table apart.
-std::string config_summary(const NmdConfig& config) {
+// The training configuration a model's checkpoint records (its config.* metadata).
+std::string config_summary(const std::string& path) {
   static const char* keys[] = {"hidden", "content_dim",         "style_dim",     "content_segments",
                                "w_kl",   "lambda_adv",          "tau",           "beta",
                                "epochs", "use_neutral_decoder", "use_clustering"};
+  const std::map<std::string, std::string> meta = io::Checkpoint::load(path).all_metadata();
   std::string s;
-  for (const auto& [k, v] : config_to_metadata(config))
-    for (const char* want : keys)
-      if (k == std::string("config.") + want || k == want)
-        s += (s.empty() ? "" : ", ") + k + "=" + shortest(v);
+  for (const char* want : keys) {
+    const auto it = meta.find(schema::config_key(want));
+    if (it != meta.end()) s += (s.empty() ? "" : ", ") + it->first + "=" + shortest(it->second);
+  }
   return s;
 }
 
@@ -205,17 +210,16 @@ int cmd_eval(int argc, char** argv) {
   for (const ModelArg& m : c.models) {
     const auto model_start = std::chrono::steady_clock::now();
     report.files.push_back({"model " + m.name, m.path, eval::sha256_file(m.path)});
-    LoadedModel loaded = load_checkpoint(m.path);
-    loaded.model->set_num_threads(c.threads);
-    eval::check_layout(classifiers, loaded.data.layout, "model " + m.path);
-    const double stats_gap = (loaded.data.mean - ds.mean()).cwiseAbs().maxCoeff();
+    const std::unique_ptr<ClipModel> loaded = load_clip_model(m.path);
+    eval::check_layout(classifiers, loaded->data.layout, "model " + m.path);
+    const double stats_gap = (loaded->data.mean - ds.mean()).cwiseAbs().maxCoeff();
     if (stats_gap > 1e-4)
       report.remarks.push_back(cat("model ", m.name,
                                    ": its z-score mean differs from the data "
                                    "set's by up to ",
                                    stats_gap, " (trained on another split or data?)"));
-    report.model_configs[m.name] = config_summary(loaded.model->config());
-    Stylizer stylizer(*loaded.model, loaded.data);
+    report.model_configs[m.name] = config_summary(m.path);
+    Stylizer stylizer(*loaded);
     eval::RowResult row =
         protocol.model_row(m.name, stylizer, ds.layout(), c.transfer, [&](Index done, Index total) {
           if (tty && (done % 10 == 0 || done == total)) {

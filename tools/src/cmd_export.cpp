@@ -5,7 +5,7 @@
 #include "cli.hpp"
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
-#include "nmd/model/checkpoint.hpp"
+#include "nmd/train/checkpoint.hpp"
 
 namespace nmd::tools {
 

@@ -12,7 +12,7 @@
 #include "nmd/core/error.hpp"
 #include "nmd/io/data_path.hpp"
 #include "nmd/io/dataset.hpp"
-#include "nmd/model/training.hpp"
+#include "nmd/train/run.hpp"
 
 namespace nmd::tools {
 namespace {

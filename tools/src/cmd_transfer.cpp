@@ -1,16 +1,24 @@
 // `nmd transfer`: the content of one BVH clip performed in the style of another,
 // with a trained model; one pair from the options, or many from a CSV file.
+// The walk of a clip is in nmd/transfer/include/nmd/transfer/stylizer.hpp.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <exception>
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
 
 #include "cli.hpp"
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/io/bvh.hpp"
-#include "nmd/model/transfer.hpp"
+#include "nmd/transfer/stylizer.hpp"
 
 namespace nmd::tools {
 namespace {
@@ -127,22 +135,49 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
 int cmd_transfer(int argc, char** argv) {
   TransferConfig c;
   if (!parse_args(argc, argv, c)) return 0;
-  LoadedModel m = load_checkpoint(c.model);
-  m.model->set_num_threads(c.threads);
-  Stylizer stylizer(*m.model, m.data);
+  const std::unique_ptr<ClipModel> model = load_clip_model(c.model);
   const auto start = std::chrono::steady_clock::now();
-  for (const Pair& p : c.pairs) {
-    const io::Motion content = io::read_bvh(p.content);
-    const io::Motion style = io::read_bvh(p.style);
-    stylizer.check_skeleton(content, p.content);
-    stylizer.check_skeleton(style, p.style);
-    const io::Motion out = stylizer.transfer(content, style, c.options);
-    const auto parent = std::filesystem::path(p.out).parent_path();
-    if (!parent.empty()) std::filesystem::create_directories(parent);
-    io::write_bvh(p.out, out);
-    spdlog::info("{} in the style of {} -> {} ({} frames)", p.content, p.style, p.out,
-                 out.num_frames());
-  }
+  // Pairs run on c.threads workers, each with its own Stylizer (an inference
+  // Session) over the one shared model; a failure stops the others at their
+  // next pair and is rethrown here.
+  std::atomic<std::size_t> next{0};
+  std::mutex failure_mutex;
+  std::exception_ptr failure;
+  auto worker = [&] {
+    Stylizer stylizer(*model);
+    for (;;) {
+      const std::size_t i = next++;
+      if (i >= c.pairs.size()) return;
+      {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (failure) return;
+      }
+      const Pair& p = c.pairs[i];
+      try {
+        const io::Motion content = io::read_bvh(p.content);
+        const io::Motion style = io::read_bvh(p.style);
+        const io::Motion out =
+            stylizer.transfer(content, stylizer.style_code(style, c.options.hop, p.style),
+                              c.options, p.content);
+        const auto parent = std::filesystem::path(p.out).parent_path();
+        if (!parent.empty()) std::filesystem::create_directories(parent);
+        io::write_bvh(p.out, out);
+        spdlog::info("{} in the style of {} -> {} ({} frames)", p.content, p.style, p.out,
+                     out.num_frames());
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+        return;
+      }
+    }
+  };
+  const int workers = static_cast<int>(
+      std::min<std::size_t>(static_cast<std::size_t>(std::max(c.threads, 1)), c.pairs.size()));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < workers; ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (c.pairs.size() > 1) spdlog::info("{} pairs in {:.2f} s", c.pairs.size(), s);
   return 0;

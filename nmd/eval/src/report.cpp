@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "nmd/core/error.hpp"
+#include "nmd/core/write_file.hpp"
 #include "nmd/io/safetensors.hpp"
 
 namespace nmd::eval {
@@ -257,9 +258,9 @@ std::string report_json(const EvalReport& r) {
 void write_report(const std::string& dir, const EvalReport& report) {
   std::filesystem::create_directories(dir);
   const std::string md = report_markdown(report), json = report_json(report);
-  io::write_file_atomic(dir + "/report.md", reinterpret_cast<const unsigned char*>(md.data()),
+  nmd::write_file_atomic(dir + "/report.md", reinterpret_cast<const unsigned char*>(md.data()),
                         md.size());
-  io::write_file_atomic(dir + "/report.json", reinterpret_cast<const unsigned char*>(json.data()),
+  nmd::write_file_atomic(dir + "/report.json", reinterpret_cast<const unsigned char*>(json.data()),
                         json.size());
 }
 

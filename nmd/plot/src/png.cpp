@@ -8,7 +8,7 @@
 #include <stb/stb_image_write.h>
 
 #include "nmd/core/error.hpp"
-#include "nmd/io/safetensors.hpp"
+#include "nmd/core/write_file.hpp"
 #include "nmd/plot/image.hpp"
 
 namespace nmd::plot {
@@ -33,7 +33,7 @@ void write_png(const std::string& path, const Image& img) {
   if (!stbi_write_png_to_func(&append_bytes, &bytes, img.width, img.height, 3, img.rgb.data(),
                               3 * img.width))
     throw IoError(cat("cannot write ", path, ": PNG encoding failed"));
-  io::write_file_atomic(path, bytes.data(), bytes.size());
+  nmd::write_file_atomic(path, bytes.data(), bytes.size());
 }
 
 }  // namespace nmd::plot

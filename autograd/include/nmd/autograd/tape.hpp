@@ -20,6 +20,21 @@
 #include "nmd/core/error.hpp"
 #include "nmd/core/types.hpp"
 
+// The float/double guard: a binary may hold the float build of the tape
+// (nmd::autograd) or its double twin (nmd::autograd_f64, NMD_SCALAR_DOUBLE),
+// never both, since the two define the same symbols with another Scalar. Every
+// translation unit that includes this header references the flavour it was
+// compiled for, and tape.cpp defines it, so a binary mixing the flavours pulls
+// both tape objects and fails to link (multiple definition of nmd::ag::Tape's
+// members) instead of running float code on double data.
+#ifdef NMD_SCALAR_DOUBLE
+extern "C" const int nmd_autograd_scalar_is_double;
+[[gnu::used]] static const int* const nmd_autograd_flavour = &nmd_autograd_scalar_is_double;
+#else
+extern "C" const int nmd_autograd_scalar_is_float;
+[[gnu::used]] static const int* const nmd_autograd_flavour = &nmd_autograd_scalar_is_float;
+#endif
+
 namespace nmd::ag {
 
 class Tape;

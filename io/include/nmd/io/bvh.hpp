@@ -5,6 +5,7 @@
 // (components without a channel keep the OFFSET value).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -12,7 +13,12 @@
 
 namespace nmd::io {
 
-// Reads and parses a file; the error messages name `path`.
+// BVH files larger than this are refused before they are read (set 2's largest
+// take is about 2 MB; a 100,000-frame clip of its skeleton is 131 MB).
+inline constexpr std::uint64_t kMaxBvhBytes = std::uint64_t(512) << 20;
+
+// Reads (core/read_file.hpp: regular files only) and parses a file; the error
+// messages name `path`.
 Motion read_bvh(const std::string& path);
 // Parses BVH text; `source` names the text in error messages.
 Motion parse_bvh(std::string_view text, const std::string& source);

@@ -79,9 +79,8 @@ class SafetensorsWriter {
   // The whole file in memory (header padded with spaces to a multiple of 8, so
   // the data area is 8-byte aligned).
   std::vector<unsigned char> serialise() const;
-  // Writes atomically: a temporary file in the same directory, fsync, rename,
-  // fsync of the directory. On failure the previous file at `path` is intact
-  // and the temporary file removed; throws IoError naming the path.
+  // Writes atomically (nmd::write_file_atomic, core/write_file.hpp): on failure
+  // the previous file at `path` is intact; throws IoError naming the path.
   void write(const std::string& path) const;
 
  private:
@@ -98,10 +97,6 @@ class SafetensorsWriter {
   std::vector<Entry> entries_;
   std::map<std::string, std::string> metadata_;
 };
-
-// Writes bytes to path atomically (as SafetensorsWriter::write). Shared by the
-// data set cache.
-void write_file_atomic(const std::string& path, const unsigned char* data, std::size_t size);
 
 // JSON string literal of s (quotes included), escaping what JSON requires.
 std::string json_quote(const std::string& s);

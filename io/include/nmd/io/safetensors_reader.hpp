@@ -2,7 +2,9 @@
 // memory. Header-only, standard library only, noexcept, no RTTI: an inference
 // library built with -fno-exceptions -fno-rtti includes it as it is. Memory is
 // allocated while loading only (the tensor table and metadata); reading a
-// tensor copies into a buffer the caller sized.
+// tensor copies into a buffer the caller sized. One file of about 600 lines on
+// purpose: a single-header reader (its JSON subset, UTF-8 check and tiling
+// check) that an embedder installs or copies as one file.
 //
 // Format (https://github.com/huggingface/safetensors): an 8-byte little-endian
 // header length N, N bytes of UTF-8 JSON
@@ -22,17 +24,17 @@
 #include <utility>
 #include <vector>
 
+#include "nmd/core/read_file.hpp"
+#include "nmd/core/status.hpp"
+
 namespace nmd::io {
 
-// The result of a load step: ok, or a message saying what is wrong.
-struct Status {
-  bool ok = true;
-  std::string message;
+using nmd::Code;
+using nmd::Status;
 
-  static Status success() noexcept { return {}; }
-  static Status failure(std::string msg) noexcept { return {false, std::move(msg)}; }
-  explicit operator bool() const noexcept { return ok; }
-};
+// Files larger than this are refused before they are read (the data set cache,
+// the largest safetensors file the project writes, is about 100 MB).
+inline constexpr std::uint64_t kMaxSafetensorsBytes = std::uint64_t(4) << 30;
 
 enum class DType : std::uint8_t {
   BOOL,
@@ -197,7 +199,7 @@ class JsonCursor {
 
   Status error(const std::string& what) const {
     std::string got = p_ < end_ ? std::string("'") + *p_ + "'" : std::string("end of header");
-    return Status::failure("header JSON at byte " + std::to_string(offset()) + ": " + what +
+    return Status::failure(Code::kFormatError, "header JSON at byte " + std::to_string(offset()) + ": " + what +
                            ", found " + got);
   }
 
@@ -367,13 +369,13 @@ class SafetensorsView {
   template <typename T>
   Status copy_float(const TensorInfo& t, T* dst, std::size_t count, bool col_major) const noexcept {
     if (t.dtype != DType::F32 && t.dtype != DType::F64)
-      return Status::failure("tensor '" + t.name + "' has dtype " + dtype_name(t.dtype) +
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has dtype " + dtype_name(t.dtype) +
                              ", expected F32 or F64");
     if (count != t.numel())
-      return Status::failure("tensor '" + t.name + "' has " + std::to_string(t.numel()) +
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has " + std::to_string(t.numel()) +
                              " elements, the destination " + std::to_string(count));
     if (col_major && t.shape.size() > 2)
-      return Status::failure("tensor '" + t.name + "' has shape " + shape_string(t.shape) +
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has shape " + shape_string(t.shape) +
                              ", expected at most 2 dimensions");
     const std::size_t rows = t.shape.size() == 2 ? static_cast<std::size_t>(t.shape[0]) : count;
     const std::size_t cols = t.shape.size() == 2 ? static_cast<std::size_t>(t.shape[1]) : 1;
@@ -391,10 +393,10 @@ class SafetensorsView {
   // Copies an integer tensor (I64, I32) into dst of t.numel() elements.
   Status copy_int(const TensorInfo& t, std::int64_t* dst, std::size_t count) const noexcept {
     if (t.dtype != DType::I64 && t.dtype != DType::I32)
-      return Status::failure("tensor '" + t.name + "' has dtype " + dtype_name(t.dtype) +
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has dtype " + dtype_name(t.dtype) +
                              ", expected I64 or I32");
     if (count != t.numel())
-      return Status::failure("tensor '" + t.name + "' has " + std::to_string(t.numel()) +
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has " + std::to_string(t.numel()) +
                              " elements, the destination " + std::to_string(count));
     const unsigned char* src = bytes(t);
     for (std::size_t k = 0; k < count; ++k) {
@@ -426,19 +428,19 @@ class SafetensorsView {
 
   Status parse_impl(const unsigned char* data, std::size_t size) {
     if (size < 8)
-      return Status::failure("file of " + std::to_string(size) +
+      return Status::failure(Code::kFormatError, "file of " + std::to_string(size) +
                              " bytes is too short for the 8-byte header length");
     const std::uint64_t n = detail::load_u64_le(data);
     if (n > detail::kMaxHeaderBytes)
-      return Status::failure("header length " + std::to_string(n) + " exceeds the limit of " +
+      return Status::failure(Code::kFormatError, "header length " + std::to_string(n) + " exceeds the limit of " +
                              std::to_string(detail::kMaxHeaderBytes) + " bytes");
     if (n > size - 8)
-      return Status::failure("header length " + std::to_string(n) +
+      return Status::failure(Code::kFormatError, "header length " + std::to_string(n) +
                              " runs past the end of the file (" + std::to_string(size - 8) +
                              " bytes after the length)");
     const char* header = reinterpret_cast<const char*>(data + 8);
     if (!detail::valid_utf8(data + 8, static_cast<std::size_t>(n)))
-      return Status::failure("header is not valid UTF-8");
+      return Status::failure(Code::kFormatError, "header is not valid UTF-8");
     data_ = data + 8 + n;
     data_size_ = size - 8 - static_cast<std::size_t>(n);
 
@@ -452,7 +454,7 @@ class SafetensorsView {
         if (!s) return s;
         if (!(s = js.expect(':'))) return s;
         if (key == "__metadata__") {
-          if (seen_metadata) return Status::failure("header has two '__metadata__' entries");
+          if (seen_metadata) return Status::failure(Code::kFormatError, "header has two '__metadata__' entries");
           seen_metadata = true;
           if (!(s = parse_metadata(js))) return s;
         } else {
@@ -479,7 +481,7 @@ class SafetensorsView {
       if (!(s = js.expect(':'))) return s;
       if (!js.peek('"')) return js.error("metadata value of '" + k + "' must be a string");
       if (!(s = js.string(v))) return s;
-      if (find_metadata(k)) return Status::failure("metadata key '" + k + "' appears twice");
+      if (find_metadata(k)) return Status::failure(Code::kFormatError, "metadata key '" + k + "' appears twice");
       metadata_.emplace_back(k, v);
       if (js.consume('}')) return Status::success();
       if (!js.consume(',')) return js.error("expected ',' or '}' in __metadata__");
@@ -503,7 +505,7 @@ class SafetensorsView {
           bool known = false;
           for (const DTypeInfo& d : kDTypes)
             if (v == d.name) t.dtype = d.dtype, known = true;
-          if (!known) return Status::failure("tensor '" + t.name + "': unknown dtype '" + v + "'");
+          if (!known) return Status::failure(Code::kFormatError, "tensor '" + t.name + "': unknown dtype '" + v + "'");
         } else if (k == "shape") {
           seen = &has_shape;
           if (!(s = js.uint_array(t.shape))) return s;
@@ -511,24 +513,24 @@ class SafetensorsView {
           seen = &has_offsets;
           if (!(s = js.uint_array(offsets))) return s;
           if (offsets.size() != 2)
-            return Status::failure("tensor '" + t.name +
+            return Status::failure(Code::kFormatError, "tensor '" + t.name +
                                    "': data_offsets must hold 2 integers, not " +
                                    std::to_string(offsets.size()));
           t.begin = offsets[0];
           t.end = offsets[1];
         } else {
-          return Status::failure("tensor '" + t.name + "': unknown field '" + k + "'");
+          return Status::failure(Code::kFormatError, "tensor '" + t.name + "': unknown field '" + k + "'");
         }
         if (*seen)
-          return Status::failure("tensor '" + t.name + "': field '" + k + "' appears twice");
+          return Status::failure(Code::kFormatError, "tensor '" + t.name + "': field '" + k + "' appears twice");
         *seen = true;
         if (js.consume('}')) break;
         if (!js.consume(',')) return js.error("expected ',' or '}' in tensor '" + t.name + "'");
       }
     }
-    if (!has_dtype) return Status::failure("tensor '" + t.name + "': missing dtype");
-    if (!has_shape) return Status::failure("tensor '" + t.name + "': missing shape");
-    if (!has_offsets) return Status::failure("tensor '" + t.name + "': missing data_offsets");
+    if (!has_dtype) return Status::failure(Code::kFormatError, "tensor '" + t.name + "': missing dtype");
+    if (!has_shape) return Status::failure(Code::kFormatError, "tensor '" + t.name + "': missing shape");
+    if (!has_offsets) return Status::failure(Code::kFormatError, "tensor '" + t.name + "': missing data_offsets");
     return Status::success();
   }
 
@@ -536,17 +538,17 @@ class SafetensorsView {
   Status validate() {
     for (const TensorInfo& t : tensors_) {
       if (t.end < t.begin)
-        return Status::failure("tensor '" + t.name + "': data_offsets [" + std::to_string(t.begin) +
+        return Status::failure(Code::kFormatError, "tensor '" + t.name + "': data_offsets [" + std::to_string(t.begin) +
                                "," + std::to_string(t.end) + "] end before they begin");
       std::uint64_t bytes = dtype_size(t.dtype);
       for (std::uint64_t d : t.shape) {
         if (d != 0 && bytes > UINT64_MAX / d)
-          return Status::failure("tensor '" + t.name + "': shape " + shape_string(t.shape) +
+          return Status::failure(Code::kFormatError, "tensor '" + t.name + "': shape " + shape_string(t.shape) +
                                  " overflows");
         bytes *= d;
       }
       if (bytes != t.end - t.begin)
-        return Status::failure("tensor '" + t.name + "': shape " + shape_string(t.shape) + " of " +
+        return Status::failure(Code::kFormatError, "tensor '" + t.name + "': shape " + shape_string(t.shape) + " of " +
                                dtype_name(t.dtype) + " needs " + std::to_string(bytes) +
                                " bytes, data_offsets give " + std::to_string(t.end - t.begin));
     }
@@ -559,20 +561,20 @@ class SafetensorsView {
     std::uint64_t pos = 0;
     for (const TensorInfo* t : by_offset) {
       if (t->begin != pos)
-        return Status::failure("tensor '" + t->name + "' starts at byte " +
+        return Status::failure(Code::kFormatError, "tensor '" + t->name + "' starts at byte " +
                                std::to_string(t->begin) + ", expected " + std::to_string(pos) +
                                (t->begin < pos ? " (overlap)" : " (gap)"));
       pos = t->end;
     }
     if (pos != data_size_)
-      return Status::failure("tensors cover " + std::to_string(pos) + " bytes of a data area of " +
+      return Status::failure(Code::kFormatError, "tensors cover " + std::to_string(pos) + " bytes of a data area of " +
                              std::to_string(data_size_) +
                              (pos < data_size_ ? " (trailing bytes)" : " (truncated file)"));
     std::sort(tensors_.begin(), tensors_.end(),
               [](const TensorInfo& a, const TensorInfo& b) { return a.name < b.name; });
     for (std::size_t i = 1; i < tensors_.size(); ++i)
       if (tensors_[i].name == tensors_[i - 1].name)
-        return Status::failure("tensor '" + tensors_[i].name + "' appears twice");
+        return Status::failure(Code::kFormatError, "tensor '" + tensors_[i].name + "' appears twice");
     return Status::success();
   }
 
@@ -582,35 +584,6 @@ class SafetensorsView {
   std::size_t data_size_ = 0;
 };
 
-// Reads a whole file into bytes (the only allocation of a file load).
-inline Status read_file_bytes(const std::string& path, std::vector<unsigned char>& bytes) noexcept {
-  bytes.clear();
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) return Status::failure("cannot open for reading");
-  // Sized once from the file length (checkpoints and caches reach hundreds of
-  // MB); the loop still reads to the real end should the file change meanwhile.
-  std::size_t capacity = 1u << 16;
-  if (std::fseek(f, 0, SEEK_END) == 0) {
-    const long len = std::ftell(f);
-    if (len >= 0)
-      capacity = static_cast<std::size_t>(len) + 1;  // +1: the end shows without growing
-    std::fseek(f, 0, SEEK_SET);
-  }
-  bytes.resize(capacity);
-  std::size_t size = 0;
-  for (;;) {
-    if (size == bytes.size()) bytes.resize(2 * bytes.size());
-    const std::size_t got = std::fread(bytes.data() + size, 1, bytes.size() - size, f);
-    size += got;
-    if (got == 0) break;
-  }
-  bytes.resize(size);
-  const bool failed = std::ferror(f) != 0;
-  std::fclose(f);
-  if (failed) return Status::failure("read error");
-  return Status::success();
-}
-
 // A safetensors file loaded into memory and parsed: owns its bytes.
 class SafetensorsFile {
  public:
@@ -619,7 +592,7 @@ class SafetensorsFile {
   SafetensorsFile& operator=(const SafetensorsFile&) = delete;
 
   Status load(const std::string& path) noexcept {
-    Status s = read_file_bytes(path, bytes_);
+    Status s = read_file_bytes(path, bytes_, kMaxSafetensorsBytes);
     if (s) s = view_.parse(bytes_.data(), bytes_.size());
     if (!s) {
       bytes_.clear();

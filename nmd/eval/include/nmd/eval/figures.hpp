@@ -9,7 +9,7 @@
 
 #include "nmd/eval/pairs.hpp"
 #include "nmd/eval/protocol.hpp"
-#include "nmd/model/transfer.hpp"
+#include "nmd/transfer/stylizer.hpp"
 
 namespace nmd::eval {
 

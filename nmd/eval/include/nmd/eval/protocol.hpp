@@ -16,7 +16,7 @@
 #include "nmd/eval/pairs.hpp"
 #include "nmd/io/dataset.hpp"
 #include "nmd/io/motion.hpp"
-#include "nmd/model/transfer.hpp"
+#include "nmd/transfer/stylizer.hpp"
 
 namespace nmd::eval {
 

@@ -14,7 +14,9 @@
 #include <string>
 #include <vector>
 
+#include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/kernels/gru.hpp"
+#include "nmd/core/read_file.hpp"
 #include "nmd/core/kernels/lstm.hpp"
 #include "nmd/infer/status.hpp"
 #include "nmd/io/safetensors_reader.hpp"
@@ -60,7 +62,7 @@ class Model {
     clear();
     std::vector<unsigned char> bytes;
     if (path == nullptr) return fail(Code::kInvalidArgument, "checkpoint path is null");
-    const io::Status s = io::read_file_bytes(path, bytes);
+    const Status s = read_file_bytes(path, bytes, io::kMaxSafetensorsBytes);
     if (!s) return fail(Code::kIoError, std::string("checkpoint ") + path + ": " + s.message);
     return load_buffer(bytes.data(), bytes.size());
   }
@@ -71,8 +73,8 @@ class Model {
     clear();
     if (data == nullptr) return fail(Code::kInvalidArgument, "checkpoint buffer is null");
     io::SafetensorsView view;
-    const io::Status s = view.parse(static_cast<const unsigned char*>(data), size);
-    if (!s) return fail(Code::kFormatError, "checkpoint: " + s.message);
+    const Status s = view.parse(static_cast<const unsigned char*>(data), size);
+    if (!s) return fail(Code::kFormatError, std::string("checkpoint: ") + s.message);
     const Status r = load_view(view);
     if (!r) {
       const std::string keep = error_;
@@ -148,7 +150,7 @@ class Model {
 
   // config.<key> as a positive integer; `fallback` when absent (0: required).
   Status config_int(const io::SafetensorsView& v, const char* key, Index fallback, Index& out) {
-    const std::string name = std::string("config.") + key;
+    const std::string name = schema::config_key(key);
     const std::string* text = v.find_metadata(name);
     if (text == nullptr) {
       if (fallback > 0) {
@@ -182,9 +184,9 @@ class Model {
     Mat scratch;
     Mat& m = dst != nullptr ? *dst : scratch;
     m.resize(rows, cols);
-    const io::Status s =
+    const Status s =
         v.copy_float(*t, m.data(), static_cast<std::size_t>(m.size()), /*col_major=*/true);
-    if (!s) return fail(Code::kFormatError, "checkpoint: " + s.message);
+    if (!s) return fail(Code::kFormatError, std::string("checkpoint: ") + s.message);
     if (!m.allFinite())
       return fail(Code::kFormatError, "checkpoint: tensor '" + name + "' has non-finite entries");
     return Status::success();
@@ -193,17 +195,19 @@ class Model {
   Status lstm(const io::SafetensorsView& v, const std::string& prefix, LstmWeights* w) {
     const Index D = config_.features, H = config_.hidden;
     Status s;
-    if (!(s = tensor(v, prefix + ".weight_ih_l0", 4 * H, D, w ? &w->w_ih : nullptr))) return s;
-    if (!(s = tensor(v, prefix + ".weight_hh_l0", 4 * H, H, w ? &w->w_hh : nullptr))) return s;
-    if (!(s = tensor(v, prefix + ".bias_ih_l0", 4 * H, 1, w ? &w->b_ih : nullptr))) return s;
-    return tensor(v, prefix + ".bias_hh_l0", 4 * H, 1, w ? &w->b_hh : nullptr);
+    using namespace schema;
+    if (!(s = tensor(v, param(prefix, kWeightIh), 4 * H, D, w ? &w->w_ih : nullptr))) return s;
+    if (!(s = tensor(v, param(prefix, kWeightHh), 4 * H, H, w ? &w->w_hh : nullptr))) return s;
+    if (!(s = tensor(v, param(prefix, kBiasIh), 4 * H, 1, w ? &w->b_ih : nullptr))) return s;
+    return tensor(v, param(prefix, kBiasHh), 4 * H, 1, w ? &w->b_hh : nullptr);
   }
 
   Status linear(const io::SafetensorsView& v, const std::string& prefix, Index in, Index out,
                 LinearWeights* w) {
     Status s;
-    if (!(s = tensor(v, prefix + ".weight", out, in, w ? &w->w : nullptr))) return s;
-    return tensor(v, prefix + ".bias", out, 1, w ? &w->b : nullptr);
+    if (!(s = tensor(v, schema::param(prefix, schema::kWeight), out, in, w ? &w->w : nullptr)))
+      return s;
+    return tensor(v, schema::param(prefix, schema::kBias), out, 1, w ? &w->b : nullptr);
   }
 
   // G_M with w, or G_N validated only (w null).
@@ -211,29 +215,30 @@ class Model {
                  LinearWeights* init, GruWeights* gru, LinearWeights* out) {
     const Index D = config_.features, H = config_.hidden;
     Status s;
-    if (!(s = linear(v, prefix + ".init", code, H, init))) return s;
-    const std::string g = prefix + ".gru";
-    if (!(s = tensor(v, g + ".weight_ih_l0", 3 * H, code, gru ? &gru->w_ih : nullptr))) return s;
-    if (!(s = tensor(v, g + ".weight_hh_l0", 3 * H, H, gru ? &gru->w_hh : nullptr))) return s;
-    if (!(s = tensor(v, g + ".bias_ih_l0", 3 * H, 1, gru ? &gru->b_ih : nullptr))) return s;
-    if (!(s = tensor(v, g + ".bias_hh_l0", 3 * H, 1, gru ? &gru->b_hh : nullptr))) return s;
-    return linear(v, prefix + ".out", H, D, out);
+    using namespace schema;
+    if (!(s = linear(v, prefix + kDecoderInit, code, H, init))) return s;
+    const std::string g = prefix + kDecoderGru;
+    if (!(s = tensor(v, param(g, kWeightIh), 3 * H, code, gru ? &gru->w_ih : nullptr))) return s;
+    if (!(s = tensor(v, param(g, kWeightHh), 3 * H, H, gru ? &gru->w_hh : nullptr))) return s;
+    if (!(s = tensor(v, param(g, kBiasIh), 3 * H, 1, gru ? &gru->b_ih : nullptr))) return s;
+    if (!(s = tensor(v, param(g, kBiasHh), 3 * H, 1, gru ? &gru->b_hh : nullptr))) return s;
+    return linear(v, prefix + kDecoderOut, H, D, out);
   }
 
   Status load_view(const io::SafetensorsView& v) {
-    const std::string* format = v.find_metadata("format");
-    if (format == nullptr || *format != "nmd-checkpoint-1")
-      return fail(
-          Code::kFormatError,
-          "checkpoint: not an NMD checkpoint (metadata 'format' is not 'nmd-checkpoint-1')");
+    using namespace schema;
+    const std::string* format = v.find_metadata(kFormatKey);
+    if (format == nullptr || *format != kFormat)
+      return fail(Code::kFormatError, std::string("checkpoint: not an NMD checkpoint (metadata '") +
+                                          kFormatKey + "' is not '" + kFormat + "')");
     ModelConfig& c = config_;
     Status s;
-    if (!(s = config_int(v, "features", 0, c.features))) return s;
-    if (!(s = config_int(v, "frames", 0, c.frames))) return s;
-    if (!(s = config_int(v, "hidden", 0, c.hidden))) return s;
-    if (!(s = config_int(v, "content_dim", 0, c.content_dim))) return s;
-    if (!(s = config_int(v, "style_dim", 0, c.style_dim))) return s;
-    if (!(s = config_int(v, "content_segments", 1, c.content_segments))) return s;
+    if (!(s = config_int(v, kFeatures, 0, c.features))) return s;
+    if (!(s = config_int(v, kFrames, 0, c.frames))) return s;
+    if (!(s = config_int(v, kHidden, 0, c.hidden))) return s;
+    if (!(s = config_int(v, kContentDim, 0, c.content_dim))) return s;
+    if (!(s = config_int(v, kStyleDim, 0, c.style_dim))) return s;
+    if (!(s = config_int(v, kContentSegments, 1, c.content_segments))) return s;
     if (c.features % 4 != 0)
       return fail(Code::kFormatError,
                   "checkpoint: config.features = " + std::to_string(c.features) +
@@ -243,69 +248,45 @@ class Model {
                   "checkpoint: config.content_segments = " + std::to_string(c.content_segments) +
                       " does not divide config.frames = " + std::to_string(c.frames));
     const Index C = c.content_dim, S = c.style_dim, H = c.hidden, D = c.features;
-    if (!(s = lstm(v, "content_encoder.lstm", &content_lstm_))) return s;
-    if (!(s = linear(v, "content_encoder.mu", H, C, &content_mu_))) return s;
-    if (!(s = linear(v, "content_encoder.logvar", H, C, nullptr))) return s;
-    if (!(s = lstm(v, "style_encoder.lstm", &style_lstm_))) return s;
-    if (!(s = linear(v, "style_encoder.out", H, S, &style_out_))) return s;
-    if (!(s = decoder(v, "main_decoder", C + S, &decoder_init_, &decoder_gru_, &decoder_out_)))
+    if (!(s = lstm(v, kContentLstm, &content_lstm_))) return s;
+    if (!(s = linear(v, kContentMu, H, C, &content_mu_))) return s;
+    if (!(s = linear(v, kContentLogvar, H, C, nullptr))) return s;
+    if (!(s = lstm(v, kStyleLstm, &style_lstm_))) return s;
+    if (!(s = linear(v, kStyleOut, H, S, &style_out_))) return s;
+    if (!(s = decoder(v, kMainDecoder, C + S, &decoder_init_, &decoder_gru_, &decoder_out_)))
       return s;
-    if (!(s = decoder(v, "neutral_decoder", C, nullptr, nullptr, nullptr))) return s;
-    if (!(s = tensor(v, "normalization.mean", D, 1, &mean_))) return s;
-    if (!(s = tensor(v, "normalization.std", D, 1, &stddev_))) return s;
+    if (!(s = decoder(v, kNeutralDecoder, C, nullptr, nullptr, nullptr))) return s;
+    if (!(s = tensor(v, kMean, D, 1, &mean_))) return s;
+    if (!(s = tensor(v, kStd, D, 1, &stddev_))) return s;
     if (!(stddev_.array() > 0.0f).all())
       return fail(Code::kFormatError, "checkpoint: normalization.std has a non-positive entry");
     return read_joint_names(v);
   }
 
-  // The rotating joints' names: layout.rotating indexes the joints of the
-  // skeleton.bvh metadata (ROOT / JOINT lines in file order).
+  // The rotating joints' names, in feature order (metadata layout.rotating_names,
+  // comma-separated; checkpoints written before it are re-saved by nmd export).
   Status read_joint_names(const io::SafetensorsView& v) {
-    const io::TensorInfo* t = v.find("layout.rotating");
-    const std::string* bvh = v.find_metadata("skeleton.bvh");
-    if (t == nullptr || bvh == nullptr)
+    const std::string* names = v.find_metadata(schema::kRotatingNames);
+    if (names == nullptr)
       return fail(Code::kFormatError,
-                  "checkpoint: missing tensor 'layout.rotating' or metadata 'skeleton.bvh'");
-    const Index J = config_.joints();
-    std::vector<std::int64_t> rotating(static_cast<std::size_t>(J));
-    const io::Status s = v.copy_int(*t, rotating.data(), rotating.size());
-    if (!s) return fail(Code::kFormatError, "checkpoint: layout.rotating: " + s.message);
-    const std::vector<std::string> names = bvh_joint_names(*bvh);
-    for (std::int64_t j : rotating) {
-      if (j < 0 || j >= static_cast<std::int64_t>(names.size()))
-        return fail(Code::kFormatError, "checkpoint: layout.rotating: joint " + std::to_string(j) +
-                                            " out of range (the skeleton has " +
-                                            std::to_string(names.size()) + " joints)");
-      joint_names_.push_back(names[static_cast<std::size_t>(j)]);
+                  std::string("checkpoint: missing metadata '") + schema::kRotatingNames +
+                      "' (a checkpoint written before it: re-save it with `nmd export IN OUT`)");
+    std::size_t start = 0;
+    for (;;) {
+      const std::size_t comma = names->find(',', start);
+      joint_names_.push_back(names->substr(start, comma - start));
+      if (joint_names_.back().empty())
+        return fail(Code::kFormatError, "checkpoint: an empty joint name in " +
+                                            std::string(schema::kRotatingNames));
+      if (comma == std::string::npos) break;
+      start = comma + 1;
     }
+    if (static_cast<Index>(joint_names_.size()) != config_.joints())
+      return fail(Code::kFormatError, std::string("checkpoint: ") + schema::kRotatingNames +
+                                          " names " + std::to_string(joint_names_.size()) +
+                                          " joints, the model has " +
+                                          std::to_string(config_.joints()));
     return Status::success();
-  }
-
-  // Joint names of a BVH hierarchy: the rest of each ROOT / JOINT line up to '{'.
-  static std::vector<std::string> bvh_joint_names(const std::string& bvh) {
-    std::vector<std::string> names;
-    std::size_t pos = 0;
-    while (pos < bvh.size()) {
-      std::size_t end = bvh.find('\n', pos);
-      if (end == std::string::npos) end = bvh.size();
-      std::string line = bvh.substr(pos, end - pos);
-      pos = end + 1;
-      const std::size_t a = line.find_first_not_of(" \t\r");
-      if (a == std::string::npos) continue;
-      const std::size_t b = line.find_first_of(" \t", a);
-      if (b == std::string::npos) continue;
-      std::string word = line.substr(a, b - a);
-      for (char& ch : word) ch = static_cast<char>(ch >= 'a' && ch <= 'z' ? ch - 32 : ch);
-      if (word == "MOTION") break;
-      if (word != "ROOT" && word != "JOINT") continue;
-      std::string name = line.substr(b);
-      const std::size_t brace = name.find('{');
-      if (brace != std::string::npos) name.resize(brace);
-      const std::size_t first = name.find_first_not_of(" \t\r");
-      const std::size_t last = name.find_last_not_of(" \t\r");
-      names.push_back(first == std::string::npos ? "" : name.substr(first, last - first + 1));
-    }
-    return names;
   }
 
   bool loaded_ = false;

@@ -1,0 +1,77 @@
+// The checkpoint schema, in one place: the format id, the tensor names (the
+// model's PyTorch names, the statistics and the feature layout) and the
+// metadata keys of an NMD checkpoint (docs/formats.md). The writer
+// (nmd/train/src/checkpoint.cpp, io/src/model_data.cpp), the model that names
+// its parameters (nmd/model/src/model.cpp) and the inference reader
+// (nmd/infer/include/nmd/infer/model.hpp) all spell them from here.
+// Header-only, standard library only: in core because the model, io and the
+// inference library all sit above it.
+#pragma once
+
+#include <string>
+
+namespace nmd::schema {
+
+// Metadata "format": the version of this schema. A file without it, or with
+// another value, is not read.
+inline constexpr const char* kFormatKey = "format";
+inline constexpr const char* kFormat = "nmd-checkpoint-1";
+
+// ---- weights: module prefixes, then PyTorch's parameter names -------------------
+inline constexpr const char* kContentLstm = "content_encoder.lstm";
+inline constexpr const char* kContentMu = "content_encoder.mu";
+inline constexpr const char* kContentLogvar = "content_encoder.logvar";
+inline constexpr const char* kStyleLstm = "style_encoder.lstm";
+inline constexpr const char* kStyleOut = "style_encoder.out";
+inline constexpr const char* kMainDecoder = "main_decoder";
+inline constexpr const char* kNeutralDecoder = "neutral_decoder";
+// A decoder's parts under its prefix: h0 = tanh(init(code)), the GRU, the output Linear.
+inline constexpr const char* kDecoderInit = ".init";
+inline constexpr const char* kDecoderGru = ".gru";
+inline constexpr const char* kDecoderOut = ".out";
+// nn.Linear and single-layer nn.LSTM / nn.GRU parameter names.
+inline constexpr const char* kWeight = "weight";
+inline constexpr const char* kBias = "bias";
+inline constexpr const char* kWeightIh = "weight_ih_l0";
+inline constexpr const char* kWeightHh = "weight_hh_l0";
+inline constexpr const char* kBiasIh = "bias_ih_l0";
+inline constexpr const char* kBiasHh = "bias_hh_l0";
+
+// "<prefix>.<name>", the PyTorch state-dict name of a parameter.
+inline std::string param(const std::string& prefix, const char* name) {
+  return prefix.empty() ? std::string(name) : prefix + "." + name;
+}
+
+// ---- the motion data: statistics and feature layout -----------------------------
+inline constexpr const char* kMean = "normalization.mean";  // F32 [D]
+inline constexpr const char* kStd = "normalization.std";    // F32 [D], every entry > 0
+inline constexpr const char* kRotating = "layout.rotating";  // I64 [J]: joint indices
+inline constexpr const char* kConstantColumns = "layout.constant_columns";  // I64
+inline constexpr const char* kStaticJoints = "layout.static_joints";        // I64
+inline constexpr const char* kConstantValues = "layout.constant_values";    // F64 [K, 1]
+// Metadata: the skeleton as a one-frame BVH text, the root joint, the labels.
+inline constexpr const char* kSkeletonBvh = "skeleton.bvh";
+inline constexpr const char* kRotatingNames = "layout.rotating_names";  // comma-separated
+inline constexpr const char* kRoot = "layout.root";
+inline constexpr const char* kStyles = "labels.styles";
+inline constexpr const char* kContents = "labels.contents";
+inline constexpr const char* kDataSet = "data_set";
+
+// ---- the configuration: metadata "config.<key>" ---------------------------------
+inline constexpr const char* kConfigPrefix = "config.";
+// The keys inference reads (the sizes); the training keys are listed with their
+// fields in nmd/train/src/checkpoint.cpp.
+inline constexpr const char* kFeatures = "features";
+inline constexpr const char* kFrames = "frames";
+inline constexpr const char* kHidden = "hidden";
+inline constexpr const char* kContentDim = "content_dim";
+inline constexpr const char* kStyleDim = "style_dim";
+inline constexpr const char* kContentSegments = "content_segments";  // absent: 1
+
+inline std::string config_key(const char* key) { return std::string(kConfigPrefix) + key; }
+
+// ---- the training state (training checkpoints only) -----------------------------
+inline constexpr const char* kTrainPrefix = "train.";
+inline constexpr const char* kTrainCommandLine = "train.command_line";
+
+}  // namespace nmd::schema

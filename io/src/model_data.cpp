@@ -1,0 +1,151 @@
+// The motion half of a checkpoint (model_data.hpp): statistics and layout as
+// tensors, the skeleton (a one-frame BVH text), rotating joint names and label
+// vocabularies as metadata.
+#include "nmd/io/model_data.hpp"
+
+#include <charconv>
+#include <cstdint>
+
+#include "nmd/core/error.hpp"
+#include "nmd/io/bvh.hpp"
+#include "nmd/core/checkpoint_schema.hpp"
+
+namespace nmd::io {
+namespace {
+
+std::string join(const std::vector<std::string>& items) {
+  std::string out;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    if (items[i].find(',') != std::string::npos)
+      throw ValueError(cat("checkpoint: label '", items[i], "' contains a comma"));
+    out += (i ? "," : "") + items[i];
+  }
+  return out;
+}
+
+std::vector<std::string> split(const std::string& text) {
+  std::vector<std::string> out;
+  if (text.empty()) return out;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = text.find(',', start);
+    out.push_back(text.substr(start, comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+std::vector<std::int64_t> to_i64(const std::vector<int>& v) { return {v.begin(), v.end()}; }
+
+// Narrows checkpoint indices to int, refusing what does not fit.
+std::vector<int> to_int(const std::vector<std::int64_t>& v, const std::string& name,
+                        const std::string& path) {
+  std::vector<int> out;
+  out.reserve(v.size());
+  for (std::int64_t x : v) {
+    if (x < -1 || x > (std::int64_t(1) << 30))
+      throw IoError(cat("checkpoint ", path, ": ", name, ": index ", x, " out of range"));
+    out.push_back(static_cast<int>(x));
+  }
+  return out;
+}
+
+// The skeleton travels as a BVH text of one frame holding the constant channels.
+std::string skeleton_bvh(const FeatureLayout& layout) {
+  Motion m;
+  m.skeleton = layout.skeleton;
+  m.frame_time = 1.0 / 30.0;
+  m.values = FrameMatrix::Zero(1, layout.skeleton.num_channels());
+  for (std::size_t i = 0; i < layout.constant_columns.size(); ++i)
+    m.values(0, layout.constant_columns[i]) = layout.constant_values[i];
+  return format_bvh(m);
+}
+
+}  // namespace
+
+void write_model_data(SafetensorsWriter& w, const ModelData& data, Index features) {
+  namespace s = nmd::schema;
+  if (data.mean.size() != features || data.stddev.size() != features)
+    throw ShapeError(cat("save_checkpoint: statistics of ", data.mean.size(), " and ",
+                         data.stddev.size(), " channels for a model of ", features, " features"));
+  if (data.layout.dim() != features)
+    throw ShapeError(cat("save_checkpoint: feature layout of ", data.layout.dim(),
+                         " features for a model of ", features));
+  const FeatureLayout& l = data.layout;
+  w.add_vector(s::kMean, data.mean);
+  w.add_vector(s::kStd, data.stddev);
+  w.add_i64(s::kRotating, to_i64(l.rotating), {l.rotating.size()});
+  w.add_i64(s::kConstantColumns, to_i64(l.constant_columns), {l.constant_columns.size()});
+  w.add_i64(s::kStaticJoints, to_i64(l.static_joints), {l.static_joints.size()});
+  MatrixD values(static_cast<Index>(l.constant_values.size()), 1);
+  for (Index i = 0; i < values.rows(); ++i)
+    values(i, 0) = l.constant_values[static_cast<std::size_t>(i)];
+  w.add_f64(s::kConstantValues, values);
+  std::vector<std::string> names;
+  for (int j : l.rotating) names.push_back(l.skeleton.joint(j).name);
+  w.set_metadata(s::kSkeletonBvh, skeleton_bvh(l));
+  w.set_metadata(s::kRotatingNames, join(names));
+  w.set_metadata(s::kRoot, std::to_string(l.root));
+  w.set_metadata(s::kStyles, join(data.styles));
+  w.set_metadata(s::kContents, join(data.contents));
+  w.set_metadata(s::kDataSet, data.data_set);
+}
+
+ModelData read_model_data(const Checkpoint& c, Index features) {
+  namespace s = nmd::schema;
+  const std::string& path = c.path();
+  auto fail = [&](const std::string& what) -> IoError {
+    return IoError(cat("checkpoint ", path, ": ", what));
+  };
+  ModelData data;
+  data.mean = c.vector(s::kMean, features);
+  data.stddev = c.vector(s::kStd, features);
+  if (!data.mean.allFinite() || !data.stddev.allFinite())
+    throw fail("the normalization statistics have non-finite entries");
+  if ((data.stddev.array() <= 0).any()) throw fail("normalization.std has a non-positive entry");
+  FeatureLayout& l = data.layout;
+  try {
+    l.skeleton = parse_bvh(c.metadata(s::kSkeletonBvh), path + " (skeleton.bvh)").skeleton;
+  } catch (const Error& e) {
+    throw fail(cat("skeleton: ", e.what()));
+  }
+  l.rotating = to_int(c.int64s(s::kRotating), s::kRotating, path);
+  l.constant_columns = to_int(c.int64s(s::kConstantColumns), s::kConstantColumns, path);
+  l.static_joints = to_int(c.int64s(s::kStaticJoints), s::kStaticJoints, path);
+  const Index nconst = static_cast<Index>(l.constant_columns.size());
+  const MatrixD values = c.matrix_f64(s::kConstantValues, nconst, 1);
+  l.constant_values.assign(values.data(), values.data() + nconst);
+  {
+    const std::string& text = c.metadata(s::kRoot);
+    int root = 0;
+    const auto r = std::from_chars(text.data(), text.data() + text.size(), root);
+    if (r.ec != std::errc() || r.ptr != text.data() + text.size())
+      throw fail(cat("layout.root is '", text, "', expected an integer"));
+    l.root = root;
+  }
+  data.styles = split(c.metadata(s::kStyles));
+  data.contents = split(c.metadata(s::kContents));
+  data.data_set = c.has_metadata(s::kDataSet) ? c.metadata(s::kDataSet) : "";
+
+  const int joints = l.skeleton.num_joints();
+  const int channels = l.skeleton.num_channels();
+  if (l.dim() != features)
+    throw fail(cat("layout.rotating lists ", l.rotating.size(), " joints, the model has ",
+                   features, " features (", features / 4, " joints)"));
+  for (int j : l.rotating) {
+    if (j < 0 || j >= joints) throw fail(cat("layout.rotating: joint ", j, " out of range"));
+    if (l.skeleton.joint(j).num_rotations != 3)
+      throw fail(cat("layout.rotating: joint '", l.skeleton.joint(j).name, "' has ",
+                     l.skeleton.joint(j).num_rotations, " rotation channels, features need 3"));
+  }
+  for (int col : l.constant_columns)
+    if (col < 0 || col >= channels)
+      throw fail(cat("layout.constant_columns: ", col, " out of range"));
+  for (int j : l.static_joints)
+    if (j < 0 || j >= joints) throw fail(cat("layout.static_joints: joint ", j, " out of range"));
+  if (l.root < -1 || l.root >= joints) throw fail(cat("layout.root: ", l.root, " out of range"));
+  return data;
+}
+
+}  // namespace nmd::io

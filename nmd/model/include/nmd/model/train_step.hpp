@@ -1,0 +1,73 @@
+// The two-phase NMD training iteration on one batch (docs/model.md):
+//  1. neutral phase: L_neutral = MSE(G_N(z_c), M) with E_C's sample a constant;
+//     clip G_N's gradients, Adam step on G_N alone (lr_neutral);
+//  2. coupled phase, G_N frozen after its update:
+//     L = MSE(G_M(z_c, z_s), M) + w_kl KL - lambda_adv min(L_neutral', tau)
+//         + beta (L_sty + L_cont);
+//     clip the encoders' and G_M's gradients, Adam step on them (lr).
+// One tape, cleared and reused by every phase of every iteration.
+// Dimensions: D features, T frames, B batch, C content code.
+#pragma once
+
+#include <vector>
+
+#include "nmd/autograd/optim.hpp"
+#include "nmd/autograd/tape.hpp"
+#include "nmd/model/model.hpp"
+#include "nmd/model/sampler.hpp"
+
+namespace nmd {
+
+// Every loss term of one iteration and the gradient norms before clipping. Terms
+// of a phase or loss that an ablation switches off stay 0.
+struct IterationLosses {
+  double neutral = 0;          // phase 1: L_neutral (before G_N's update)
+  double rec = 0;              // phase 2: MSE(G_M(z_c, z_s), M)
+  double kl = 0;               // KL(q(z_c | M) || N(0, I)), unweighted
+  double neutral_coupled = 0;  // L_neutral' (after G_N's update)
+  double adv = 0;              // -lambda_adv * min(L_neutral', tau), weighted
+  double sty = 0;              // L_sty, unweighted
+  double cont = 0;             // L_cont, unweighted
+  double total = 0;            // the coupled objective L
+  double norm_neutral = 0;     // G_N's global gradient norm before clipping
+  double norm_coupled = 0;        // E_C + E_S + G_M's, before clipping
+};
+
+class TrainStep {
+ public:
+  // One Adam with two parameter groups (G_N at lr_neutral, the rest at lr) and a
+  // StepLR over both. The model is borrowed and must outlive the trainer.
+  explicit TrainStep(Nmd& model);
+
+  // batch: D x (T*B); eps: C x (n*B), the reparameterisation noise of both phases;
+  // triplets: in-batch partners (ignored without the clustering losses).
+  // Throws ShapeError for mismatched shapes, and ValueError when a phase's loss or
+  // gradient norm is not finite: that phase then updates nothing (an earlier
+  // phase of the same iteration has already stepped).
+  IterationLosses train_iteration(const Matrix& batch, const Matrix& eps, const Triplets& triplets);
+  // The same with eps ~ N(0, 1) drawn from rng.
+  IterationLosses train_iteration(const Matrix& batch, const Triplets& triplets, Rng& rng);
+
+  // Call after each epoch: StepLR (step_epochs(), lr_gamma).
+  void end_epoch() { scheduler_.step(); }
+
+  Nmd& model() { return model_; }
+  ag::Adam& optimizer() { return adam_; }
+  ag::StepLR& scheduler() { return scheduler_; }
+  static constexpr int kNeutralGroup = 0;  // the Adam group of G_N
+  static constexpr int kCoupledGroup = 1;     // the Adam group of E_C, E_S and G_M
+
+ private:
+  void neutral_phase(const Matrix& batch, const Matrix& eps, IterationLosses& out);
+  void coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
+                     IterationLosses& out);
+
+  Nmd& model_;
+  std::vector<ag::Param*> neutral_, coupled_;
+  ag::Tape tape_;
+  ag::Adam adam_;
+  ag::StepLR scheduler_;
+  Matrix eps_;  // C x B, drawn by the rng overload
+};
+
+}  // namespace nmd

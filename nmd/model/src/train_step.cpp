@@ -1,0 +1,143 @@
+// The two-phase NMD training iteration (trainer.hpp).
+// Dimensions: D features, T frames, B batch, C content code, S style code.
+#include "nmd/model/train_step.hpp"
+
+#include <limits>
+
+#include "nmd/autograd/ops.hpp"
+#include "nmd/core/error.hpp"
+#include "nmd/model/losses.hpp"
+
+namespace nmd {
+namespace {
+
+std::vector<ag::ParamGroup> groups(Nmd& m) {
+  const NmdConfig& c = m.config();
+  return {ag::ParamGroup{m.neutral_params(), c.lr_neutral, 0.0},
+          ag::ParamGroup{m.coupled_params(), c.lr, 0.0}};
+}
+
+ag::AdamOptions adam_options(const NmdConfig& c) {
+  return {c.adam_beta1, c.adam_beta2, c.adam_eps};
+}
+
+// Freezes one group and trains the other for a phase; every parameter is
+// trainable again when the phase ends, however it ends (checkpoints and
+// inference expect unfrozen parameters).
+class PhaseGroups {
+ public:
+  PhaseGroups(const std::vector<ag::Param*>& train, const std::vector<ag::Param*>& freeze)
+      : train_(train), freeze_(freeze) {
+    for (ag::Param* p : freeze_) p->requires_grad = false;
+    for (ag::Param* p : train_) {
+      p->requires_grad = true;
+      p->zero_grad();
+    }
+  }
+  ~PhaseGroups() {
+    for (ag::Param* p : freeze_) p->requires_grad = true;
+  }
+  PhaseGroups(const PhaseGroups&) = delete;
+  PhaseGroups& operator=(const PhaseGroups&) = delete;
+
+ private:
+  const std::vector<ag::Param*>& train_;
+  const std::vector<ag::Param*>& freeze_;
+};
+
+}  // namespace
+
+TrainStep::TrainStep(Nmd& model)
+    : model_(model),
+      neutral_(model.neutral_params()),
+      coupled_(model.coupled_params()),
+      adam_(groups(model), adam_options(model.config())),
+      scheduler_(adam_, model.config().step_epochs(), model.config().lr_gamma) {}
+
+void TrainStep::neutral_phase(const Matrix& batch, const Matrix& eps, IterationLosses& out) {
+  const NmdConfig& c = model_.config();
+  const PhaseGroups phase(neutral_, coupled_);
+  tape_.clear();
+  const ag::Var x = tape_.constant(batch);
+  ag::Var z_c;
+  {
+    // E_C's sample is a constant of this phase.
+    const ag::NoGradGuard no_grad(tape_);
+    const ContentCode code = model_.encode_content(x, eps.cols() / c.content_segments);
+    z_c = ag::reparameterize(code.mu, code.logvar, tape_.constant(eps));
+  }
+  const ag::Var loss = ag::mse(model_.decode_neutral(z_c), x);
+  out.neutral = loss.item();
+  tape_.backward(loss);
+  out.norm_neutral = ag::clip_grad_norm(neutral_, c.clip_norm, /*error_if_nonfinite=*/true);
+  adam_.step();  // the rest is frozen: only G_N moves
+}
+
+void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
+                               IterationLosses& out) {
+  const NmdConfig& c = model_.config();
+  const Index b = eps.cols() / c.content_segments;
+  const PhaseGroups phase(coupled_, neutral_);
+  tape_.clear();
+  const ag::Var x = tape_.constant(batch);
+  const ContentCode code = model_.encode_content(x, b);
+  const ag::Var z_c = ag::reparameterize(code.mu, code.logvar, tape_.constant(eps));
+  const ag::Var z_s = model_.encode_style(x, b);
+  const ag::Var rec = ag::mse(model_.decode_main(z_c, z_s), x);
+  const ag::Var kl = ag::kl_normal(code.mu, code.logvar);
+  ag::Var total = ag::add(rec, ag::scale(kl, static_cast<Scalar>(c.w_kl)));
+  if (c.use_neutral_decoder) {
+    // The adversarial term: G_N is frozen, its input gradient reaches E_C.
+    const ag::Var l_neutral = ag::mse(model_.decode_neutral(z_c), x);
+    const ag::Var adv = ag::scale(
+        ag::clamp(l_neutral, std::numeric_limits<Scalar>::lowest(), static_cast<Scalar>(c.tau)),
+        static_cast<Scalar>(-c.lambda_adv));
+    total = ag::add(total, adv);
+    out.neutral_coupled = l_neutral.item();
+    out.adv = adv.item();
+  }
+  if (c.use_clustering) {
+    const ag::Var sty = clustering_loss(z_s, triplets.sty_pos, triplets.sty_neg);
+    // A clip's n segment codes compared as one vector.
+    const ag::Var cont = clustering_loss(ag::l2_normalize_cols(model_.flatten_segments(code.mu)),
+                                         triplets.cont_pos, triplets.cont_neg);
+    total = ag::add(total, ag::scale(ag::add(sty, cont), static_cast<Scalar>(c.beta)));
+    out.sty = sty.item();
+    out.cont = cont.item();
+  }
+  out.rec = rec.item();
+  out.kl = kl.item();
+  out.total = total.item();
+  tape_.backward(total);
+  out.norm_coupled = ag::clip_grad_norm(coupled_, c.clip_norm, /*error_if_nonfinite=*/true);
+  adam_.step();  // G_N is frozen: only the encoders and G_M move
+}
+
+IterationLosses TrainStep::train_iteration(const Matrix& batch, const Matrix& eps,
+                                            const Triplets& triplets) {
+  const NmdConfig& c = model_.config();
+  const Index n = c.content_segments;
+  const Index b = eps.cols() / n;
+  if (eps.rows() != c.content_dim || b < 1 || eps.cols() != n * b || batch.rows() != c.features ||
+      batch.cols() != c.frames * b)
+    throw ShapeError(cat("TrainStep: batch ", shape_str(batch), " and eps ", shape_str(eps),
+                         ", expected ", c.features, " x (", c.frames, " * B) and ", c.content_dim,
+                         " x (", n, " * B)"));
+  if (c.use_clustering && triplets.batch != b)
+    throw ShapeError(cat("TrainStep: triplets for a batch of ", triplets.batch, ", the batch has ",
+                         b, " clips"));
+  IterationLosses out;
+  if (c.use_neutral_decoder) neutral_phase(batch, eps, out);
+  coupled_phase(batch, eps, triplets, out);
+  return out;
+}
+
+IterationLosses TrainStep::train_iteration(const Matrix& batch, const Triplets& triplets,
+                                            Rng& rng) {
+  const NmdConfig& c = model_.config();
+  eps_.resize(c.content_dim, c.content_segments * (batch.cols() / c.frames));
+  rng.fill_normal(eps_);
+  return train_iteration(batch, eps_, triplets);
+}
+
+}  // namespace nmd

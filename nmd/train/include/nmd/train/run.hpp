@@ -1,0 +1,100 @@
+// The training run: epochs of sampled batches through TrainStep, validation
+// after every epoch, checkpoints every few minutes, on a stop request and at the
+// end (atomically), and exact resumption from a checkpoint's training state.
+// Dimensions: D features, T frames, B batch.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "nmd/train/checkpoint.hpp"
+#include "nmd/model/config.hpp"
+#include "nmd/model/train_step.hpp"
+
+namespace nmd::io {
+class Dataset;
+}
+
+namespace nmd {
+
+// The windows a run trains and validates on, independent of where they come from.
+struct TrainingData {
+  std::vector<int> styles;    // per training window
+  std::vector<int> contents;  // per training window
+  // D x (T*B) z-scored features of the given training windows.
+  std::function<Matrix(const std::vector<int>& windows)> train_batch;
+  // D x (T*B) batches of the validation windows (may be empty).
+  std::vector<Matrix> validation;
+  ModelData model_data;  // written into every checkpoint
+};
+
+// The training and validation windows of a data set (borrowed: it must outlive
+// the result). Validation windows come in batches of at most validation_batch.
+TrainingData training_data_from(const io::Dataset& dataset, const std::string& data_set_key,
+                                Index validation_batch = 256);
+
+struct TrainOptions {
+  std::string out;                 // checkpoint path (written at the end and periodically)
+  double checkpoint_minutes = 10;  // 0: only at the end and on a stop request
+  std::uint64_t seed = 0;
+  int threads = 2;
+  std::int64_t max_iterations = -1;  // stop (and checkpoint) after this many in total; -1: no limit
+  std::string command_line;          // recorded in the checkpoint
+};
+
+// One line of progress, after every iteration.
+struct Progress {
+  std::int64_t epoch = 0, epochs = 0;  // epoch is 0-based
+  std::int64_t step = 0, steps = 0;    // step within the epoch, 1-based once done
+  std::int64_t iterations = 0;         // done in total
+  double clips_per_second = 0;         // over the last iterations
+  double eta_seconds = 0;
+  IterationLosses losses;
+};
+
+struct EpochSummary {
+  std::int64_t epoch = 0;      // 0-based
+  IterationLosses mean;        // mean of each term over the epoch's iterations
+  double validation_rec = -1;  // MSE(G_M(mu, z_s), M) on the validation split, -1 without one
+  double seconds = 0;
+};
+
+enum class RunEnd { Finished, Stopped, IterationLimit };
+
+class TrainingRun {
+ public:
+  // A fresh run of `config`, or the continuation of `resume_from` (a checkpoint
+  // with training state: its config replaces `config`, except `epochs`).
+  TrainingRun(TrainingData data, const NmdConfig& config, const TrainOptions& options,
+              const std::string& resume_from = "");
+
+  std::function<void(const Progress&)> on_progress;
+  std::function<void(const EpochSummary&)> on_epoch;
+  std::function<void(const std::string&)> on_checkpoint;  // path written
+
+  // Trains until the schedule ends, *stop becomes true (then checkpoints and
+  // returns Stopped), or max_iterations. A non-finite loss throws ValueError
+  // (the last checkpoint on disk stays the last good one).
+  RunEnd run(const std::atomic<bool>* stop = nullptr);
+
+  Nmd& model() { return *model_; }
+  const TrainState& state() const { return state_; }
+  // MSE of G_M(mu(E_C(M)), E_S(M)) against M over the validation batches.
+  double validation_loss();
+  void save(const std::string& path);
+
+ private:
+  TrainingData data_;
+  TrainOptions options_;
+  std::unique_ptr<Nmd> model_;
+  std::unique_ptr<TrainStep> trainer_;
+  std::unique_ptr<BatchSampler> sampler_;
+  Rng noise_rng_;
+  TrainState state_;
+  ag::Tape eval_tape_;
+};
+
+}  // namespace nmd

@@ -1,0 +1,220 @@
+// Model checkpoints as safetensors: weights under their PyTorch names, the
+// z-score statistics and feature layout as tensors, the configuration, skeleton
+// and vocabularies as __metadata__ strings, optional training state.
+#include "nmd/train/checkpoint.hpp"
+
+#include <charconv>
+#include <cstdlib>
+#include <functional>
+#include <sstream>
+#include <type_traits>
+
+#include "nmd/core/error.hpp"
+#include "nmd/core/checkpoint_schema.hpp"
+#include "nmd/io/safetensors.hpp"
+
+namespace nmd {
+namespace {
+
+// One configuration field: its metadata key and how to print and parse it.
+struct ConfigField {
+  const char* key;
+  std::function<std::string(const NmdConfig&)> get;
+  std::function<void(NmdConfig&, const std::string&)> set;
+};
+
+template <typename T>
+ConfigField field(const char* key, T NmdConfig::*member) {
+  return {key,
+          [member](const NmdConfig& c) {
+            // Doubles in the shortest text that reads back as the same value
+            // (0.1, not 0.10000000000000001), as the BVH writer does.
+            if constexpr (std::is_floating_point_v<T>) {
+              char buf[32];
+              const auto end = std::to_chars(buf, buf + sizeof buf, c.*member).ptr;
+              return std::string(buf, end);
+            } else {
+              std::ostringstream out;
+              out << c.*member;
+              return out.str();
+            }
+          },
+          [member, key](NmdConfig& c, const std::string& text) {
+            std::istringstream in(text);
+            T value{};
+            if (!(in >> value)) throw IoError(cat("config.", key, ": cannot parse '", text, "'"));
+            c.*member = value;
+          }};
+}
+
+const std::vector<ConfigField>& config_fields() {
+  static const std::vector<ConfigField> fields = {
+      field(schema::kFeatures, &NmdConfig::features),
+      field(schema::kFrames, &NmdConfig::frames),
+      field(schema::kHidden, &NmdConfig::hidden),
+      field(schema::kContentDim, &NmdConfig::content_dim),
+      field(schema::kStyleDim, &NmdConfig::style_dim),
+      field(schema::kContentSegments, &NmdConfig::content_segments),
+      field("w_kl", &NmdConfig::w_kl),
+      field("lambda_adv", &NmdConfig::lambda_adv),
+      field("tau", &NmdConfig::tau),
+      field("beta", &NmdConfig::beta),
+      field("triplets", &NmdConfig::triplets),
+      field("lr", &NmdConfig::lr),
+      field("lr_neutral", &NmdConfig::lr_neutral),
+      field("adam_beta1", &NmdConfig::adam_beta1),
+      field("adam_beta2", &NmdConfig::adam_beta2),
+      field("adam_eps", &NmdConfig::adam_eps),
+      field("clip_norm", &NmdConfig::clip_norm),
+      field("epochs", &NmdConfig::epochs),
+      field("lr_step_epochs", &NmdConfig::lr_step_epochs),
+      field("lr_gamma", &NmdConfig::lr_gamma),
+      field("batch", &NmdConfig::batch),
+      field("grid_styles", &NmdConfig::grid_styles),
+      field("grid_contents", &NmdConfig::grid_contents),
+      field("use_neutral_decoder", &NmdConfig::use_neutral_decoder),
+      field("use_clustering", &NmdConfig::use_clustering),
+  };
+  return fields;
+}
+
+void add_rng(io::SafetensorsWriter& w, const std::string& name, const Rng::State& s) {
+  std::vector<std::int64_t> words;
+  for (std::uint64_t x : s.s) words.push_back(static_cast<std::int64_t>(x));
+  words.push_back(s.has_spare ? 1 : 0);
+  w.add_i64(name, words, {words.size()});
+  MatrixD spare(1, 1);
+  spare(0, 0) = s.spare;
+  w.add_f64(name + ".spare", spare);
+}
+
+Rng::State read_rng(const io::Checkpoint& c, const std::string& name) {
+  const auto words = c.int64s(name, 5);
+  Rng::State s{};
+  for (int i = 0; i < 4; ++i)
+    s.s[i] = static_cast<std::uint64_t>(words[static_cast<std::size_t>(i)]);
+  s.has_spare = words[4] != 0;
+  s.spare = c.matrix_f64(name + ".spare", 1, 1)(0, 0);
+  return s;
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> config_to_metadata(const NmdConfig& config) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const ConfigField& f : config_fields())
+    out.emplace_back(schema::config_key(f.key), f.get(config));
+  return out;
+}
+
+NmdConfig config_from_metadata(const std::vector<std::pair<std::string, std::string>>& metadata) {
+  NmdConfig config;
+  for (const auto& [key, value] : metadata)
+    for (const ConfigField& f : config_fields())
+      if (key == schema::config_key(f.key)) f.set(config, value);
+  return config;
+}
+
+void save_checkpoint(const std::string& path, Nmd& model, const ModelData& data,
+                     const TrainState* state) {
+  io::SafetensorsWriter w;
+  for (ag::Param* p : model.params()) w.add(p->name, p->value);
+  io::write_model_data(w, data, model.config().features);
+  w.set_metadata(schema::kFormatKey, schema::kFormat);
+  for (const auto& [key, value] : config_to_metadata(model.config())) w.set_metadata(key, value);
+
+  if (state != nullptr) {
+    const ag::AdamState& a = state->adam;
+    if (a.m.size() != a.v.size() || a.m.size() != a.steps.size())
+      throw ValueError("save_checkpoint: inconsistent Adam state");
+    for (std::size_t i = 0; i < a.m.size(); ++i) {
+      const std::string idx = std::to_string(i);
+      // The moments are float in the engine: F32 keeps them exactly.
+      w.add("train.adam.m." + idx, a.m[i]);
+      w.add("train.adam.v." + idx, a.v[i]);
+    }
+    w.add_i64("train.adam.steps", a.steps, {a.steps.size()});
+    {
+      MatrixD lrs(static_cast<Index>(a.lrs.size()), 1);
+      for (Index i = 0; i < lrs.rows(); ++i) lrs(i, 0) = a.lrs[static_cast<std::size_t>(i)];
+      w.add_f64("train.adam.lrs", lrs);
+      MatrixD base(static_cast<Index>(state->scheduler.base_lrs.size()), 1);
+      for (Index i = 0; i < base.rows(); ++i)
+        base(i, 0) = state->scheduler.base_lrs[static_cast<std::size_t>(i)];
+      w.add_f64("train.scheduler.base_lrs", base);
+    }
+    w.add_i64("train.counters",
+              {state->epoch, state->step, state->iterations, state->scheduler.last_epoch,
+               static_cast<std::int64_t>(state->seed)},
+              {5});
+    add_rng(w, "train.sampler_rng", state->sampler_rng);
+    add_rng(w, "train.noise_rng", state->noise_rng);
+    MatrixD elapsed(1, 1);
+    elapsed(0, 0) = state->elapsed_seconds;
+    w.add_f64("train.elapsed_seconds", elapsed);
+    w.set_metadata(schema::kTrainCommandLine, state->command_line);
+  }
+  w.write(path);
+}
+
+LoadedModel load_checkpoint(const std::string& path) {
+  const io::Checkpoint c = io::Checkpoint::load(path);
+  auto fail = [&](const std::string& what) -> IoError {
+    return IoError(cat("checkpoint ", path, ": ", what));
+  };
+  if (!c.has_metadata(schema::kFormatKey) ||
+      c.metadata(schema::kFormatKey) != schema::kFormat)
+    throw fail(cat("not an NMD checkpoint (metadata 'format' is not '", schema::kFormat, "')"));
+
+  std::vector<std::pair<std::string, std::string>> meta;
+  for (const auto& [k, v] : c.all_metadata()) meta.emplace_back(k, v);
+  NmdConfig config;
+  try {
+    config = config_from_metadata(meta);
+    config.validate();
+  } catch (const Error& e) {
+    throw fail(e.what());
+  }
+
+  LoadedModel out;
+  out.model = std::make_unique<Nmd>(config, 0);
+  for (ag::Param* p : out.model->params()) p->value = c.matrix(p->name, p->rows(), p->cols());
+  out.data = io::read_model_data(c, config.features);
+
+  if (c.has("train.counters")) {
+    TrainState s;
+    const auto counters = c.int64s("train.counters", 5);
+    s.epoch = counters[0];
+    s.step = counters[1];
+    s.iterations = counters[2];
+    s.scheduler.last_epoch = counters[3];
+    s.seed = static_cast<std::uint64_t>(counters[4]);
+    const std::size_t num_params = out.model->params().size();
+    s.adam.steps = c.int64s("train.adam.steps");
+    const std::size_t n = s.adam.steps.size();
+    if (n != num_params)
+      throw fail(cat("train.adam.steps has ", n, " entries for ", num_params, " parameters"));
+    // Adam's parameters are ordered by group (neutral first, then the rest);
+    // the shapes come from that order.
+    std::vector<ag::Param*> ordered = out.model->neutral_params();
+    for (ag::Param* p : out.model->coupled_params()) ordered.push_back(p);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::string idx = std::to_string(i);
+      const Index r = ordered[i]->rows(), cc = ordered[i]->cols();
+      s.adam.m.push_back(c.matrix("train.adam.m." + idx, r, cc));
+      s.adam.v.push_back(c.matrix("train.adam.v." + idx, r, cc));
+    }
+    const MatrixD lrs = c.matrix_f64("train.adam.lrs", 2, 1);
+    s.adam.lrs = {lrs(0, 0), lrs(1, 0)};
+    const MatrixD base = c.matrix_f64("train.scheduler.base_lrs", 2, 1);
+    s.scheduler.base_lrs = {base(0, 0), base(1, 0)};
+    s.sampler_rng = read_rng(c, "train.sampler_rng");
+    s.noise_rng = read_rng(c, "train.noise_rng");
+    s.elapsed_seconds = c.matrix_f64("train.elapsed_seconds", 1, 1)(0, 0);
+    s.command_line = c.has_metadata(schema::kTrainCommandLine) ? c.metadata(schema::kTrainCommandLine) : "";
+    out.state = std::move(s);
+  }
+  return out;
+}
+
+}  // namespace nmd

@@ -1,0 +1,228 @@
+// The training run: the epoch loop around TrainStep, with validation,
+// periodic atomic checkpoints and exact resumption.
+#include "nmd/train/run.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include "nmd/autograd/ops.hpp"
+#include "nmd/core/error.hpp"
+#include "nmd/io/dataset.hpp"
+
+namespace nmd {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+void accumulate(IterationLosses& sum, const IterationLosses& x) {
+  sum.neutral += x.neutral;
+  sum.rec += x.rec;
+  sum.kl += x.kl;
+  sum.neutral_coupled += x.neutral_coupled;
+  sum.adv += x.adv;
+  sum.sty += x.sty;
+  sum.cont += x.cont;
+  sum.total += x.total;
+  sum.norm_neutral += x.norm_neutral;
+  sum.norm_coupled += x.norm_coupled;
+}
+
+IterationLosses divided(IterationLosses s, double n) {
+  if (n <= 0) return s;
+  for (double* v : {&s.neutral, &s.rec, &s.kl, &s.neutral_coupled, &s.adv, &s.sty, &s.cont,
+                    &s.total, &s.norm_neutral, &s.norm_coupled})
+    *v /= n;
+  return s;
+}
+
+}  // namespace
+
+TrainingRun::TrainingRun(TrainingData data, const NmdConfig& config, const TrainOptions& options,
+                         const std::string& resume_from)
+    : data_(std::move(data)), options_(options) {
+  if (data_.styles.size() != data_.contents.size() || data_.styles.empty())
+    throw ValueError(cat("training: ", data_.styles.size(), " style labels and ",
+                         data_.contents.size(), " content labels for the training windows"));
+  if (!data_.train_batch) throw ValueError("training: no batch source");
+  NmdConfig cfg = config;
+  if (!resume_from.empty()) {
+    LoadedModel loaded = load_checkpoint(resume_from);
+    if (!loaded.state)
+      throw IoError(cat("checkpoint ", resume_from,
+                        ": has no training state to resume from "
+                        "(it is a model only)"));
+    cfg = loaded.model->config();
+    cfg.epochs = config.epochs;
+    model_ = std::make_unique<Nmd>(cfg, 0);
+    std::vector<ag::Param*> from = loaded.model->params(), to = model_->params();
+    for (std::size_t i = 0; i < to.size(); ++i) to[i]->value = from[i]->value;
+    state_ = *loaded.state;
+    options_.seed = state_.seed;
+  } else {
+    cfg.validate();
+    model_ = std::make_unique<Nmd>(cfg, options.seed);
+    state_.seed = options.seed;
+  }
+  model_->set_num_threads(options_.threads);
+  trainer_ = std::make_unique<TrainStep>(*model_);
+  sampler_ = std::make_unique<BatchSampler>(data_.styles, data_.contents, cfg,
+                                            options_.seed ^ 0x5a5a5a5aULL);
+  noise_rng_.reseed(options_.seed ^ 0xa5a5a5a5ULL);
+  if (!resume_from.empty()) {
+    trainer_->optimizer().set_state(state_.adam);
+    trainer_->scheduler().set_state(state_.scheduler);
+    sampler_->set_rng_state(state_.sampler_rng);
+    noise_rng_.set_state(state_.noise_rng);
+  }
+  state_.command_line = options_.command_line;
+}
+
+double TrainingRun::validation_loss() {
+  if (data_.validation.empty()) return -1;
+  const Index t = model_->config().frames;
+  double sum = 0;
+  Index count = 0;
+  for (const Matrix& m : data_.validation) {
+    eval_tape_.clear();
+    ag::NoGradGuard no_grad(eval_tape_);
+    const Index b = m.cols() / t;
+    const ag::Var x = eval_tape_.constant(m);
+    const ag::Var mu = model_->encode_content(x, b).mu;
+    const ag::Var zs = model_->encode_style(x, b);
+    const ag::Var y = model_->decode_main(mu, zs);
+    sum += static_cast<double>(ag::mse(y, x).item()) * static_cast<double>(m.size());
+    count += m.size();
+  }
+  return sum / static_cast<double>(count);
+}
+
+void TrainingRun::save(const std::string& path) {
+  state_.adam = trainer_->optimizer().state();
+  state_.scheduler = trainer_->scheduler().state();
+  state_.sampler_rng = sampler_->rng_state();
+  state_.noise_rng = noise_rng_.state();
+  save_checkpoint(path, *model_, data_.model_data, &state_);
+  if (on_checkpoint) on_checkpoint(path);
+}
+
+RunEnd TrainingRun::run(const std::atomic<bool>* stop) {
+  const NmdConfig& cfg = model_->config();
+  const std::int64_t epochs = cfg.epochs;
+  const std::int64_t steps = sampler_->batches_per_epoch();
+  const Index b = cfg.batch;
+  auto last_checkpoint = Clock::now();
+  auto rate_start = Clock::now();
+  std::int64_t rate_iterations = 0;
+  double rate = 0;
+  const auto run_start = Clock::now();
+  const double elapsed_before = state_.elapsed_seconds;
+  auto elapsed = [&] {
+    return elapsed_before + std::chrono::duration<double>(Clock::now() - run_start).count();
+  };
+
+  while (state_.epoch < epochs) {
+    IterationLosses sum;
+    std::int64_t done_in_epoch = 0;
+    const auto epoch_start = Clock::now();
+    while (state_.step < steps) {
+      if (stop != nullptr && stop->load()) {
+        state_.elapsed_seconds = elapsed();
+        if (!options_.out.empty()) save(options_.out);
+        return RunEnd::Stopped;
+      }
+      if (options_.max_iterations >= 0 && state_.iterations >= options_.max_iterations) {
+        state_.elapsed_seconds = elapsed();
+        if (!options_.out.empty()) save(options_.out);
+        return RunEnd::IterationLimit;
+      }
+      const Batch batch = sampler_->next();
+      const Matrix x = data_.train_batch(batch.windows);
+      const IterationLosses losses = trainer_->train_iteration(x, batch.triplets, noise_rng_);
+      accumulate(sum, losses);
+      ++done_in_epoch;
+      ++state_.step;
+      ++state_.iterations;
+      ++rate_iterations;
+      const double window = std::chrono::duration<double>(Clock::now() - rate_start).count();
+      if (window > 0) rate = static_cast<double>(rate_iterations * b) / window;
+      if (window > 10) {  // a rate over the last ~10 s
+        rate_start = Clock::now();
+        rate_iterations = 0;
+      }
+      if (on_progress) {
+        Progress p;
+        p.epoch = state_.epoch;
+        p.epochs = epochs;
+        p.step = state_.step;
+        p.steps = steps;
+        p.iterations = state_.iterations;
+        p.clips_per_second = rate;
+        const double remaining =
+            static_cast<double>((epochs - state_.epoch) * steps - state_.step) *
+            static_cast<double>(b);
+        p.eta_seconds = rate > 0 ? remaining / rate : 0;
+        p.losses = losses;
+        on_progress(p);
+      }
+      if (options_.checkpoint_minutes > 0 && !options_.out.empty() &&
+          std::chrono::duration<double>(Clock::now() - last_checkpoint).count() >
+              60.0 * options_.checkpoint_minutes) {
+        state_.elapsed_seconds = elapsed();
+        save(options_.out);
+        last_checkpoint = Clock::now();
+      }
+    }
+    trainer_->end_epoch();
+    EpochSummary summary;
+    summary.epoch = state_.epoch;
+    summary.mean = divided(sum, static_cast<double>(done_in_epoch));
+    summary.validation_rec = validation_loss();
+    summary.seconds = std::chrono::duration<double>(Clock::now() - epoch_start).count();
+    ++state_.epoch;
+    state_.step = 0;
+    if (on_epoch) on_epoch(summary);
+  }
+  state_.elapsed_seconds = elapsed();
+  if (!options_.out.empty()) save(options_.out);
+  return RunEnd::Finished;
+}
+
+}  // namespace nmd
+
+namespace nmd {
+
+TrainingData training_data_from(const io::Dataset& dataset, const std::string& data_set_key,
+                                Index validation_batch) {
+  TrainingData data;
+  const std::vector<Index> train = dataset.window_ids(io::Split::Train);
+  if (train.empty()) throw ValueError("training: the data set has no training windows");
+  for (Index id : train) {
+    const io::WindowLabel l = dataset.label(id);
+    data.styles.push_back(l.style);
+    data.contents.push_back(l.content);
+  }
+  const io::Dataset* ds = &dataset;
+  data.train_batch = [ds, train](const std::vector<int>& windows) {
+    std::vector<Index> ids;
+    ids.reserve(windows.size());
+    for (int w : windows) ids.push_back(train[static_cast<std::size_t>(w)]);
+    return ds->batch(ids, true);
+  };
+  const std::vector<Index> val = dataset.window_ids(io::Split::Validation);
+  for (std::size_t i = 0; i < val.size(); i += static_cast<std::size_t>(validation_batch)) {
+    const std::size_t end = std::min(val.size(), i + static_cast<std::size_t>(validation_batch));
+    data.validation.push_back(
+        dataset.batch(std::vector<Index>(val.begin() + static_cast<long>(i),
+                                         val.begin() + static_cast<long>(end)),
+                      true));
+  }
+  data.model_data.layout = dataset.layout();
+  data.model_data.mean = dataset.mean();
+  data.model_data.stddev = dataset.stddev();
+  data.model_data.styles = dataset.styles();
+  data.model_data.contents = dataset.contents();
+  data.model_data.data_set = data_set_key;
+  return data;
+}
+
+}  // namespace nmd

@@ -1,0 +1,91 @@
+// Whole BVH clips through a trained model, by way of nmd::infer: this is the
+// thin adapter between motions (io) and the inference library's frames, so
+// that a trained model runs through one implementation whether a game embeds
+// it or `nmd transfer`, `encode` and `eval` run it (spec "Inference").
+//
+// The walk of one clip, each step once:
+//   read (io::read_bvh, the caller)
+//   -> at_model_rate: resample to the model's 30 fps, at the boundary
+//   -> check_skeleton: the model's joints, hierarchy and channels
+//   -> io::motion_to_features: raw unit quaternions, D x F, sign-continuous
+//   -> infer::Session: z-score, encode, decode, de-normalise, blend the
+//      windows in raw units (infer/session.hpp)
+//   -> io::features_to_motion on the content clip at 30 fps
+//   -> back to the content clip's own rate (the other boundary), its rotations
+//      into a copy of the content clip, whose root trajectory, constant
+//      channels, length and frame rate the result keeps
+//   -> write (io::write_bvh, the caller).
+// Dimensions: D features, T window frames, F clip frames, S style code,
+// C content code, n content segments per window.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "nmd/core/types.hpp"
+#include "nmd/infer/model.hpp"
+#include "nmd/infer/session.hpp"
+#include "nmd/io/model_data.hpp"
+#include "nmd/io/motion.hpp"
+
+namespace nmd {
+
+// A trained model ready for clips: the inference weights and the motion data
+// (skeleton, feature layout, statistics, labels), read from one checkpoint.
+struct ClipModel {
+  infer::Model weights;
+  io::ModelData data;
+};
+
+// Throws IoError naming the file and what is wrong with it.
+std::unique_ptr<ClipModel> load_clip_model(const std::string& path);
+
+struct TransferOptions {
+  Index hop = 8;          // window hop in frames (at 30 fps), 1 <= hop <= T
+  double strength = 1.0;  // 0: the content clip's own style code, 1: the style clip's
+};
+
+// One per thread: a Stylizer owns an inference Session; the ClipModel it reads
+// may be shared by any number of them.
+class Stylizer {
+ public:
+  // The model is borrowed and must outlive the stylizer.
+  explicit Stylizer(const ClipModel& model);
+
+  // Throws ValueError naming the joints that differ when `motion`'s skeleton is
+  // not the model's (names, hierarchy and channels). `what` names the clip.
+  void check_skeleton(const io::Motion& motion, const std::string& what) const;
+
+  // The unit style code (S) of a clip: the mean of its windows' codes, re-normalised.
+  Vector style_code(const io::Motion& clip, Index hop = 8, const std::string& what = "clip");
+  // The content codes mu of every window of a clip, (n*C) x windows (segment k
+  // of a window in rows [k*C, (k+1)*C)), and the window starts (frames at 30 fps).
+  Matrix content_codes(const io::Motion& clip, Index hop, std::vector<Index>* starts = nullptr,
+                       const std::string& what = "clip");
+
+  // The content clip performed in the style `style` (a unit code; blended with
+  // the content clip's own code by options.strength), on the content clip's
+  // skeleton, with its root trajectory, frame rate and length.
+  io::Motion transfer(const io::Motion& content, const Vector& style,
+                      const TransferOptions& options, const std::string& what = "content clip");
+  io::Motion transfer(const io::Motion& content, const io::Motion& style_clip,
+                      const TransferOptions& options);
+
+  const ClipModel& model() const { return model_; }
+
+ private:
+  // The clip at 30 fps, checked, as raw quaternion frames (D x F floats, frame
+  // f in column f: the Session's layout).
+  MatrixT<float> frames_of(const io::Motion& clip30, const std::string& what) const;
+  infer::Session& session(Index hop);
+
+  const ClipModel& model_;
+  infer::Session session_;
+  Index session_hop_ = 0;  // the hop session_ was initialised with (0: none)
+};
+
+// The clip at the model's 30 fps: itself when it already is, else resampled.
+io::Motion at_model_rate(const io::Motion& clip);
+
+}  // namespace nmd

@@ -1,0 +1,184 @@
+// Whole clips through nmd::infer (stylizer.hpp): the boundaries (rate,
+// skeleton, features <-> motion) around one inference Session.
+#include "nmd/transfer/stylizer.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "nmd/core/error.hpp"
+#include "nmd/infer/style.hpp"
+#include "nmd/io/features.hpp"
+#include "nmd/io/resample.hpp"
+#include "nmd/io/safetensors.hpp"
+
+namespace nmd {
+namespace {
+
+constexpr double kModelFps = 30.0;
+
+bool at_rate(const io::Motion& m, double fps) { return std::abs(m.fps() - fps) < 1e-6; }
+
+// Throws ValueError for a failed inference call; `what` names the clip.
+void check(const infer::Status& s, const std::string& what) {
+  if (!s) throw ValueError(cat(what, ": ", s.message));
+}
+
+}  // namespace
+
+io::Motion at_model_rate(const io::Motion& clip) {
+  return at_rate(clip, kModelFps) ? clip : io::resample(clip, kModelFps);
+}
+
+std::unique_ptr<ClipModel> load_clip_model(const std::string& path) {
+  // One read of the file: the inference library parses the weights from the
+  // bytes, io the motion data from the same bytes.
+  std::vector<unsigned char> bytes;
+  const Status read = read_file_bytes(path, bytes, io::kMaxSafetensorsBytes);
+  if (!read) throw IoError(cat("checkpoint ", path, ": ", read.message));
+  auto m = std::make_unique<ClipModel>();
+  const infer::Status s = m->weights.load_buffer(bytes.data(), bytes.size());
+  if (!s) throw IoError(cat(path, ": ", m->weights.error()));
+  const io::Checkpoint c = io::Checkpoint::from_bytes(std::move(bytes), path);
+  m->data = io::read_model_data(c, m->weights.config().features);
+  return m;
+}
+
+Stylizer::Stylizer(const ClipModel& model) : model_(model) {}
+
+infer::Session& Stylizer::session(Index hop) {
+  if (hop != session_hop_) {
+    infer::SessionOptions o;
+    o.hop = hop;
+    const infer::Status s = session_.init(model_.weights, o);
+    if (!s)
+      throw UsageError(cat("transfer: ", s.message, " (hop ", hop, ", T = ",
+                           model_.weights.config().frames, ")"));
+    session_hop_ = hop;
+  }
+  return session_;
+}
+
+void Stylizer::check_skeleton(const io::Motion& motion, const std::string& what) const {
+  const io::Skeleton& want = model_.data.layout.skeleton;
+  const io::Skeleton& got = motion.skeleton;
+  std::string diff;
+  int shown = 0;
+  auto note = [&](const std::string& s) {
+    if (shown++ < 8) diff += (diff.empty() ? "" : "; ") + s;
+  };
+  const int n = std::max(want.num_joints(), got.num_joints());
+  for (int j = 0; j < n; ++j) {
+    if (j >= want.num_joints()) {
+      note(cat("extra joint '", got.joint(j).name, "'"));
+      continue;
+    }
+    if (j >= got.num_joints()) {
+      note(cat("missing joint '", want.joint(j).name, "'"));
+      continue;
+    }
+    const io::Joint& a = want.joint(j);
+    const io::Joint& b = got.joint(j);
+    if (a.name != b.name) {
+      note(cat("joint ", j, " is '", b.name, "', the model expects '", a.name, "'"));
+    } else if (a.parent != b.parent) {
+      note(cat("joint '", a.name, "' has another parent"));
+    } else if (a.channels != b.channels) {
+      note(cat("joint '", a.name, "' has other channels"));
+    }
+  }
+  if (!diff.empty()) {
+    if (shown > 8) diff += cat("; and ", shown - 8, " more");
+    throw ValueError(cat(what, ": the skeleton differs from the model's: ", diff));
+  }
+}
+
+MatrixT<float> Stylizer::frames_of(const io::Motion& clip30, const std::string& what) const {
+  check_skeleton(clip30, what);
+  if (clip30.num_frames() < 1) throw ValueError(cat(what, ": the clip has no frames"));
+  return io::motion_to_features(clip30, model_.data.layout).cast<float>();
+}
+
+Vector Stylizer::style_code(const io::Motion& clip, Index hop, const std::string& what) {
+  const MatrixT<float> x = frames_of(at_model_rate(clip), what);
+  VectorT<float> code(model_.weights.config().style_dim);
+  check(session(hop).encode_style(x.data(), x.cols(), code.data()), what);
+  return code.cast<Scalar>();
+}
+
+Matrix Stylizer::content_codes(const io::Motion& clip, Index hop, std::vector<Index>* starts,
+                               const std::string& what) {
+  const infer::ModelConfig& c = model_.weights.config();
+  MatrixT<float> x = frames_of(at_model_rate(clip), what);
+  const Index t = c.frames, frames = x.cols();
+  if (frames < t) {
+    // Reflection padding (..., 2, 1, 0, 1, 2, ... at the end), as the Session
+    // pads a short clip for transfer.
+    MatrixT<float> padded(x.rows(), t);
+    for (Index i = 0; i < t; ++i) {
+      Index k = 0;
+      if (frames > 1) {
+        const Index period = 2 * (frames - 1);
+        k = i % period;
+        if (k >= frames) k = period - k;
+      }
+      padded.col(i) = x.col(k);
+    }
+    x = padded;
+  }
+  std::vector<Index> window_starts;
+  for (Index at = 0; at + t <= x.cols(); at += hop) window_starts.push_back(at);
+  if (window_starts.back() + t < x.cols()) window_starts.push_back(x.cols() - t);
+  infer::Session& s = session(hop);
+  MatrixT<float> codes(c.content_dim * c.content_segments, static_cast<Index>(window_starts.size()));
+  for (std::size_t w = 0; w < window_starts.size(); ++w)
+    check(s.content_codes(x.data(), x.cols(), window_starts[w], codes.col(static_cast<Index>(w)).data()),
+          what);
+  if (starts != nullptr) *starts = window_starts;
+  return codes.cast<Scalar>();
+}
+
+io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
+                              const TransferOptions& options, const std::string& what) {
+  const infer::ModelConfig& c = model_.weights.config();
+  if (style.size() != c.style_dim)
+    throw ShapeError(
+        cat("transfer: a style code of ", style.size(), " entries, the model's has ", c.style_dim));
+  if (!(options.strength >= 0.0 && options.strength <= 1.0))
+    throw UsageError(cat("transfer: strength must be in [0, 1], got ", options.strength));
+  const io::Motion content30 = at_model_rate(content);
+  const MatrixT<float> x = frames_of(content30, what);
+  infer::Session& s = session(options.hop);
+  VectorT<float> code = style.cast<float>();
+  if (options.strength < 1.0) {
+    // Blended with the content clip's own style code (infer/style.hpp).
+    VectorT<float> own(c.style_dim);
+    check(s.encode_style(x.data(), x.cols(), own.data()), what);
+    check(infer::blend_styles(own.data(), code.data(), static_cast<float>(options.strength),
+                              c.style_dim, code.data()),
+          what);
+  }
+  MatrixT<float> y(x.rows(), x.cols());
+  check(s.transfer(x.data(), x.cols(), code.data(), y.data()), what);
+
+  const io::Motion out30 = io::features_to_motion(y.cast<double>(), model_.data.layout, content30);
+  // Back at the content clip's rate, its rotations go into a copy of the
+  // content clip: trajectory, constant channels, length and rate stay its own.
+  const io::Motion back = at_rate(content, kModelFps) ? out30 : io::resample(out30, content.fps());
+  const Index frames = std::min(back.num_frames(), content.num_frames());
+  io::Motion result = content;
+  for (int j : model_.data.layout.rotating) {
+    const io::Joint& joint = model_.data.layout.skeleton.joint(j);
+    for (int r = 0; r < joint.num_rotations; ++r) {
+      const int col = joint.rotation_column[static_cast<std::size_t>(r)];
+      result.values.col(col).head(frames) = back.values.col(col).head(frames);
+    }
+  }
+  return result;
+}
+
+io::Motion Stylizer::transfer(const io::Motion& content, const io::Motion& style_clip,
+                              const TransferOptions& options) {
+  return transfer(content, style_code(style_clip, options.hop, "style clip"), options);
+}
+
+}  // namespace nmd

@@ -1,0 +1,241 @@
+// The inference library against the training-side forward on the tape
+// (tape_reference.hpp, over nmd::Nmd) on real Bandai-Namco clips: style codes, content codes and
+// whole-clip transfer to 1e-5, on the shipped model and on a small random
+// model with 4 content segments per window; the stream with delay T - 1
+// against whole-clip transfer; one session per thread gives what one alone does.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <thread>
+
+#include "io/motion_data.hpp"
+#include "nmd/infer.hpp"
+#include "nmd/io/bvh.hpp"
+#include "nmd/io/features.hpp"
+#include "nmd/train/checkpoint.hpp"
+#include "tape_reference.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nmd::Index;
+using nmd::Matrix;
+using nmd::Vector;
+
+constexpr float kTol = 1e-5f;
+
+std::string shipped_model() {
+  return nmd::test::repo_dir() + "/docs/models/nmd-bandai2.safetensors";
+}
+
+// The training side's model and its view of one clip: z-scored features (the
+// tape's input) and raw quaternion features (the inference library's).
+struct TrainingSide {
+  nmd::LoadedModel loaded;
+  std::unique_ptr<nmd::test::TapeReference> stylizer;
+  Matrix z, raw;  // D x F each
+
+  explicit TrainingSide(const std::string& path, const nmd::io::Motion& motion)
+      : loaded(nmd::load_checkpoint(path)) {
+    stylizer = std::make_unique<nmd::test::TapeReference>(*loaded.model, loaded.data);
+    z = stylizer->features(motion);
+    raw = nmd::io::motion_to_features(motion, loaded.data.layout).cast<float>();
+  }
+  // The tape's transfer_features as raw quaternion features.
+  Matrix transfer(Index frames, const Vector& style, Index hop = 8) {
+    nmd::test::TapeOptions options;
+    options.hop = hop;
+    const Matrix out = stylizer->transfer_features(z.leftCols(frames), style, options);
+    return ((out.array().colwise() * loaded.data.stddev.array()).colwise() +
+            loaded.data.mean.array())
+        .matrix();
+  }
+};
+
+const nmd::io::Motion& walk() {
+  static const nmd::io::Motion m = nmd::io::read_bvh(nmd::test::bandai_file(2, "walk_normal_001"));
+  return m;
+}
+const nmd::io::Motion& wave() {
+  static const nmd::io::Motion m =
+      nmd::io::read_bvh(nmd::test::bandai_file(2, "wave-both-hands_elderly_001"));
+  return m;
+}
+
+nmd::infer::Model load(const std::string& path) {
+  nmd::infer::Model m;
+  const nmd::infer::Status s = m.load_file(path.c_str());
+  INFO(s.message);
+  REQUIRE(s.ok());
+  return m;
+}
+
+// A small random model with 4 content segments per window on the shipped
+// model's skeleton and statistics, saved by the trainer's save_checkpoint (once).
+const std::string& segments4_model() {
+  static const std::string path = [] {
+    const nmd::LoadedModel shipped = nmd::load_checkpoint(shipped_model());
+    nmd::NmdConfig config;
+    config.features = shipped.model->config().features;
+    config.hidden = 16;
+    config.content_dim = 12;
+    config.style_dim = 10;
+    config.content_segments = 4;
+    nmd::Nmd model(config, 7);
+    const fs::path dir = fs::temp_directory_path() / "nmd_infer_test";
+    fs::create_directories(dir);
+    const std::string p = (dir / "segments4.safetensors").string();
+    nmd::save_checkpoint(p, model, shipped.data);
+    return p;
+  }();
+  return path;
+}
+
+// Compares the library with the training side on clips of several lengths.
+void check_parity(const std::string& path) {
+  TrainingSide train(path, walk());
+  TrainingSide style_side(path, wave());
+  const nmd::infer::Model model = load(path);
+  nmd::infer::Session session;
+  REQUIRE(session.init(model).ok());
+  const Index D = model.config().features, S = model.config().style_dim;
+
+  // Style code of a whole clip (many windows, the mean re-normalised).
+  const Vector want_style = train.stylizer->style_code(wave());
+  Vector style(S);
+  REQUIRE(session.encode_style(style_side.raw.data(), style_side.raw.cols(), style.data()).ok());
+  CHECK((style - want_style).cwiseAbs().maxCoeff() < kTol);
+
+  // Content codes of every window.
+  std::vector<Index> starts;
+  const Matrix want_codes = train.stylizer->content_codes(walk(), 8, &starts);
+  const Index n = model.config().content_segments, C = model.config().content_dim;
+  Matrix codes(C, n);
+  for (std::size_t w = 0; w < starts.size(); ++w) {
+    REQUIRE(
+        session.content_codes(train.raw.data(), train.raw.cols(), starts[w], codes.data()).ok());
+    const Eigen::Map<const Vector> stacked(codes.data(), n * C);  // segment k in rows [kC, (k+1)C)
+    CHECK((stacked - want_codes.col(static_cast<Index>(w))).cwiseAbs().maxCoeff() < kTol);
+  }
+
+  // Whole-clip transfer: a short clip (padded), exactly one window, a clip whose
+  // last window is extra, and the whole take.
+  for (const Index frames : {Index(1), Index(20), Index(32), Index(77), train.raw.cols()}) {
+    const Matrix want = train.transfer(frames, style);
+    Matrix got(D, frames);
+    REQUIRE(session.transfer(train.raw.data(), frames, style.data(), got.data()).ok());
+    INFO("frames " << frames);
+    CHECK((got - want).cwiseAbs().maxCoeff() < kTol);
+  }
+  // Another hop.
+  nmd::infer::Session hop4;
+  REQUIRE(hop4.init(model, {4}).ok());
+  const Matrix want = train.transfer(90, style, 4);
+  Matrix got(D, 90);
+  REQUIRE(hop4.transfer(train.raw.data(), 90, style.data(), got.data()).ok());
+  CHECK((got - want).cwiseAbs().maxCoeff() < kTol);
+}
+
+}  // namespace
+
+TEST_CASE("the inference path equals the training-side forward on the shipped model",
+          "[infer][parity]") {
+  check_parity(shipped_model());
+}
+
+TEST_CASE("the inference path equals the training side with 4 content segments per window",
+          "[infer][parity]") {
+  REQUIRE(load(segments4_model()).config().content_segments == 4);
+  check_parity(segments4_model());
+}
+
+TEST_CASE("a stream with delay T - 1 equals whole-clip transfer", "[infer][stream]") {
+  // hop 5 does not divide T: encoder slots outlast their windows.
+  const auto [path, hop] = GENERATE(std::make_pair(shipped_model(), Index(8)),
+                                    std::make_pair(segments4_model(), Index(5)));
+  const nmd::infer::Model model = load(path);
+  TrainingSide train(path, walk());
+  const Index D = model.config().features, T = model.config().frames;
+  const Index F = T + 14 * hop;  // windows end exactly at the clip's end
+  REQUIRE(train.raw.cols() >= F);
+  nmd::infer::Session session;
+  REQUIRE(session.init(model, {hop}).ok());
+  Vector style(model.config().style_dim);
+  REQUIRE(session.encode_style(train.raw.data() + 200 * D, 64, style.data()).ok());
+  Matrix whole(D, F);
+  REQUIRE(session.transfer(train.raw.data(), F, style.data(), whole.data()).ok());
+
+  nmd::infer::Stream stream;
+  REQUIRE(stream.init(model, {hop, T - 1}).ok());
+  REQUIRE(stream.set_style(style.data()).ok());
+  Vector out(D);
+  for (Index t = 0; t < F; ++t) {
+    bool stylised = false;
+    REQUIRE(stream.push_frame(train.raw.col(t).data(), out.data(), &stylised).ok());
+    REQUIRE(stylised == (t >= T - 1));
+    const Index e = t - (T - 1);
+    if (e >= 0) {
+      INFO("frame " << e);
+      CHECK((out - whole.col(e)).cwiseAbs().maxCoeff() < kTol);  // the stream batches its encoders
+    }
+  }
+}
+
+TEST_CASE("a stream warms up by passing frames through, then stylises; reset starts over",
+          "[infer][stream]") {
+  const nmd::infer::Model model = load(shipped_model());
+  TrainingSide train(shipped_model(), walk());
+  const Index D = model.config().features, T = model.config().frames;
+  Vector style(model.config().style_dim);
+  nmd::infer::Session session;
+  REQUIRE(session.init(model).ok());
+  REQUIRE(session.encode_style(train.raw.data(), 100, style.data()).ok());
+  nmd::infer::Stream stream;
+  REQUIRE(stream.init(model).ok());  // hop 8, delay 15
+  REQUIRE(stream.delay() == 15);
+  REQUIRE(stream.set_style(style.data()).ok());
+  const Index frames = 80;
+  Matrix first(D, frames), second(D, frames);
+  for (Matrix* out : {&first, &second}) {
+    stream.reset();
+    for (Index t = 0; t < frames; ++t) {
+      bool stylised = false;
+      REQUIRE(stream.push_frame(train.raw.col(t).data(), out->col(t).data(), &stylised).ok());
+      CHECK(stylised == (t >= T - 1));
+      if (t < T - 1) {  // the input frame t - delay (frame 0 before that), unchanged
+        const Index e = std::max<Index>(t - stream.delay(), 0);
+        CHECK(out->col(t) == train.raw.col(e));
+      }
+      for (Index j = 0; j < D; j += 4)
+        CHECK(std::abs(out->col(t).segment<4>(j).norm() - 1) < 1e-5f);
+    }
+  }
+  CHECK(first == second);
+}
+
+TEST_CASE("sessions on two threads give what one session gives", "[infer][threads]") {
+  const nmd::infer::Model model = load(shipped_model());
+  TrainingSide train(shipped_model(), walk());
+  const Index D = model.config().features, S = model.config().style_dim, F = 150;
+  auto run = [&](Index offset, Vector& style, Matrix& out) {
+    nmd::infer::Session s;
+    if (!s.init(model).ok()) return;
+    for (int rep = 0; rep < 20; ++rep) {
+      s.encode_style(train.raw.data() + offset * D, 64, style.data());
+      s.transfer(train.raw.data(), F, style.data(), out.data());
+    }
+  };
+  Vector style_a(S), style_b(S), alone_a(S), alone_b(S);
+  Matrix out_a(D, F), out_b(D, F), solo_a(D, F), solo_b(D, F);
+  run(100, alone_a, solo_a);
+  run(150, alone_b, solo_b);
+  std::thread a([&] { run(100, style_a, out_a); });
+  std::thread b([&] { run(150, style_b, out_b); });
+  a.join();
+  b.join();
+  CHECK(style_a == alone_a);
+  CHECK(style_b == alone_b);
+  CHECK(out_a == solo_a);
+  CHECK(out_b == solo_b);
+  CHECK(style_a != style_b);
+}

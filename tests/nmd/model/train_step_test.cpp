@@ -1,0 +1,185 @@
+// Whole NMD training iterations against PyTorch (tests/reference/gen_nmd_step.py):
+// from the fixture's weights, batch, eps and triplets, every loss term, every
+// gradient of both phases, the gradient norms and the parameters after the Adam
+// steps must match. Built twice: in double (test_nmd_f64, tight tolerances) and in
+// the shipping float build (test_nmd, tolerances of float rounding).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <string>
+#include <type_traits>
+
+#include "common/fixture.hpp"
+#include "nmd/model/train_step.hpp"
+
+namespace {
+
+using nmd::Index;
+using nmd::MatrixD;
+using nmd::test::Fixture;
+
+constexpr bool kDouble = std::is_same_v<nmd::Scalar, double>;
+// Relative error of loss terms, norms and gradients (floored at 1e-3 of the
+// tensor's largest entry, so entries near zero are judged on the tensor's scale).
+constexpr double kTol = kDouble ? 1e-9 : 2e-4;
+// Error of each Adam update, as a fraction of the learning rate: in float a
+// parameter is rounded to about 3e-8 absolute, a few % of lr * 1e-3.
+constexpr double kStepTol = kDouble ? 1e-7 : 5e-3;
+
+nmd::NmdConfig config_of(const Fixture& f) {
+  nmd::NmdConfig c;
+  auto ix = [&](const char* k) { return static_cast<Index>(f.scalar(std::string("config.") + k)); };
+  auto fl = [&](const char* k) { return f.scalar(std::string("config.") + k); };
+  c.features = ix("features");
+  c.frames = ix("frames");
+  c.hidden = ix("hidden");
+  c.content_dim = ix("content_dim");
+  c.style_dim = ix("style_dim");
+  c.triplets = ix("triplets");
+  c.w_kl = fl("w_kl");
+  c.lambda_adv = fl("lambda_adv");
+  c.tau = fl("tau");
+  c.beta = fl("beta");
+  c.lr = fl("lr");
+  c.lr_neutral = fl("lr_neutral");
+  c.clip_norm = fl("clip_norm");
+  c.use_neutral_decoder = fl("use_neutral_decoder") != 0;
+  c.use_clustering = fl("use_clustering") != 0;
+  c.batch = ix("batch");
+  if (f.has("config.content_segments")) c.content_segments = ix("content_segments");
+  c.grid_styles = 2;
+  c.grid_contents = 2;
+  return c;
+}
+
+std::vector<int> indices(const MatrixD& m) {  // K x B -> [k * B + a]
+  std::vector<int> v;
+  for (Index k = 0; k < m.rows(); ++k)
+    for (Index a = 0; a < m.cols(); ++a) v.push_back(static_cast<int>(m(k, a)));
+  return v;
+}
+
+nmd::Triplets triplets_of(const Fixture& f, const std::string& it) {
+  nmd::Triplets t;
+  t.batch = f.get(it + "sty_pos").cols();
+  t.k = f.get(it + "sty_pos").rows();
+  t.sty_pos = indices(f.get(it + "sty_pos"));
+  t.sty_neg = indices(f.get(it + "sty_neg"));
+  t.cont_pos = indices(f.get(it + "cont_pos"));
+  t.cont_neg = indices(f.get(it + "cont_neg"));
+  return t;
+}
+
+void load_weights(nmd::Nmd& model, const Fixture& weights) {
+  for (nmd::ag::Param* p : model.params()) {
+    const MatrixD& w = weights.get("param." + p->name);
+    INFO(p->name);
+    REQUIRE(w.rows() == p->rows());
+    REQUIRE(w.cols() == p->cols());
+    p->value = w.cast<nmd::Scalar>();
+  }
+}
+
+double rel(double a, double b) {
+  return std::abs(a - b) / std::max(std::abs(b), 1e-6);
+}
+
+// max |a - b| / max(|b|, 1e-3 max|b|) over a tensor.
+double tensor_rel(const nmd::Matrix& a, const MatrixD& b) {
+  return nmd::test::max_rel_error(a, b, std::max(1e-3 * b.cwiseAbs().maxCoeff(), 1e-12));
+}
+
+void check_losses(const nmd::IterationLosses& got, const Fixture& f, const std::string& it,
+                  const nmd::NmdConfig& c) {
+  const std::pair<const char*, double> terms[] = {{"rec", got.rec},   {"kl", got.kl},
+                                                  {"adv", got.adv},   {"sty", got.sty},
+                                                  {"cont", got.cont}, {"total", got.total}};
+  for (const auto& [name, value] : terms) {
+    INFO(it << "loss." << name << ": C++ " << value << " vs torch "
+            << f.scalar(it + "loss." + name));
+    CHECK(rel(value, f.scalar(it + "loss." + name)) < kTol);
+  }
+  INFO(it << "norm_coupled " << got.norm_coupled);
+  CHECK(rel(got.norm_coupled, f.scalar(it + "norm_rest")) < kTol);
+  if (c.use_neutral_decoder) {
+    CHECK(rel(got.neutral, f.scalar(it + "loss.neutral")) < kTol);
+    CHECK(rel(got.neutral_coupled, f.scalar(it + "loss.neutral_coupled")) < kTol);
+    CHECK(rel(got.norm_neutral, f.scalar(it + "norm_neutral")) < kTol);
+  } else {
+    CHECK(got.neutral == 0);
+    CHECK(got.norm_neutral == 0);
+  }
+}
+
+// After the iteration each parameter holds its phase's clipped gradient: the
+// fixture's pre-clip gradient times min(1, clip / (norm + 1e-6)).
+void check_grads(nmd::Nmd& model, const Fixture& f, const std::string& it,
+                 const nmd::NmdConfig& c) {
+  auto scale = [&](const char* norm) {
+    return std::min(1.0, c.clip_norm / (f.scalar(it + norm) + 1e-6));
+  };
+  for (nmd::ag::Param* p : model.coupled_params()) {
+    INFO(it << "grad." << p->name);
+    CHECK(tensor_rel(p->grad, f.get(it + "grad." + p->name) * scale("norm_rest")) < kTol);
+  }
+  for (nmd::ag::Param* p : model.neutral_params()) {
+    INFO(it << "grad." << p->name);
+    if (c.use_neutral_decoder)
+      CHECK(tensor_rel(p->grad, f.get(it + "grad." + p->name) * scale("norm_neutral")) < kTol);
+    else
+      CHECK(p->grad.isZero());  // G_N takes no part without the neutral phase
+  }
+}
+
+// Each parameter's update (after - before) against PyTorch's, relative to its lr.
+void check_steps(nmd::Nmd& model, const Fixture& f, const std::string& before,
+                 const std::string& after, const nmd::NmdConfig& c) {
+  for (nmd::ag::Param* p : model.params()) {
+    const bool neutral = p->name.rfind("neutral_decoder.", 0) == 0;
+    const double lr = neutral ? c.lr_neutral : c.lr;
+    const MatrixD want = f.get(after + p->name) - f.get(before + p->name);
+    const MatrixD got = p->value.cast<double>() - f.get(before + p->name);
+    const double err = (got - want).cwiseAbs().maxCoeff() / lr;
+    INFO(after << p->name << ": worst update error " << err << " lr");
+    CHECK(err < kStepTol);
+  }
+}
+
+void run_case(const std::string& file, int iterations) {
+  const Fixture f(nmd::test::fixture_path("nmd/" + file));
+  const Fixture weights(nmd::test::fixture_path("nmd/step_tiny.txt"));
+  const nmd::NmdConfig c = config_of(f);
+  nmd::Nmd model(c, 0);
+  load_weights(model, weights);
+  nmd::TrainStep trainer(model);
+  for (int i = 1; i <= iterations; ++i) {
+    const std::string it = "it" + std::to_string(i) + ".";
+    const nmd::Triplets t = triplets_of(f, it);
+    const nmd::IterationLosses got =
+        trainer.train_iteration(f.getf(it + "batch"), f.getf(it + "eps"), t);
+    check_losses(got, f, it, c);
+    if (f.has(it + "grad." + model.params().front()->name)) check_grads(model, f, it, c);
+    if (f.has(it + "after." + model.params().front()->name))
+      check_steps(model, f, i == 1 ? "param." : "it" + std::to_string(i - 1) + ".after.",
+                  it + "after.", c);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("two NMD iterations match PyTorch: losses, gradients, Adam steps", "[nmd][train_step]") {
+  run_case("step_tiny.txt", 2);
+}
+
+TEST_CASE("the no-neutral-decoder ablation matches PyTorch", "[nmd][train_step]") {
+  run_case("step_tiny_no_neutral.txt", 1);
+}
+
+TEST_CASE("the no-clustering ablation (adversarial clamp active) matches PyTorch",
+          "[nmd][train_step]") {
+  run_case("step_tiny_no_clustering.txt", 1);
+}
+
+TEST_CASE("four content segments per window match PyTorch", "[nmd][train_step]") {
+  run_case("step_tiny_segments.txt", 1);
+}

@@ -1,0 +1,211 @@
+// nmd::train: whole-model checkpoints and the training run (resume equals
+// uninterrupted).
+#include <catch2/catch.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "common/fixture.hpp"
+#include "io/motion_data.hpp"
+#include "nmd/io/bvh.hpp"
+#include "nmd/io/features.hpp"
+#include "nmd/train/checkpoint.hpp"
+#include "nmd/train/run.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace nmd;
+
+std::string temp_path(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / "nmd_pipeline_test";
+  fs::create_directories(dir);
+  return (dir / name).string();
+}
+
+// A Xia clip and the model data of its skeleton (statistics of that clip).
+struct Xia {
+  io::Motion walk, kick;
+  ModelData data;
+};
+
+const Xia& xia() {
+  static const Xia x = [] {
+    Xia out;
+    const std::string dir = test::data_dir() + "/xia-test/";
+    out.walk = io::read_bvh(dir + "angry_01_000.bvh");
+    out.kick = io::read_bvh(dir + "childlike_22_000.bvh");
+    out.data.layout = io::make_feature_layout({&out.walk, &out.kick});
+    const MatrixD f = io::motion_to_features(out.walk, out.data.layout);
+    out.data.mean = f.rowwise().mean().cast<Scalar>();
+    out.data.stddev =
+        ((f.colwise() - f.rowwise().mean()).array().square().rowwise().mean().sqrt() + 0.1)
+            .matrix()
+            .cast<Scalar>();
+    out.data.styles = {"angry", "childlike", "old", "proud"};
+    out.data.contents = {"walk", "kick", "run", "punch"};
+    out.data.data_set = "xia";
+    return out;
+  }();
+  return x;
+}
+
+NmdConfig tiny_config(Index features) {
+  NmdConfig c;
+  c.features = features;
+  c.frames = 8;
+  c.hidden = 6;
+  c.content_dim = 5;
+  c.style_dim = 4;
+  c.batch = 16;
+  c.triplets = 2;
+  c.epochs = 3;
+  return c;
+}
+
+// 4 styles x 4 contents x 3 windows of random features.
+TrainingData synthetic_data(const NmdConfig& c) {
+  TrainingData d;
+  auto windows = std::make_shared<std::vector<Matrix>>();
+  Rng rng(11);
+  for (int s = 0; s < 4; ++s)
+    for (int k = 0; k < 4; ++k)
+      for (int r = 0; r < 3; ++r) {
+        d.styles.push_back(s);
+        d.contents.push_back(k);
+        Matrix w(c.features, c.frames);
+        rng.fill_normal(w);
+        windows->push_back(w);
+      }
+  const Index t = c.frames, dim = c.features;
+  d.train_batch = [windows, t, dim](const std::vector<int>& ids) {
+    const Index b = static_cast<Index>(ids.size());
+    Matrix x(dim, t * b);
+    for (Index j = 0; j < b; ++j)
+      for (Index k = 0; k < t; ++k)
+        x.col(k * b + j) =
+            (*windows)[static_cast<std::size_t>(ids[static_cast<std::size_t>(j)])].col(k);
+    return x;
+  };
+  d.validation.push_back(d.train_batch({0, 5, 9, 17}));
+  d.model_data = xia().data;
+  return d;
+}
+
+std::vector<Matrix> values_of(Nmd& m) {
+  std::vector<Matrix> v;
+  for (ag::Param* p : m.params()) v.push_back(p->value);
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("a checkpoint round trip keeps weights, data and config", "[nmd][pipeline][checkpoint]") {
+  const Xia& x = xia();
+  NmdConfig c = tiny_config(x.data.layout.dim());
+  c.lambda_adv = 0.25;
+  c.use_clustering = false;
+  Nmd model(c, 5);
+  const std::string path = temp_path("roundtrip.safetensors");
+  save_checkpoint(path, model, x.data);
+  const LoadedModel loaded = load_checkpoint(path);
+  REQUIRE_FALSE(loaded.state.has_value());
+  REQUIRE(loaded.model->config().lambda_adv == 0.25);
+  REQUIRE_FALSE(loaded.model->config().use_clustering);
+  REQUIRE(loaded.model->config().hidden == 6);
+  std::vector<ag::Param*> a = model.params(), b = loaded.model->params();
+  REQUIRE(a.size() == b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    REQUIRE(a[i]->name == b[i]->name);
+    REQUIRE(a[i]->value == b[i]->value);
+  }
+  REQUIRE(loaded.data.mean == x.data.mean);
+  REQUIRE(loaded.data.stddev == x.data.stddev);
+  REQUIRE(loaded.data.layout.rotating == x.data.layout.rotating);
+  REQUIRE(loaded.data.layout.constant_columns == x.data.layout.constant_columns);
+  REQUIRE(loaded.data.layout.constant_values == x.data.layout.constant_values);
+  REQUIRE(loaded.data.layout.root == x.data.layout.root);
+  REQUIRE(loaded.data.layout.skeleton == x.data.layout.skeleton);
+  REQUIRE(loaded.data.styles == x.data.styles);
+  REQUIRE(loaded.data.contents == x.data.contents);
+}
+
+TEST_CASE("a missing or corrupt model names the file and the fault",
+          "[nmd][pipeline][checkpoint]") {
+  REQUIRE_THROWS_WITH(load_checkpoint(temp_path("does-not-exist.safetensors")),
+                      Catch::Contains("does-not-exist.safetensors"));
+  const std::string path = temp_path("garbage.safetensors");
+  {
+    std::ofstream f(path, std::ios::binary);
+    f << "this is not a checkpoint at all";
+  }
+  REQUIRE_THROWS_WITH(load_checkpoint(path), Catch::Contains("garbage.safetensors"));
+  // A checkpoint with the weights of a model of another size.
+  const Xia& x = xia();
+  Nmd model(tiny_config(x.data.layout.dim()), 1);
+  const std::string good = temp_path("good.safetensors");
+  save_checkpoint(good, model, x.data);
+  std::vector<unsigned char> bytes;
+  {
+    std::ifstream f(good, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(f), {});
+  }
+  // Truncate the data area: the reader must say the file is short, naming it.
+  const std::string cut = temp_path("truncated.safetensors");
+  {
+    std::ofstream f(cut, std::ios::binary);
+    f.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size() - 100));
+  }
+  REQUIRE_THROWS_WITH(load_checkpoint(cut), Catch::Contains("truncated.safetensors"));
+}
+
+TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][pipeline][resume]") {
+  const NmdConfig c = tiny_config(xia().data.layout.dim());
+  TrainOptions o;
+  o.seed = 3;
+  o.threads = 1;
+  o.checkpoint_minutes = 0;
+
+  o.out = temp_path("whole.safetensors");
+  TrainingRun whole(synthetic_data(c), c, o);
+  REQUIRE(whole.run() == RunEnd::Finished);  // 3 epochs of 3 batches
+  REQUIRE(whole.state().iterations == 9);
+
+  o.out = temp_path("part.safetensors");
+  o.max_iterations = 4;  // stops inside the second epoch
+  TrainingRun first(synthetic_data(c), c, o);
+  REQUIRE(first.run() == RunEnd::IterationLimit);
+  REQUIRE(first.state().iterations == 4);
+  o.max_iterations = -1;
+  TrainingRun second(synthetic_data(c), c, o, o.out);
+  REQUIRE(second.state().epoch == 1);
+  REQUIRE(second.state().step == 1);
+  REQUIRE(second.run() == RunEnd::Finished);
+  REQUIRE(second.state().iterations == 9);
+
+  const std::vector<Matrix> a = values_of(whole.model()), b = values_of(second.model());
+  for (std::size_t i = 0; i < a.size(); ++i) REQUIRE(a[i] == b[i]);  // bit for bit
+  // And the run really trained: the weights moved from the initialisation.
+  Nmd init(c, 3);
+  REQUIRE(values_of(init)[0] != a[0]);
+}
+
+TEST_CASE("a stop request checkpoints and returns", "[nmd][pipeline][resume]") {
+  const NmdConfig c = tiny_config(xia().data.layout.dim());
+  TrainOptions o;
+  o.out = temp_path("stopped.safetensors");
+  o.threads = 1;
+  fs::remove(o.out);
+  TrainingRun run(synthetic_data(c), c, o);
+  std::atomic<bool> stop{false};
+  run.on_progress = [&](const Progress& p) {
+    if (p.iterations == 2) stop = true;
+  };
+  REQUIRE(run.run(&stop) == RunEnd::Stopped);
+  const LoadedModel m = load_checkpoint(o.out);
+  REQUIRE(m.state.has_value());
+  REQUIRE(m.state->iterations == 2);
+}
+

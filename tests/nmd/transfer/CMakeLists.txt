@@ -1,0 +1,5 @@
+# Tests of nmd::transfer: whole clips through nmd::infer on a tiny saved model.
+# (nmd::train only writes the test's checkpoint.)
+nmd_add_test(test_transfer
+  SOURCES stylizer_test.cpp
+  LIBS nmd::transfer nmd::train)

@@ -1,0 +1,160 @@
+// nmd::transfer: whole BVH clips through nmd::infer, on a tiny model saved and
+// loaded as a checkpoint (the path `nmd transfer` takes).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+
+#include "common/fixture.hpp"
+#include "io/motion_data.hpp"
+#include "nmd/io/bvh.hpp"
+#include "nmd/io/features.hpp"
+#include "nmd/io/resample.hpp"
+#include "nmd/train/checkpoint.hpp"
+#include "nmd/transfer/stylizer.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace nmd;
+
+std::string temp_path(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / "nmd_stylizer_test";
+  fs::create_directories(dir);
+  return (dir / name).string();
+}
+
+// Two Xia clips (120 fps) and a tiny random model of their skeleton, saved as
+// a checkpoint and loaded back for clips.
+struct Xia {
+  io::Motion walk, kick;
+  std::unique_ptr<ClipModel> model;
+};
+
+const Xia& xia() {
+  static const Xia x = [] {
+    Xia out;
+    const std::string dir = test::data_dir() + "/xia-test/";
+    out.walk = io::read_bvh(dir + "angry_01_000.bvh");
+    out.kick = io::read_bvh(dir + "childlike_22_000.bvh");
+    ModelData data;
+    data.layout = io::make_feature_layout({&out.walk, &out.kick});
+    const MatrixD f = io::motion_to_features(out.walk, data.layout);
+    data.mean = f.rowwise().mean().cast<Scalar>();
+    data.stddev = ((f.colwise() - f.rowwise().mean()).array().square().rowwise().mean().sqrt() + 0.1)
+                      .matrix()
+                      .cast<Scalar>();
+    data.styles = {"angry", "childlike"};
+    data.contents = {"walk", "kick"};
+    data.data_set = "xia";
+    NmdConfig c;
+    c.features = data.layout.dim();
+    c.frames = 8;
+    c.hidden = 6;
+    c.content_dim = 5;
+    c.style_dim = 4;
+    c.content_segments = 2;
+    Nmd model(c, 2);
+    const std::string path = temp_path("tiny.safetensors");
+    save_checkpoint(path, model, data);
+    out.model = load_clip_model(path);
+    return out;
+  }();
+  return x;
+}
+
+io::Motion first_frames(const io::Motion& m, Index frames) {
+  io::Motion out = m;
+  out.values = m.values.topRows(frames);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("transfer keeps the content clip's length, rate, skeleton and root",
+          "[transfer]") {
+  const Xia& x = xia();
+  Stylizer s(*x.model);
+  const io::Motion out = s.transfer(x.walk, x.kick, TransferOptions{});  // 120 fps: resampled
+  REQUIRE(out.num_frames() == x.walk.num_frames());
+  REQUIRE(out.frame_time == x.walk.frame_time);
+  REQUIRE(out.skeleton == x.walk.skeleton);
+  const int root = x.model->data.layout.root;
+  REQUIRE(root >= 0);
+  for (int axis = 0; axis < 3; ++axis) {
+    const int col = x.walk.skeleton.joint(root).position_column[static_cast<std::size_t>(axis)];
+    REQUIRE(out.values.col(col) == x.walk.values.col(col));
+  }
+  REQUIRE(out.values.allFinite());
+  REQUIRE((out.values - x.walk.values).cwiseAbs().maxCoeff() > 1e-3);  // the model did something
+
+  // Written and read back by the project's reader and by an independent one.
+  const std::string path = temp_path("transfer.bvh");
+  io::write_bvh(path, out);
+  const io::Motion back = io::read_bvh(path);
+  REQUIRE(back.num_frames() == out.num_frames());
+  const std::string cmd =
+      "/usr/bin/python3 '" + test::repo_dir() + "/tests/reference/read_bvh.py' '" + path + "'";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+}
+
+TEST_CASE("a clip at 30 fps and its 120 fps original give the same rotations", "[transfer]") {
+  const Xia& x = xia();
+  Stylizer s(*x.model);
+  const Vector style = s.style_code(x.kick);
+  const io::Motion walk30 = io::resample(x.walk, 30.0);
+  const io::Motion at30 = s.transfer(walk30, style, TransferOptions{});
+  const io::Motion at120 = s.transfer(x.walk, style, TransferOptions{});
+  // Every 4th frame of the 120 fps result is a 30 fps frame of the same model output.
+  const io::Motion back = io::resample(at120, 30.0);
+  const Index frames = std::min(back.num_frames(), at30.num_frames());
+  REQUIRE(frames > 10);
+  const MatrixD a = io::motion_to_features(first_frames(at30, frames), x.model->data.layout);
+  const MatrixD b = io::motion_to_features(first_frames(back, frames), x.model->data.layout);
+  REQUIRE((a - b).cwiseAbs().maxCoeff() < 1e-3);
+}
+
+TEST_CASE("transfer of short clips pads and crops; strength 0 keeps the own style",
+          "[transfer]") {
+  const Xia& x = xia();
+  Stylizer s(*x.model);
+  const io::Motion walk30 = io::resample(x.walk, 30.0);
+  const io::Motion shorter = first_frames(walk30, 5);  // shorter than T = 8
+  const Vector style = s.style_code(x.kick);
+  REQUIRE(std::abs(style.norm() - 1) < 1e-5);
+  const io::Motion y = s.transfer(shorter, style, TransferOptions{});
+  REQUIRE(y.num_frames() == 5);
+  REQUIRE(y.values.allFinite());
+  const Matrix codes = s.content_codes(shorter, 8);
+  REQUIRE(codes.rows() == 2 * 5);
+  REQUIRE(codes.cols() == 1);
+
+  // Strength 0 is the content clip's own style: the same as a full transfer
+  // with the clip's own style code.
+  const Vector own = s.style_code(walk30);
+  TransferOptions none;
+  none.strength = 0;
+  const io::Motion with_own = s.transfer(walk30, own, TransferOptions{});
+  const io::Motion at_zero = s.transfer(walk30, style, none);
+  REQUIRE((at_zero.values - with_own.values).cwiseAbs().maxCoeff() < 1e-3);
+  const io::Motion full = s.transfer(walk30, style, TransferOptions{});
+  REQUIRE((full.values - with_own.values).cwiseAbs().maxCoeff() > 1e-3);  // the code matters
+}
+
+TEST_CASE("a clip on another skeleton is refused, naming the joints", "[transfer]") {
+  const Xia& x = xia();
+  Stylizer s(*x.model);
+  const io::Motion bandai = io::read_bvh(test::bandai_file(2, "walk_normal_001"));
+  REQUIRE_THROWS_WITH(s.check_skeleton(bandai, "walk_normal_001.bvh"),
+                      Catch::Contains("walk_normal_001.bvh") && Catch::Contains("joint 0"));
+  REQUIRE_THROWS_WITH(s.transfer(bandai, x.kick, TransferOptions{}),
+                      Catch::Contains("content clip") && Catch::Contains("skeleton"));
+}
+
+TEST_CASE("a checkpoint that is not a model is refused, naming the file", "[transfer]") {
+  REQUIRE_THROWS_WITH(load_clip_model(temp_path("missing.safetensors")),
+                      Catch::Contains("missing.safetensors"));
+  REQUIRE_THROWS_WITH(load_clip_model(fs::temp_directory_path().string()),
+                      Catch::Contains("directory"));
+}
