@@ -7,6 +7,7 @@
 
 #include "nmd/core/error.hpp"
 #include "nmd/infer/style.hpp"
+#include "nmd/infer/window.hpp"
 #include "nmd/io/features.hpp"
 #include "nmd/io/resample.hpp"
 #include "nmd/io/safetensors.hpp"
@@ -114,15 +115,7 @@ Matrix Stylizer::content_codes(const io::Motion& clip, Index hop, std::vector<In
     // Reflection padding (..., 2, 1, 0, 1, 2, ... at the end), as the Session
     // pads a short clip for transfer.
     MatrixT<float> padded(x.rows(), t);
-    for (Index i = 0; i < t; ++i) {
-      Index k = 0;
-      if (frames > 1) {
-        const Index period = 2 * (frames - 1);
-        k = i % period;
-        if (k >= frames) k = period - k;
-      }
-      padded.col(i) = x.col(k);
-    }
+    for (Index i = 0; i < t; ++i) padded.col(i) = x.col(infer::detail::reflected(i, frames));
     x = padded;
   }
   std::vector<Index> window_starts;

@@ -2,13 +2,7 @@
 # of a game, with Eigen the only dependency to be found.
 # -DSOURCE=<nmd source dir> -DWORK=<scratch dir> -DMODEL=<checkpoint>
 file(REMOVE_RECURSE ${WORK})
-function(run)
-  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(NOT rc EQUAL 0)
-    message(FATAL_ERROR "failed (${rc}): ${ARGN}\n${out}\n${err}")
-  endif()
-  message(STATUS "${out}")
-endfunction()
+include(${CMAKE_CURRENT_LIST_DIR}/../../cmake/run.cmake)
 set(hidden)
 foreach(pkg OpenMP spdlog cxxopts Catch2 OpenSSL Threads)
   list(APPEND hidden -DCMAKE_DISABLE_FIND_PACKAGE_${pkg}=ON)

@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "common/fixture.hpp"
-#include "io/motion_data.hpp"
+#include "io/xia_model_data.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/features.hpp"
 #include "nmd/train/checkpoint.hpp"
@@ -19,35 +19,12 @@ namespace fs = std::filesystem;
 using namespace nmd;
 
 std::string temp_path(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / "nmd_pipeline_test";
-  fs::create_directories(dir);
-  return (dir / name).string();
+  return test::scratch_path("nmd_pipeline_test", name);
 }
 
-// A Xia clip and the model data of its skeleton (statistics of that clip).
-struct Xia {
-  io::Motion walk, kick;
-  ModelData data;
-};
-
-const Xia& xia() {
-  static const Xia x = [] {
-    Xia out;
-    const std::string dir = test::data_dir() + "/xia-test/";
-    out.walk = io::read_bvh(dir + "angry_01_000.bvh");
-    out.kick = io::read_bvh(dir + "childlike_22_000.bvh");
-    out.data.layout = io::make_feature_layout({&out.walk, &out.kick});
-    const MatrixD f = io::motion_to_features(out.walk, out.data.layout);
-    out.data.mean = f.rowwise().mean().cast<Scalar>();
-    out.data.stddev =
-        ((f.colwise() - f.rowwise().mean()).array().square().rowwise().mean().sqrt() + 0.1)
-            .matrix()
-            .cast<Scalar>();
-    out.data.styles = {"angry", "childlike", "old", "proud"};
-    out.data.contents = {"walk", "kick", "run", "punch"};
-    out.data.data_set = "xia";
-    return out;
-  }();
+// A Xia clip pair and the model data of its skeleton.
+const test::XiaPair& xia() {
+  static const test::XiaPair x = test::xia_pair();
   return x;
 }
 
@@ -102,7 +79,7 @@ std::vector<Matrix> values_of(Nmd& m) {
 }  // namespace
 
 TEST_CASE("a checkpoint round trip keeps weights, data and config", "[nmd][pipeline][checkpoint]") {
-  const Xia& x = xia();
+  const test::XiaPair& x = xia();
   NmdConfig c = tiny_config(x.data.layout.dim());
   c.lambda_adv = 0.25;
   c.use_clustering = false;
@@ -142,7 +119,7 @@ TEST_CASE("a missing or corrupt model names the file and the fault",
   }
   REQUIRE_THROWS_WITH(load_checkpoint(path), Catch::Contains("garbage.safetensors"));
   // A checkpoint with the weights of a model of another size.
-  const Xia& x = xia();
+  const test::XiaPair& x = xia();
   Nmd model(tiny_config(x.data.layout.dim()), 1);
   const std::string good = temp_path("good.safetensors");
   save_checkpoint(good, model, x.data);

@@ -7,7 +7,7 @@
 #include <filesystem>
 
 #include "common/fixture.hpp"
-#include "io/motion_data.hpp"
+#include "io/xia_model_data.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/features.hpp"
 #include "nmd/io/resample.hpp"
@@ -20,9 +20,7 @@ namespace fs = std::filesystem;
 using namespace nmd;
 
 std::string temp_path(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / "nmd_stylizer_test";
-  fs::create_directories(dir);
-  return (dir / name).string();
+  return test::scratch_path("nmd_stylizer_test", name);
 }
 
 // Two Xia clips (120 fps) and a tiny random model of their skeleton, saved as
@@ -34,22 +32,10 @@ struct Xia {
 
 const Xia& xia() {
   static const Xia x = [] {
-    Xia out;
-    const std::string dir = test::data_dir() + "/xia-test/";
-    out.walk = io::read_bvh(dir + "angry_01_000.bvh");
-    out.kick = io::read_bvh(dir + "childlike_22_000.bvh");
-    ModelData data;
-    data.layout = io::make_feature_layout({&out.walk, &out.kick});
-    const MatrixD f = io::motion_to_features(out.walk, data.layout);
-    data.mean = f.rowwise().mean().cast<Scalar>();
-    data.stddev = ((f.colwise() - f.rowwise().mean()).array().square().rowwise().mean().sqrt() + 0.1)
-                      .matrix()
-                      .cast<Scalar>();
-    data.styles = {"angry", "childlike"};
-    data.contents = {"walk", "kick"};
-    data.data_set = "xia";
+    const test::XiaPair pair = test::xia_pair();
+    Xia out{pair.walk, pair.kick, nullptr};
     NmdConfig c;
-    c.features = data.layout.dim();
+    c.features = pair.data.layout.dim();
     c.frames = 8;
     c.hidden = 6;
     c.content_dim = 5;
@@ -57,7 +43,7 @@ const Xia& xia() {
     c.content_segments = 2;
     Nmd model(c, 2);
     const std::string path = temp_path("tiny.safetensors");
-    save_checkpoint(path, model, data);
+    save_checkpoint(path, model, pair.data);
     out.model = load_clip_model(path);
     return out;
   }();

@@ -158,15 +158,7 @@ class Session {
     if (frames >= T_) return fill_window(clip, window_start(frames, w), frames);
     Status s = fill_window(clip, 0, frames);
     if (!s) return s;
-    for (Index i = frames; i < T_; ++i) {
-      Index k = 0;
-      if (frames > 1) {
-        const Index period = 2 * (frames - 1);
-        k = i % period;
-        if (k >= frames) k = period - k;
-      }
-      window_.col(i) = window_.col(k);
-    }
+    for (Index i = frames; i < T_; ++i) window_.col(i) = window_.col(detail::reflected(i, frames));
     return Status::success();
   }
 

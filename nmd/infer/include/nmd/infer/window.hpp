@@ -36,6 +36,16 @@ inline bool sign_continuous(const float* in, const float* prev, float* out, Inde
   return true;
 }
 
+// The frame that padding position i of a clip of `frames` frames repeats:
+// reflection (..., 2, 1, 0, 1, 2, ... at the end), bouncing back and forth
+// for very short clips; a one-frame clip repeats its frame.
+inline Index reflected(Index i, Index frames) noexcept {
+  if (frames <= 1) return 0;
+  const Index period = 2 * (frames - 1);
+  const Index k = i % period;
+  return k >= frames ? period - k : k;
+}
+
 // z = (raw - mean) / std, one frame.
 inline void zscore(const float* raw, const Mat& mean, const Mat& stddev, float* z,
                    Index D) noexcept {
