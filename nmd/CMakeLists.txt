@@ -34,7 +34,8 @@ target_link_libraries(nmd_pipeline PUBLIC nmd::model nmd::io PRIVATE nmd::option
 
 # Sub-libraries, each in a folder of its own: infer (the header-only inference
 # library and its C ABI), plot (PNG figures) and eval (classifiers and the
-# CRA/SRA protocol).
+# CRA/SRA protocol) and view (HTML pages playing clips side by side).
 add_subdirectory(infer)
 add_subdirectory(plot)
 add_subdirectory(eval)
+add_subdirectory(view)

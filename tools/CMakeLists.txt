@@ -10,6 +10,13 @@ add_executable(nmd
   src/cmd_export.cpp
   src/cmd_train_classifiers.cpp
   src/cmd_eval.cpp
+  src/cmd_view.cpp
 )
-target_link_libraries(nmd PRIVATE nmd::eval nmd::pipeline nmd::io spdlog::spdlog cxxopts::cxxopts nmd::options)
+target_link_libraries(nmd PRIVATE nmd::eval nmd::pipeline nmd::view nmd::io spdlog::spdlog cxxopts::cxxopts nmd::options)
 set_target_properties(nmd PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+# The viewer bundle `nmd view` inlines into its pages (built with the program).
+add_subdirectory(viewer)
+if(TARGET nmd_viewer_bundle)
+  add_dependencies(nmd nmd_viewer_bundle)
+endif()

@@ -18,6 +18,7 @@ int cmd_encode(int argc, char** argv);
 int cmd_export(int argc, char** argv);
 int cmd_train_classifiers(int argc, char** argv);
 int cmd_eval(int argc, char** argv);
+int cmd_view(int argc, char** argv);
 }  // namespace nmd::tools
 
 namespace {
@@ -37,6 +38,8 @@ const Command kCommands[] = {
      nmd::tools::cmd_train_classifiers},
     {"eval", "CRA / SRA / SRA-dyn of models on heterogeneous test pairs, with a report",
      nmd::tools::cmd_eval},
+    {"view", "an HTML page playing clips side by side in 3-D (content, style, result)",
+     nmd::tools::cmd_view},
     {"version", "print the version",
      [](int, char**) {
        std::printf("nmd 0.1.0\n");
