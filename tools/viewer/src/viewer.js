@@ -387,10 +387,11 @@ class Player {
   render() { for (const p of this.panels) p.render(); }
 }
 
-// #selftest: plays for a while, seeks with the slider, and writes what it saw
+// #selftest[&seek=0.4]: plays for a while, seeks with the slider (to that
+// fraction of the timeline), and writes what it saw
 // as JSON into #nmd-selftest (read by tests/nmd/view/browser_test.py through
 // chromium --dump-dom). #frame=N shows slider step N, paused.
-function selftest(player) {
+function selftest(player, fraction) {
   const report = {
     clips: player.clips.map((c) => ({
       name: c.meta.name, joints: c.joints, frames: c.frames, frame_time: c.frameTime,
@@ -402,8 +403,10 @@ function selftest(player) {
   const out = document.getElementById('nmd-selftest');
   const finish = () => {
     report.panels = player.panels.map((p) => {
+      // The canvas below the clip's label (the label is drawn in the same colour).
       const r = p.renderer.domElement.getBoundingClientRect();
-      return { x: r.left, y: r.top, width: r.width, height: r.height, colour: '#' + new THREE.Color(p.clip.colour).getHexString() };
+      const top = p.element.querySelector('.nmd-label').getBoundingClientRect().bottom;
+      return { x: r.left, y: top, width: r.width, height: r.bottom - top, colour: '#' + new THREE.Color(p.clip.colour).getHexString() };
     });
     report.device_pixel_ratio = window.devicePixelRatio || 1;
     out.textContent = JSON.stringify(report); // stays hidden: read from the DOM
@@ -419,7 +422,7 @@ function selftest(player) {
     player.setPlaying(false);
     report.play = { start, after: player.panels.map((p) => p.frame), ticks };
     // Seek with the slider as a user would: set its value, fire 'input'.
-    const step = Math.floor((player.steps - 1) * 0.4);
+    const step = Math.floor((player.steps - 1) * fraction);
     player.slider.value = String(step);
     player.slider.dispatchEvent(new Event('input'));
     const expected = player.clips.map((c) => Math.min(Math.round((step * player.step) / c.frameTime), c.frames - 1));
@@ -451,7 +454,7 @@ function main() {
     window.nmdPlayer = player;
     const hash = new URLSearchParams(location.hash.slice(1));
     if (hash.has('frame')) player.seek(Number(hash.get('frame')));
-    if (hash.has('selftest')) selftest(player);
+    if (hash.has('selftest')) selftest(player, hash.has('seek') ? Number(hash.get('seek')) : 0.4);
     else if (!hash.has('frame')) player.setPlaying(true);
   } catch (e) {
     const el = document.getElementById('nmd-error');
