@@ -2,7 +2,9 @@
 # The README's first command: installs what is missing, builds, extracts the
 # default data (Bandai-Namco set 2, from ../shared/data or $NMD_DATA), and runs
 # the main job: style transfer of heterogeneous pairs with the shipped model,
-# writing BVH files to out/demo/. Usage: bash tools/quickstart.sh
+# writing BVH files to out/demo/, and out/demo/index.html, a page per pair that
+# plays content, style and result side by side (docs/viewer.md).
+# Usage: bash tools/quickstart.sh
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -20,4 +22,7 @@ if [ ! -f "$model" ]; then
 fi
 echo "== transfer (content clip performed in the style clip's style)"
 "$nmd" transfer --model "$model" --pairs docs/models/demo-pairs.csv --out-dir out/demo
-echo "== done: the stylised clips are in out/demo/ (open them in Blender: File > Import > BVH)"
+echo "== pages (content, style and result side by side in the browser)"
+"$nmd" view --index docs/models/demo-pairs.csv --out-dir out/demo --title "nmd quick start: demo pairs"
+echo "== done: the stylised clips are in out/demo/ (open them in Blender: File > Import > BVH);"
+echo "   open out/demo/index.html in a browser to watch them beside their content and style clips"
