@@ -169,7 +169,7 @@ TEST_CASE("a BVH that does not parse is refused with its file and line, nothing 
   CHECK_FALSE(fs::exists(out));
 }
 
-TEST_CASE("a missing bundle is a clear error; the default honours NMD_VIEWER_BUNDLE",
+TEST_CASE("a missing bundle is a clear error, and the default honours NMD_VIEWER_BUNDLE",
           "[view][bundle]") {
   TempDir dir("bundle");
   const std::string clip = dir.file("a.bvh", bvh_text());
