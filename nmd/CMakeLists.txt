@@ -7,6 +7,7 @@
 #   transfer  nmd::transfer  whole BVH clips through nmd::infer
 #   plot      nmd::plot      PNG figures
 #   eval      nmd::eval      classifiers, CRA/SRA protocol, report
+#   view      nmd::view      HTML pages that play clips side by side (three.js)
 # A game that add_subdirectory's nmd gets infer and capi only (NMD_BUILD_TRAINING off).
 add_subdirectory(infer)
 add_subdirectory(capi)
@@ -16,6 +17,7 @@ if(NMD_BUILD_TRAINING)
   add_subdirectory(transfer)
   add_subdirectory(plot)
   add_subdirectory(eval)
+  add_subdirectory(view)
 endif()
 
 # find_package(nmd) for projects that install us: the headers of nmd::core (with

@@ -1,6 +1,7 @@
 # nmd::transfer: whole BVH clips through the inference library (the adapter
 # between io's motions and nmd::infer's frames), for nmd transfer, encode, eval.
 add_library(nmd_transfer
+  src/pairs.cpp
   src/stylizer.cpp
 )
 add_library(nmd::transfer ALIAS nmd_transfer)

@@ -20,7 +20,9 @@
 #include "nmd/io/dataset.hpp"
 #include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/io/safetensors.hpp"
+#include "nmd/io/bvh.hpp"
 #include "nmd/transfer/stylizer.hpp"
+#include "nmd/view/page.hpp"
 
 namespace nmd::tools {
 namespace {
@@ -257,6 +259,37 @@ int cmd_eval(int argc, char** argv) {
             {file, cat(m.name, ": the first ", shown.size(),
                        " pairs of trial 1 (content clip, style clip, result; the first 96 "
                        "frames, every 8th)")});
+        // The same pairs as BVH files and viewer pages (docs/viewer.md): an
+        // index whose rows play content, style and result side by side.
+        const std::filesystem::path pairs_dir = std::filesystem::path(c.out) / (prefix + "pairs");
+        std::vector<view::IndexRow> rows;
+        for (std::size_t k = 0; k < shown.size(); ++k) {
+          const eval::EvalClip& cc = clips[static_cast<std::size_t>(shown[k].content_clip)];
+          const eval::EvalClip& sc = clips[static_cast<std::size_t>(shown[k].style_clip)];
+          const std::filesystem::path pd = pairs_dir / std::to_string(k + 1);
+          std::filesystem::create_directories(pd);
+          view::IndexRow page;
+          page.content = (pd / (cc.name + ".bvh")).string();
+          page.style = (pd / (sc.name + ".bvh")).string();
+          page.result = (pd / (cc.name + "_as_" +
+                               ds.styles()[static_cast<std::size_t>(sc.label.style)] + ".bvh"))
+                            .string();
+          io::write_bvh(page.content, cc.motion);
+          io::write_bvh(page.style, sc.motion);
+          io::write_bvh(page.result, stylizer.transfer(cc.motion, sc.motion, c.transfer));
+          rows.push_back(std::move(page));
+        }
+        view::IndexOptions vo;
+        vo.title = cat(m.name, ": the first ", rows.size(), " pairs of trial 1");
+        try {
+          const std::string index = view::write_index_page(pairs_dir.string(), rows, vo);
+          report.figures.push_back(
+              {std::filesystem::relative(index, c.out).string(),
+               cat(m.name, ": the same pairs in the browser (content, style and result side by "
+                           "side, in 3-D)")});
+        } catch (const Error& e) {  // e.g. no viewer bundle: the numbers are still good
+          spdlog::warn("no viewer pages: {}", e.what());
+        }
       }
     }
     spdlog::info(

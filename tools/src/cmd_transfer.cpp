@@ -18,75 +18,22 @@
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/io/bvh.hpp"
+#include "nmd/transfer/pairs.hpp"
 #include "nmd/transfer/stylizer.hpp"
+#include "nmd/view/page.hpp"
 
 namespace nmd::tools {
 namespace {
 
-struct Pair {
-  std::string content, style, out;
-};
+using Pair = PairFiles;
 
 struct TransferConfig {
   std::string model;
   std::vector<Pair> pairs;
+  std::string out_dir;  // with --pairs: where the outputs and the index page go
   TransferOptions options;
   int threads = 2;
 };
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string::npos) return "";
-  return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
-}
-
-// CSV with a header naming the columns content, style, out (any order); relative
-// paths of inputs are taken from the CSV's folder, outputs go to out_dir.
-std::vector<Pair> read_pairs(const std::string& path, const std::string& out_dir) {
-  std::ifstream in(path);
-  if (!in) throw IoError(cat(path, ": cannot open the pairs file"));
-  std::string line;
-  int line_no = 0;
-  int ci = -1, si = -1, oi = -1;
-  std::vector<Pair> pairs;
-  const std::filesystem::path base = std::filesystem::path(path).parent_path();
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (trim(line).empty() || trim(line)[0] == '#') continue;
-    std::vector<std::string> cells;
-    std::size_t start = 0;
-    for (;;) {
-      const auto comma = line.find(',', start);
-      cells.push_back(trim(line.substr(start, comma - start)));
-      if (comma == std::string::npos) break;
-      start = comma + 1;
-    }
-    if (ci < 0) {
-      for (int i = 0; i < static_cast<int>(cells.size()); ++i) {
-        if (cells[static_cast<std::size_t>(i)] == "content") ci = i;
-        if (cells[static_cast<std::size_t>(i)] == "style") si = i;
-        if (cells[static_cast<std::size_t>(i)] == "out") oi = i;
-      }
-      if (ci < 0 || si < 0 || oi < 0)
-        throw IoError(
-            cat(path, ":", line_no, ": expected a header with the columns content,style,out"));
-      continue;
-    }
-    const int need = std::max(ci, std::max(si, oi));
-    if (static_cast<int>(cells.size()) <= need)
-      throw IoError(
-          cat(path, ":", line_no, ": expected ", need + 1, " columns, got ", cells.size()));
-    auto input = [&](const std::string& p) {
-      const std::filesystem::path fp(p);
-      return fp.is_absolute() ? p : (base / fp).string();
-    };
-    pairs.push_back(
-        {input(cells[static_cast<std::size_t>(ci)]), input(cells[static_cast<std::size_t>(si)]),
-         (std::filesystem::path(out_dir) / cells[static_cast<std::size_t>(oi)]).string()});
-  }
-  if (pairs.empty()) throw IoError(cat(path, ": no pairs"));
-  return pairs;
-}
 
 bool parse_args(int argc, char** argv, TransferConfig& c) {
   cxxopts::Options o(
@@ -119,13 +66,16 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   if (a.count("pairs")) {
     if (a.count("content") || a.count("style") || a.count("out"))
       throw UsageError("--pairs replaces --content, --style and --out");
-    const std::string dir = a["out-dir"].as<std::string>();
-    c.pairs = read_pairs(a["pairs"].as<std::string>(), dir);
+    c.out_dir = a["out-dir"].as<std::string>();
+    c.pairs = read_pairs_csv(a["pairs"].as<std::string>(), c.out_dir);
   } else {
     if (!a.count("content") || !a.count("style") || !a.count("out"))
       throw UsageError("give --content, --style and --out (or --pairs)");
     c.pairs.push_back(
         {a["content"].as<std::string>(), a["style"].as<std::string>(), a["out"].as<std::string>()});
+    const Pair& p = c.pairs.back();
+    if (p.out == p.content || p.out == p.style)
+      throw UsageError(cat("--out ", p.out, " is one of the inputs"));
   }
   return true;
 }
@@ -180,6 +130,19 @@ int cmd_transfer(int argc, char** argv) {
   if (failure) std::rethrow_exception(failure);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (c.pairs.size() > 1) spdlog::info("{} pairs in {:.2f} s", c.pairs.size(), s);
+  if (!c.out_dir.empty()) {
+    // An index page beside the outputs, each row opening content, style and
+    // result side by side (docs/viewer.md).
+    std::vector<view::IndexRow> rows;
+    for (const Pair& p : c.pairs) rows.push_back({p.content, p.style, p.out, "", "", {}, ""});
+    view::IndexOptions vo;
+    vo.title = cat("nmd transfer: ", rows.size(), " pairs");
+    try {
+      spdlog::info("viewer: {}", view::write_index_page(c.out_dir, rows, vo));
+    } catch (const Error& e) {  // e.g. no viewer bundle: the BVH outputs are done
+      spdlog::warn("no viewer pages: {}", e.what());
+    }
+  }
   return 0;
 }
 

@@ -171,8 +171,13 @@ std::string report_markdown(const EvalReport& r) {
 
   if (!r.figures.empty()) {
     out << "## Figures\n\n";
-    for (const ReportFigure& f : r.figures)
-      out << "![" << f.caption << "](" << f.file << ")\n\n*" << f.caption << "*\n\n";
+    for (const ReportFigure& f : r.figures) {
+      const bool page = f.file.size() > 5 && f.file.compare(f.file.size() - 5, 5, ".html") == 0;
+      if (page)  // a viewer page: a link, not an image
+        out << "[" << f.caption << "](" << f.file << ")\n\n";
+      else
+        out << "![" << f.caption << "](" << f.file << ")\n\n*" << f.caption << "*\n\n";
+    }
   }
 
   out << "## Confusion matrices (pooled over the trials)\n\n";

@@ -23,7 +23,8 @@ endfunction()
 
 run(0 --model shipped=${model} --classifiers ${classifiers} --data ${DATA} --pairs 6 --trials 1
     --seed 3 --filmstrip-pairs 1 --no-progress --out ${OUT})
-foreach(f report.md report.json shipped-content-pca.png shipped-style-pca.png shipped-filmstrip.png)
+foreach(f report.md report.json shipped-content-pca.png shipped-style-pca.png shipped-filmstrip.png
+        shipped-pairs/index.html shipped-pairs/1)
   if(NOT EXISTS ${OUT}/${f})
     message(FATAL_ERROR "nmd eval did not write ${f}")
   endif()
