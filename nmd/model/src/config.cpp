@@ -4,13 +4,14 @@
 #include <algorithm>
 #include <cmath>
 
+#include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/error.hpp"
 
 namespace nmd {
 namespace {
 
 template <typename T>
-void require(bool ok, const char* field, T value, const char* rule) {
+void require(bool ok, const char* field, T value, const std::string& rule) {
   if (!ok) throw UsageError(cat("NmdConfig: ", field, " = ", value, " (", rule, ")"));
 }
 
@@ -21,11 +22,17 @@ int NmdConfig::step_epochs() const {
 }
 
 void NmdConfig::validate() const {
-  require(features >= 1, "features", features, "needs at least 1");
-  require(frames >= 1, "frames", frames, "needs at least 1");
-  require(hidden >= 1, "hidden", hidden, "needs at least 1");
-  require(content_dim >= 1, "content_dim", content_dim, "needs at least 1");
-  require(style_dim >= 1, "style_dim", style_dim, "needs at least 1");
+  // Upper bounds from the checkpoint schema: a crafted file cannot size buffers.
+  require(features >= 1 && features <= schema::kMaxFeatures, "features", features,
+          cat("in [1, ", schema::kMaxFeatures, "]"));
+  require(frames >= 1 && frames <= schema::kMaxFrames, "frames", frames,
+          cat("in [1, ", schema::kMaxFrames, "]"));
+  require(hidden >= 1 && hidden <= schema::kMaxHidden, "hidden", hidden,
+          cat("in [1, ", schema::kMaxHidden, "]"));
+  require(content_dim >= 1 && content_dim <= schema::kMaxCode, "content_dim", content_dim,
+          cat("in [1, ", schema::kMaxCode, "]"));
+  require(style_dim >= 1 && style_dim <= schema::kMaxCode, "style_dim", style_dim,
+          cat("in [1, ", schema::kMaxCode, "]"));
   require(content_segments >= 1 && content_segments <= frames && frames % content_segments == 0,
           "content_segments", content_segments, "a divisor of frames");
   require(std::isfinite(w_kl) && w_kl >= 0, "w_kl", w_kl, "a finite weight >= 0");
@@ -48,6 +55,7 @@ void NmdConfig::validate() const {
   require(grid_contents >= 2, "grid_contents", grid_contents, "at least 2, so partners exist");
   require(batch >= 1 && batch % (grid_styles * grid_contents) == 0, "batch", batch,
           "a multiple of grid_styles * grid_contents");
+  require(batch <= 65536, "batch", batch, "at most 65536 windows (a batch of T x B frames)");
 }
 
 }  // namespace nmd

@@ -40,9 +40,11 @@ ConfigField field(const char* key, T NmdConfig::*member) {
             }
           },
           [member, key](NmdConfig& c, const std::string& text) {
+            // The whole text, nothing after the number ("128abc" is refused).
             std::istringstream in(text);
             T value{};
-            if (!(in >> value)) throw IoError(cat("config.", key, ": cannot parse '", text, "'"));
+            if (!(in >> value) || !(in >> std::ws).eof())
+              throw IoError(cat("config.", key, ": cannot parse '", text, "'"));
             c.*member = value;
           }};
 }

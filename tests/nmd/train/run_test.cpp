@@ -186,3 +186,17 @@ TEST_CASE("a stop request checkpoints and returns", "[nmd][pipeline][resume]") {
   REQUIRE(m.state->iterations == 2);
 }
 
+
+TEST_CASE("checkpoint metadata is parsed strictly and sizes are bounded",
+          "[nmd][pipeline][checkpoint]") {
+  REQUIRE_THROWS_WITH(config_from_metadata({{"config.hidden", "128abc"}}),
+                      Catch::Contains("config.hidden: cannot parse '128abc'"));
+  REQUIRE_THROWS_WITH(config_from_metadata({{"config.w_kl", "0.1 0.2"}}),
+                      Catch::Contains("config.w_kl"));
+  REQUIRE(config_from_metadata({{"config.hidden", "64"}}).hidden == 64);
+  NmdConfig c = config_from_metadata({{"config.frames", "1000000000"}});
+  REQUIRE_THROWS_WITH(c.validate(), Catch::Contains("frames = 1000000000 (in [1, 1024])"));
+  c = NmdConfig{};
+  c.batch = 1600000000;
+  REQUIRE_THROWS_WITH(c.validate(), Catch::Contains("batch"));
+}

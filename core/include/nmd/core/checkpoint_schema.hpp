@@ -70,6 +70,16 @@ inline constexpr const char* kContentSegments = "content_segments";  // absent: 
 
 inline std::string config_key(const char* key) { return std::string(kConfigPrefix) + key; }
 
+// The largest sizes a configuration may declare. Weights are bounded by the
+// file's size (every tensor is checked against the config and the file tiles
+// exactly), but the window length T sizes only buffers: without a bound, a
+// crafted config.frames would make a loader allocate gigabytes before any
+// check. Far above any model here (T = 32, H = 128, D = 84).
+inline constexpr long kMaxFeatures = 4 * 1024;  // D: 1,024 rotating joints
+inline constexpr long kMaxFrames = 1024;        // T
+inline constexpr long kMaxHidden = 8192;        // H
+inline constexpr long kMaxCode = 8192;          // C and S
+
 // ---- the training state (training checkpoints only) -----------------------------
 inline constexpr const char* kTrainPrefix = "train.";
 inline constexpr const char* kTrainCommandLine = "train.command_line";

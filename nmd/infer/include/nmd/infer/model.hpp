@@ -148,8 +148,9 @@ class Model {
     return {code, error_.c_str()};
   }
 
-  // config.<key> as a positive integer; `fallback` when absent (0: required).
-  Status config_int(const io::SafetensorsView& v, const char* key, Index fallback, Index& out) {
+  // config.<key> as an integer in [1, max]; `fallback` when absent (0: required).
+  Status config_int(const io::SafetensorsView& v, const char* key, Index fallback, Index max,
+                    Index& out) {
     const std::string name = schema::config_key(key);
     const std::string* text = v.find_metadata(name);
     if (text == nullptr) {
@@ -161,9 +162,10 @@ class Model {
     }
     char* end = nullptr;
     const long long value = std::strtoll(text->c_str(), &end, 10);
-    if (text->empty() || end != text->c_str() + text->size() || value < 1 || value > (1 << 20))
+    if (text->empty() || end != text->c_str() + text->size() || value < 1 || value > max)
       return fail(Code::kFormatError, "checkpoint: metadata '" + name + "' is '" + *text +
-                                          "', expected a positive integer");
+                                          "', expected an integer in [1, " + std::to_string(max) +
+                                          "]");
     out = static_cast<Index>(value);
     return Status::success();
   }
@@ -233,12 +235,12 @@ class Model {
                                           kFormatKey + "' is not '" + kFormat + "')");
     ModelConfig& c = config_;
     Status s;
-    if (!(s = config_int(v, kFeatures, 0, c.features))) return s;
-    if (!(s = config_int(v, kFrames, 0, c.frames))) return s;
-    if (!(s = config_int(v, kHidden, 0, c.hidden))) return s;
-    if (!(s = config_int(v, kContentDim, 0, c.content_dim))) return s;
-    if (!(s = config_int(v, kStyleDim, 0, c.style_dim))) return s;
-    if (!(s = config_int(v, kContentSegments, 1, c.content_segments))) return s;
+    if (!(s = config_int(v, kFeatures, 0, kMaxFeatures, c.features))) return s;
+    if (!(s = config_int(v, kFrames, 0, kMaxFrames, c.frames))) return s;
+    if (!(s = config_int(v, kHidden, 0, kMaxHidden, c.hidden))) return s;
+    if (!(s = config_int(v, kContentDim, 0, kMaxCode, c.content_dim))) return s;
+    if (!(s = config_int(v, kStyleDim, 0, kMaxCode, c.style_dim))) return s;
+    if (!(s = config_int(v, kContentSegments, 1, kMaxFrames, c.content_segments))) return s;
     if (c.features % 4 != 0)
       return fail(Code::kFormatError,
                   "checkpoint: config.features = " + std::to_string(c.features) +
