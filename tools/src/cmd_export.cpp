@@ -2,6 +2,8 @@
 // generators, counters), the small file to ship or embed.
 #include <spdlog/spdlog.h>
 
+#include <filesystem>
+
 #include "cli.hpp"
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
@@ -24,6 +26,11 @@ int cmd_export(int argc, char** argv) {
   const auto files =
       a.count("files") ? a["files"].as<std::vector<std::string>>() : std::vector<std::string>{};
   if (files.size() != 2) throw UsageError("give exactly two files: IN.safetensors OUT.safetensors");
+  std::error_code ec;
+  if (files[0] == files[1] || std::filesystem::equivalent(files[0], files[1], ec))
+    throw UsageError(cat("OUT is IN (", files[1],
+                         "): export writes a model-only copy, which would drop the training "
+                         "state; give another output"));
   LoadedModel m = load_checkpoint(files[0]);
   save_checkpoint(files[1], *m.model, m.data, nullptr);
   spdlog::info(
