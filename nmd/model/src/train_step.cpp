@@ -69,8 +69,21 @@ void TrainStep::neutral_phase(const Matrix& batch, const Matrix& eps, IterationL
   const ag::Var loss = ag::mse(model_.decode_neutral(z_c), x);
   out.neutral = loss.item();
   tape_.backward(loss);
+  if (reducer_ != nullptr) reducer_->average_gradients(neutral_);
   out.norm_neutral = ag::clip_grad_norm(neutral_, c.clip_norm, /*error_if_nonfinite=*/true);
   adam_.step();  // the rest is frozen: only G_N moves
+}
+
+// min(L_neutral', tau). Alone, the clamp of this process's loss. Data parallel,
+// the clamp of the global batch's L_neutral' (the mean over the processes): the
+// gradient passes on every process when that mean is <= tau and on none
+// otherwise, as it would in one process on the whole batch.
+ag::Var TrainStep::clamped_neutral(ag::Var l_neutral, double tau) {
+  constexpr Scalar kLowest = std::numeric_limits<Scalar>::lowest();
+  if (reducer_ == nullptr) return ag::clamp(l_neutral, kLowest, static_cast<Scalar>(tau));
+  if (reducer_->average(static_cast<double>(l_neutral.item())) <= tau)
+    return ag::clamp(l_neutral, kLowest, std::numeric_limits<Scalar>::max());  // passes through
+  return tape_.constant(Matrix::Constant(1, 1, static_cast<Scalar>(tau)));
 }
 
 void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
@@ -89,9 +102,7 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
   if (c.use_neutral_decoder) {
     // The adversarial term: G_N is frozen, its input gradient reaches E_C.
     const ag::Var l_neutral = ag::mse(model_.decode_neutral(z_c), x);
-    const ag::Var adv = ag::scale(
-        ag::clamp(l_neutral, std::numeric_limits<Scalar>::lowest(), static_cast<Scalar>(c.tau)),
-        static_cast<Scalar>(-c.lambda_adv));
+    const ag::Var adv = ag::scale(clamped_neutral(l_neutral, c.tau), static_cast<Scalar>(-c.lambda_adv));
     total = ag::add(total, adv);
     out.neutral_coupled = l_neutral.item();
     out.adv = adv.item();
@@ -109,6 +120,7 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
   out.kl = kl.item();
   out.total = total.item();
   tape_.backward(total);
+  if (reducer_ != nullptr) reducer_->average_gradients(coupled_);
   out.norm_coupled = ag::clip_grad_norm(coupled_, c.clip_norm, /*error_if_nonfinite=*/true);
   adam_.step();  // G_N is frozen: only the encoders and G_M move
 }

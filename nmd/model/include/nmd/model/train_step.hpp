@@ -5,7 +5,9 @@
 //     L = MSE(G_M(z_c, z_s), M) + w_kl KL - lambda_adv min(L_neutral', tau)
 //         + beta (L_sty + L_cont);
 //     clip the encoders' and G_M's gradients, Adam step on them (lr).
-// One tape, cleared and reused by every phase of every iteration.
+// One tape, cleared and reused by every phase of every iteration. In a
+// data-parallel run a GradientReducer averages each phase's gradients over the
+// processes between backward and clipping (gradient_reducer.hpp).
 // Dimensions: D features, T frames, B batch, C content code.
 #pragma once
 
@@ -13,6 +15,7 @@
 
 #include "nmd/autograd/optim.hpp"
 #include "nmd/autograd/tape.hpp"
+#include "nmd/model/gradient_reducer.hpp"
 #include "nmd/model/model.hpp"
 #include "nmd/model/sampler.hpp"
 
@@ -48,6 +51,13 @@ class TrainStep {
   // The same with eps ~ N(0, 1) drawn from rng.
   IterationLosses train_iteration(const Matrix& batch, const Triplets& triplets, Rng& rng);
 
+  // Data parallel: each phase's gradients go through `reducer` (borrowed; it
+  // must outlive the trainer) after backward and before clipping, and the clamp
+  // of the adversarial term is decided on the mean of L_neutral' over the
+  // processes, so N processes on B/N clips each step as one process on B.
+  // nullptr (the default): one process, nothing is exchanged.
+  void set_reducer(GradientReducer* reducer) { reducer_ = reducer; }
+
   // Call after each epoch: StepLR (step_epochs(), lr_gamma).
   void end_epoch() { scheduler_.step(); }
 
@@ -61,6 +71,7 @@ class TrainStep {
   void neutral_phase(const Matrix& batch, const Matrix& eps, IterationLosses& out);
   void coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
                      IterationLosses& out);
+  ag::Var clamped_neutral(ag::Var l_neutral, double tau);
 
   Nmd& model_;
   std::vector<ag::Param*> neutral_, coupled_;
@@ -68,6 +79,7 @@ class TrainStep {
   ag::Adam adam_;
   ag::StepLR scheduler_;
   Matrix eps_;  // C x B, drawn by the rng overload
+  GradientReducer* reducer_ = nullptr;
 };
 
 }  // namespace nmd
