@@ -67,6 +67,29 @@ Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& c
   return t;
 }
 
+Triplets slice_triplets(const Triplets& t, Index start, Index count) {
+  if (start < 0 || count < 1 || start + count > t.batch)
+    throw ValueError(cat("slice_triplets: members [", start, ", ", start + count,
+                         ") of a batch of ", t.batch));
+  Triplets out;
+  out.batch = count;
+  out.k = t.k;
+  const std::vector<int>* from[] = {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg};
+  std::vector<int>* to[] = {&out.sty_pos, &out.sty_neg, &out.cont_pos, &out.cont_neg};
+  for (int role = 0; role < 4; ++role) {
+    to[role]->resize(static_cast<std::size_t>(t.k * count));
+    for (Index kk = 0; kk < t.k; ++kk)
+      for (Index a = 0; a < count; ++a) {
+        const int partner = (*from[role])[static_cast<std::size_t>(kk * t.batch + start + a)];
+        if (partner < start || partner >= start + count)
+          throw ValueError(cat("slice_triplets: anchor ", start + a, " has partner ", partner,
+                               " outside members [", start, ", ", start + count, ")"));
+        (*to[role])[static_cast<std::size_t>(kk * count + a)] = partner - static_cast<int>(start);
+      }
+  }
+  return out;
+}
+
 BatchSampler::BatchSampler(std::vector<int> styles, std::vector<int> contents,
                            const NmdConfig& config, std::uint64_t seed)
     : styles_(std::move(styles)),
@@ -116,6 +139,44 @@ BatchSampler::BatchSampler(std::vector<int> styles, std::vector<int> contents,
     throw ValueError(cat("BatchSampler: the training windows have ", styles_present_.size(),
                          " styles and ", contents_with_windows, " contents; a batch grid needs ",
                          grid_styles_, " x ", grid_contents_));
+}
+
+void check_batch_parts(const NmdConfig& config, Index parts) {
+  const Index batch = config.batch, gs = config.grid_styles, gc = config.grid_contents;
+  if (parts < 1 || batch % parts != 0)
+    throw UsageError(cat("batch ", batch, " cannot be split into ", parts,
+                         " equal parts (one per process); use a batch that is a multiple of ",
+                         parts, " * ", gs * gc, " (the grid)"));
+  if (batch % (gs * gc) != 0) return;  // the sampler reports that itself
+  // The cell pattern of every batch (next() orders members style-major, then
+  // content, per_cell each): each part must hold every anchor's partners.
+  const Index per_cell = batch / (gs * gc), part = batch / parts;
+  for (Index g = 0; g < parts; ++g) {
+    std::vector<int> styles, contents;
+    for (Index i = g * part; i < (g + 1) * part; ++i) {
+      styles.push_back(static_cast<int>(i / (gc * per_cell)));
+      contents.push_back(static_cast<int>((i / per_cell) % gc));
+    }
+    try {
+      Rng probe(0);
+      draw_triplets(styles, contents, 1, probe);
+    } catch (const ValueError&) {
+      throw UsageError(cat("batch ", batch, " split into ", parts, " parts of ", part,
+                           " clips: a part of the ", gs, " x ", gc, " grid with ", per_cell,
+                           " clips per cell must span at least 2 styles and 2 contents, so its "
+                           "clips find their clustering partners; use a batch of at least ",
+                           2 * gc * per_cell * parts, " or fewer processes"));
+    }
+  }
+}
+
+void BatchSampler::set_triplet_groups(Index groups) {
+  NmdConfig c;
+  c.batch = batch_;
+  c.grid_styles = grid_styles_;
+  c.grid_contents = grid_contents_;
+  check_batch_parts(c, groups);
+  groups_ = groups;
 }
 
 const std::vector<int>& BatchSampler::cell(int style, int content) const {
@@ -169,7 +230,31 @@ Batch BatchSampler::next() {
         out.contents.push_back(c);
       }
     }
-  out.triplets = draw_triplets(out.styles, out.contents, k_, rng_);
+  if (groups_ == 1) {
+    out.triplets = draw_triplets(out.styles, out.contents, k_, rng_);
+    return out;
+  }
+  // Each part's partners drawn within the part, then indexed in the whole batch.
+  const Index part = batch_ / groups_;
+  Triplets& t = out.triplets;
+  t.batch = batch_;
+  t.k = k_;
+  for (auto* v : {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg})
+    v->assign(static_cast<std::size_t>(batch_ * k_), -1);
+  for (Index g = 0; g < groups_; ++g) {
+    const auto first = out.styles.begin() + g * part;
+    const auto first_c = out.contents.begin() + g * part;
+    const Triplets local = draw_triplets(std::vector<int>(first, first + part),
+                                         std::vector<int>(first_c, first_c + part), k_, rng_);
+    const std::vector<int>* from[] = {&local.sty_pos, &local.sty_neg, &local.cont_pos,
+                                      &local.cont_neg};
+    std::vector<int>* to[] = {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg};
+    for (int role = 0; role < 4; ++role)
+      for (Index kk = 0; kk < k_; ++kk)
+        for (Index a = 0; a < part; ++a)
+          (*to[role])[static_cast<std::size_t>(kk * batch_ + g * part + a)] =
+              (*from[role])[static_cast<std::size_t>(kk * part + a)] + static_cast<int>(g * part);
+  }
   return out;
 }
 

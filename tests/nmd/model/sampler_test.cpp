@@ -188,3 +188,59 @@ TEST_CASE("labels that cannot fill a grid, or a bad grid, are refused clearly", 
   REQUIRE_THROWS_WITH(nmd::draw_triplets({0, 0, 1}, {0, 1, 1}, 2, rng),
                       Catch::Contains("anchor 0"));
 }
+
+TEST_CASE("triplet groups keep every partner in its anchor's part of the batch",
+          "[nmd][sampler][distributed]") {
+  const Labels l = synthetic_labels();
+  // 4 styles x 2 contents x 2 per cell = 16 clips, style-major: a part of 8 spans
+  // 2 styles, a part of 4 only one.
+  const nmd::NmdConfig cfg = grid_config(16, 4, 2, 3);
+  const Index groups = GENERATE(1, 2);
+  BatchSampler sampler(l.styles, l.contents, cfg, 5);
+  sampler.set_triplet_groups(groups);
+  BatchSampler whole(l.styles, l.contents, cfg, 5);
+  const Index part = 16 / groups;
+  for (int n = 0; n < 30; ++n) {
+    const nmd::Batch b = sampler.next();
+    const nmd::Batch w = whole.next();
+    check_triplet_rules(b);
+    if (groups == 1) REQUIRE(b.triplets.sty_pos == w.triplets.sty_pos);
+    // The windows are the whole batch's as long as the generators agree (the
+    // first batch: the triplets are drawn after the windows).
+    if (n == 0) REQUIRE(b.windows == w.windows);
+    for (Index g = 0; g < groups; ++g) {
+      const nmd::Triplets t = nmd::slice_triplets(b.triplets, g * part, part);
+      REQUIRE(t.batch == part);
+      for (const auto* v : {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg})
+        for (const int p : *v) REQUIRE((p >= 0 && p < part));
+      // Re-indexed, not copied: partner p of the part is member g * part + p.
+      REQUIRE(t.sty_pos[0] + g * part == b.triplets.sty_pos[static_cast<std::size_t>(g * part)]);
+    }
+  }
+  if (groups == 2) {
+    // Across the parts of an ungrouped batch some partner lies in the other part.
+    bool crossed = false;
+    for (int n = 0; n < 30 && !crossed; ++n) {
+      try {
+        nmd::slice_triplets(whole.next().triplets, 0, part);
+      } catch (const nmd::ValueError&) {
+        crossed = true;
+      }
+    }
+    REQUIRE(crossed);
+  }
+}
+
+TEST_CASE("a batch that cannot be split into valid parts is refused clearly",
+          "[nmd][sampler][distributed]") {
+  const Labels l = synthetic_labels();
+  BatchSampler sampler(l.styles, l.contents, grid_config(16, 4, 2, 1), 0);
+  REQUIRE_THROWS_WITH(sampler.set_triplet_groups(3),
+                      Catch::Contains("batch 16 cannot be split into 3 equal parts"));
+  REQUIRE_THROWS_WITH(sampler.set_triplet_groups(4),
+                      Catch::Contains("must span at least 2 styles and 2 contents"));
+  REQUIRE_THROWS_AS(sampler.set_triplet_groups(0), nmd::UsageError);
+  REQUIRE(sampler.triplet_groups() == 1);  // unchanged by the refusals
+  REQUIRE_NOTHROW(nmd::check_batch_parts(grid_config(64, 4, 4, 1), 2));
+  REQUIRE_THROWS_AS(nmd::check_batch_parts(grid_config(64, 4, 4, 1), 4), nmd::UsageError);
+}

@@ -1,4 +1,5 @@
 // The batch sampler: batches in which every anchor has its clustering partners.
+// The batch is ordered by cell: style-major, then content, per_cell windows each.
 // A batch is a grid of S_b styles x C_b contents drawn at random among the
 // (style, content) cells that have windows, with B / (S_b C_b) windows per cell;
 // each anchor's K partners per role are drawn uniformly among the valid members
@@ -38,6 +39,16 @@ struct Batch {
 Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& contents, Index k,
                        Rng& rng);
 
+// The triplets of the `count` batch members from `start` on, re-indexed from 0
+// (the part of a batch one process of a data-parallel run trains on). Throws
+// ValueError when a partner lies outside the part.
+Triplets slice_triplets(const Triplets& t, Index start, Index count);
+
+// Throws UsageError unless config.batch splits into `parts` equal contiguous
+// parts in each of which every anchor finds its clustering partners (each part
+// spans at least 2 styles and 2 contents of the grid, in whole cells).
+void check_batch_parts(const NmdConfig& config, Index parts);
+
 class BatchSampler {
  public:
   // styles[w], contents[w]: the labels (>= 0) of training window w. Uses
@@ -46,6 +57,13 @@ class BatchSampler {
   // UsageError when B is not a multiple of S_b * C_b.
   BatchSampler(std::vector<int> styles, std::vector<int> contents, const NmdConfig& config,
                std::uint64_t seed);
+
+  // Draws each anchor's partners within its own of `groups` equal contiguous
+  // parts of the batch (default 1: the whole batch), so that N processes that
+  // each train on one part (docs/distributed.md) compute their clustering losses
+  // without each other's codes. Throws UsageError as check_batch_parts.
+  void set_triplet_groups(Index groups);
+  Index triplet_groups() const { return groups_; }
 
   // The next batch (deterministic for the seed and the number of calls so far).
   Batch next();
@@ -64,6 +82,7 @@ class BatchSampler {
 
   std::vector<int> styles_, contents_;
   Index batch_, grid_styles_, grid_contents_, k_;
+  Index groups_ = 1;
   int num_styles_ = 0, num_contents_ = 0;  // 1 + the largest label
   std::vector<std::vector<int>> cells_;    // [style * num_contents_ + content] -> windows
   std::vector<int> styles_present_;        // styles with at least one window
