@@ -23,6 +23,20 @@ option(NMD_OPENMP "Use OpenMP for the two-thread kernels of the training stack" 
 # only with NMD_NATIVE_INSTALL, so a libnmd_c copied to another CPU still runs.
 option(NMD_NATIVE "Compile for this machine's CPU (-march=native)" ${nmd_top_level})
 option(NMD_NATIVE_INSTALL "Compile the installed libnmd_c with -march=native too" OFF)
+# Data-parallel `nmd train` over MPI (docs/distributed.md): on by default when
+# nmd is the top-level project and an MPI is found, off (with a message) when not.
+set(nmd_mpi_default OFF)
+set(MPI_CXX_SKIP_MPICXX TRUE)  # the C API only, not the deprecated C++ bindings
+if(nmd_top_level AND NMD_BUILD_TRAINING AND NOT DEFINED NMD_MPI)
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    set(nmd_mpi_default ON)
+  else()
+    message(STATUS "nmd: no MPI found, NMD_MPI is OFF: nmd train runs as one process "
+                   "(install libopenmpi-dev and openmpi-bin for mpirun -np N nmd train)")
+  endif()
+endif()
+option(NMD_MPI "Data-parallel nmd train over MPI (needs NMD_BUILD_TRAINING)" ${nmd_mpi_default})
 option(NMD_WERROR "Treat warnings as errors" OFF)
 option(NMD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
@@ -43,6 +57,12 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 if(NMD_BUILD_TRAINING AND NMD_OPENMP)
   find_package(OpenMP REQUIRED COMPONENTS CXX)
+endif()
+if(NMD_MPI)
+  if(NOT NMD_BUILD_TRAINING)
+    message(FATAL_ERROR "NMD_MPI needs NMD_BUILD_TRAINING")
+  endif()
+  find_package(MPI REQUIRED COMPONENTS CXX)
 endif()
 if(NMD_BUILD_TOOLS OR NMD_BUILD_BENCHMARKS OR NMD_BUILD_TESTS)
   find_package(spdlog REQUIRED)

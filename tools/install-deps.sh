@@ -4,6 +4,7 @@
 set -euo pipefail
 packages=(cmake g++ make libeigen3-dev catch2 libcxxopts-dev libspdlog-dev libstb-dev
           python3-torch python3-numpy xz-utils clang
+          libopenmpi-dev openmpi-bin  # data-parallel nmd train (NMD_MPI, docs/distributed.md)
           libopenblas0-pthread)  # PyTorch (reference and benchmark only) at its real speed, not netlib BLAS
 missing=()
 for p in "${packages[@]}"; do

@@ -153,6 +153,7 @@ void save_checkpoint(const std::string& path, Nmd& model, const ModelData& data,
     elapsed(0, 0) = state->elapsed_seconds;
     w.add_f64("train.elapsed_seconds", elapsed);
     w.set_metadata(schema::kTrainCommandLine, state->command_line);
+    w.set_metadata(schema::kTrainRanks, std::to_string(state->ranks));
   }
   w.write(path);
 }
@@ -212,6 +213,14 @@ LoadedModel load_checkpoint(const std::string& path) {
     s.noise_rng = read_rng(c, "train.noise_rng");
     s.elapsed_seconds = c.matrix_f64("train.elapsed_seconds", 1, 1)(0, 0);
     s.command_line = c.has_metadata(schema::kTrainCommandLine) ? c.metadata(schema::kTrainCommandLine) : "";
+    if (c.has_metadata(schema::kTrainRanks)) {
+      try {
+        s.ranks = std::stoll(c.metadata(schema::kTrainRanks));
+      } catch (const std::exception&) {
+        throw fail(cat(schema::kTrainRanks, " is '", c.metadata(schema::kTrainRanks),
+                       "', not a number of processes"));
+      }
+    }
     out.state = std::move(s);
   }
   return out;

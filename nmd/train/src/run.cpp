@@ -68,6 +68,15 @@ TrainingRun::TrainingRun(TrainingData data, const NmdConfig& config, const Train
   sampler_ = std::make_unique<BatchSampler>(data_.styles, data_.contents, cfg,
                                             options_.seed ^ 0x5a5a5a5aULL);
   noise_rng_.reseed(options_.seed ^ 0xa5a5a5a5ULL);
+  // Data parallel: every process draws the same global batch and trains on its
+  // part; the clustering partners are drawn within parts that no process spans.
+  const std::int64_t n = processes();
+  const std::int64_t groups = options_.triplet_groups == 0 ? n : options_.triplet_groups;
+  if (groups < 1 || groups % n != 0)
+    throw UsageError(cat("--triplet-groups ", groups, " must be a multiple of the ", n,
+                         " processes"));
+  if (groups != 1) sampler_->set_triplet_groups(groups);
+  if (n > 1) trainer_->set_reducer(options_.distributed);
   if (!resume_from.empty()) {
     trainer_->optimizer().set_state(state_.adam);
     trainer_->scheduler().set_state(state_.scheduler);
@@ -75,6 +84,7 @@ TrainingRun::TrainingRun(TrainingData data, const NmdConfig& config, const Train
     noise_rng_.set_state(state_.noise_rng);
   }
   state_.command_line = options_.command_line;
+  state_.ranks = n;
 }
 
 double TrainingRun::validation_loss() {
@@ -97,12 +107,52 @@ double TrainingRun::validation_loss() {
 }
 
 void TrainingRun::save(const std::string& path) {
+  if (!root()) return;  // process 0 alone writes
   state_.adam = trainer_->optimizer().state();
   state_.scheduler = trainer_->scheduler().state();
   state_.sampler_rng = sampler_->rng_state();
   state_.noise_rng = noise_rng_.state();
   save_checkpoint(path, *model_, data_.model_data, &state_);
   if (on_checkpoint) on_checkpoint(path);
+}
+
+// One iteration of process r of N: its part of the global batch and of the
+// global noise (column k*B + b of eps is segment k of clip b), the gradients
+// averaged inside TrainStep, and the losses (and any stop request) summed so
+// every process reports the global batch's means and stops at the same step.
+IterationLosses TrainingRun::distributed_iteration(const Batch& batch,
+                                                   const std::atomic<bool>* stop) {
+  const NmdConfig& c = model_->config();
+  const Index b = c.batch, part = b / processes(), start = options_.distributed->rank() * part;
+  const Index segments = c.content_segments;
+  const std::vector<int> windows(batch.windows.begin() + start,
+                                 batch.windows.begin() + start + part);
+  const Matrix x = data_.train_batch(windows);  // D x (T*B/N)
+  eps_.resize(c.content_dim, segments * b);     // C x (n*B), as one process draws it
+  noise_rng_.fill_normal(eps_);
+  Matrix eps(c.content_dim, segments * part);  // C x (n*B/N)
+  for (Index k = 0; k < segments; ++k)
+    eps.middleCols(k * part, part) = eps_.middleCols(k * b + start, part);
+  IterationLosses l =
+      trainer_->train_iteration(x, eps, slice_triplets(batch.triplets, start, part));
+  double* fields[] = {&l.neutral, &l.rec, &l.kl, &l.neutral_coupled,
+                      &l.adv,     &l.sty, &l.cont, &l.total};
+  std::vector<double> v;  // the 8 loss terms, then the stop request
+  for (const double* f : fields) v.push_back(*f);
+  v.push_back(stop != nullptr && stop->load() ? 1.0 : 0.0);
+  options_.distributed->sum(v);
+  for (std::size_t i = 0; i < 8; ++i) *fields[i] = v[i] / processes();
+  stop_agreed_ = v[8] > 0;
+  return l;  // the norms were taken after the averaging: the same everywhere
+}
+
+void TrainingRun::check_parameters_agree() {
+  if (processes() == 1) return;
+  if (!options_.distributed->same_everywhere(parameter_hash(model_->params())))
+    throw Error(cat("data-parallel training: the parameters of the ", processes(),
+                    " processes differ after ", state_.iterations,
+                    " iterations (a process was started with other options or data, or the "
+                    "reduction is broken); stopping"));
 }
 
 RunEnd TrainingRun::run(const std::atomic<bool>* stop) {
@@ -120,12 +170,16 @@ RunEnd TrainingRun::run(const std::atomic<bool>* stop) {
     return elapsed_before + std::chrono::duration<double>(Clock::now() - run_start).count();
   };
 
+  const bool alone = processes() == 1;
+  auto stop_requested = [&] { return alone ? stop != nullptr && stop->load() : stop_agreed_; };
+  check_parameters_agree();  // the same start everywhere (seed, resume file, options)
+
   while (state_.epoch < epochs) {
     IterationLosses sum;
     std::int64_t done_in_epoch = 0;
     const auto epoch_start = Clock::now();
     while (state_.step < steps) {
-      if (stop != nullptr && stop->load()) {
+      if (stop_requested()) {
         state_.elapsed_seconds = elapsed();
         if (!options_.out.empty()) save(options_.out);
         return RunEnd::Stopped;
@@ -136,20 +190,27 @@ RunEnd TrainingRun::run(const std::atomic<bool>* stop) {
         return RunEnd::IterationLimit;
       }
       const Batch batch = sampler_->next();
-      const Matrix x = data_.train_batch(batch.windows);
-      const IterationLosses losses = trainer_->train_iteration(x, batch.triplets, noise_rng_);
+      IterationLosses losses;
+      if (alone) {
+        const Matrix x = data_.train_batch(batch.windows);
+        losses = trainer_->train_iteration(x, batch.triplets, noise_rng_);
+      } else {
+        losses = distributed_iteration(batch, stop);
+      }
       accumulate(sum, losses);
       ++done_in_epoch;
       ++state_.step;
       ++state_.iterations;
       ++rate_iterations;
+      if (options_.check_every > 0 && state_.iterations % options_.check_every == 0)
+        check_parameters_agree();
       const double window = std::chrono::duration<double>(Clock::now() - rate_start).count();
       if (window > 0) rate = static_cast<double>(rate_iterations * b) / window;
       if (window > 10) {  // a rate over the last ~10 s
         rate_start = Clock::now();
         rate_iterations = 0;
       }
-      if (on_progress) {
+      if (on_progress && root()) {
         Progress p;
         p.epoch = state_.epoch;
         p.epochs = epochs;
@@ -176,11 +237,11 @@ RunEnd TrainingRun::run(const std::atomic<bool>* stop) {
     EpochSummary summary;
     summary.epoch = state_.epoch;
     summary.mean = divided(sum, static_cast<double>(done_in_epoch));
-    summary.validation_rec = validation_loss();
+    summary.validation_rec = root() ? validation_loss() : -1;
     summary.seconds = std::chrono::duration<double>(Clock::now() - epoch_start).count();
     ++state_.epoch;
     state_.step = 0;
-    if (on_epoch) on_epoch(summary);
+    if (on_epoch && root()) on_epoch(summary);
   }
   state_.elapsed_seconds = elapsed();
   if (!options_.out.empty()) save(options_.out);

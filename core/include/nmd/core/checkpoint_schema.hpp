@@ -73,5 +73,6 @@ inline std::string config_key(const char* key) { return std::string(kConfigPrefi
 // ---- the training state (training checkpoints only) -----------------------------
 inline constexpr const char* kTrainPrefix = "train.";
 inline constexpr const char* kTrainCommandLine = "train.command_line";
+inline constexpr const char* kTrainRanks = "train.ranks";  // processes of the run (data parallel)
 
 }  // namespace nmd::schema

@@ -37,6 +37,7 @@ struct TrainState {
   double elapsed_seconds = 0;  // training wall time so far
   std::uint64_t seed = 0;
   std::string command_line;
+  std::int64_t ranks = 1;  // processes of the run that wrote it (metadata train.ranks)
 };
 
 // Writes model weights, data and config (and the training state when given),

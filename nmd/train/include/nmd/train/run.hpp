@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "nmd/train/checkpoint.hpp"
+#include "nmd/train/distributed.hpp"
 #include "nmd/model/config.hpp"
 #include "nmd/model/train_step.hpp"
 
@@ -43,6 +44,17 @@ struct TrainOptions {
   int threads = 2;
   std::int64_t max_iterations = -1;  // stop (and checkpoint) after this many in total; -1: no limit
   std::string command_line;          // recorded in the checkpoint
+  // Data parallel (docs/distributed.md): borrowed, must outlive the run; null
+  // or a job of one process: train alone. With N processes every process
+  // draws the same global batch of B and trains on its part of B/N (process r:
+  // members [r B/N, (r+1) B/N)), the gradients are averaged, process 0 alone
+  // validates, reports and writes checkpoints.
+  Distributed* distributed = nullptr;
+  std::int64_t check_every = 100;  // iterations between the checks that all parameters agree
+  // Parts of the batch whose members draw their clustering partners among
+  // themselves: 0 means one per process; a multiple of N. A single process with
+  // N here takes the same steps as N processes.
+  std::int64_t triplet_groups = 0;
 };
 
 // One line of progress, after every iteration.
@@ -87,6 +99,12 @@ class TrainingRun {
   void save(const std::string& path);
 
  private:
+  // Processes of the job (1 without a Distributed) and whether this one reports.
+  int processes() const { return options_.distributed ? options_.distributed->size() : 1; }
+  bool root() const { return options_.distributed == nullptr || options_.distributed->root(); }
+  IterationLosses distributed_iteration(const Batch& batch, const std::atomic<bool>* stop);
+  void check_parameters_agree();
+
   TrainingData data_;
   TrainOptions options_;
   std::unique_ptr<Nmd> model_;
@@ -95,6 +113,8 @@ class TrainingRun {
   Rng noise_rng_;
   TrainState state_;
   ag::Tape eval_tape_;
+  Matrix eps_;                 // C x (n*B): the global batch's noise, drawn by every process
+  bool stop_agreed_ = false;   // a stop request seen by any process (data parallel)
 };
 
 }  // namespace nmd
