@@ -1,6 +1,7 @@
 // `nmd train`: trains an NMD model on a data set from the command line, with a
 // progress line, periodic atomic checkpoints, Ctrl-C that saves and exits, and
-// --resume that continues exactly where a checkpoint stopped.
+// --resume that continues exactly where a checkpoint stopped. Under mpirun -np N
+// it is one of N data-parallel processes (docs/distributed.md); process 0 logs.
 #include <spdlog/spdlog.h>
 
 #include <atomic>
@@ -12,6 +13,7 @@
 #include "nmd/core/error.hpp"
 #include "nmd/io/data_path.hpp"
 #include "nmd/io/dataset.hpp"
+#include "nmd/model/sampler.hpp"
 #include "nmd/train/run.hpp"
 
 namespace nmd::tools {
@@ -53,6 +55,12 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       cxxopts::value<double>()->default_value("10"))(
       "max-iterations", "stop after this many iterations in total (-1: no limit)",
       cxxopts::value<long>()->default_value("-1"))(
+      "check-every", "under mpirun: iterations between the checks that every process holds "
+      "the same parameters (0: never)",
+      cxxopts::value<long>()->default_value("100"))(
+      "triplet-groups", "draw clustering partners within this many equal parts of the batch "
+      "(0: one per process; a single process given N takes the steps of N processes)",
+      cxxopts::value<long>()->default_value("0"))(
       "lambda-adv", "weight of the adversarial term",
       cxxopts::value<double>()->default_value(std::to_string(d.lambda_adv)))(
       "w-kl", "weight of the KL term", cxxopts::value<double>()->default_value("0.001"))(
@@ -102,6 +110,10 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.run.threads = thread_count(a);
   c.run.checkpoint_minutes = a["checkpoint-minutes"].as<double>();
   c.run.max_iterations = a["max-iterations"].as<long>();
+  c.run.check_every = a["check-every"].as<long>();
+  c.run.triplet_groups = a["triplet-groups"].as<long>();
+  if (c.run.check_every < 0) throw UsageError("--check-every must be >= 0");
+  if (c.run.triplet_groups < 0) throw UsageError("--triplet-groups must be >= 0");
   c.run.command_line = joined_command_line(argc, argv);
   c.validation = a["validation"].as<double>();
   c.test = a["test"].as<double>();
@@ -126,11 +138,16 @@ std::string duration_text(double seconds) {
   return buf;
 }
 
-}  // namespace
-
-int cmd_train(int argc, char** argv) {
+int train(Distributed& dist, int argc, char** argv) {
   TrainConfig c;
   if (!parse_args(argc, argv, c)) return 0;
+  if (!dist.root()) spdlog::set_level(spdlog::level::err);  // process 0 alone reports
+  c.run.distributed = &dist;
+  if (c.resume.empty())  // before the data loads (a resumed run checks its own config)
+    check_batch_parts(c.model, c.run.triplet_groups == 0 ? dist.size() : c.run.triplet_groups);
+  if (dist.size() > 1)
+    spdlog::info("data parallel: {} processes, {} clips each of every batch of {}", dist.size(),
+                 c.model.batch / dist.size(), c.model.batch);
 
   const io::DataSetName& set = io::data_set_by_key(c.set);
   const std::string dir = io::find_set_dir(io::resolve_data_dir(c.data), set);
@@ -146,6 +163,7 @@ int cmd_train(int argc, char** argv) {
                ds.loaded_from_cache() ? "loaded from the cache" : "built", ds.build_seconds());
   c.model.features = ds.dim();
   TrainingData data = training_data_from(ds, set.key);
+  if (!dist.root()) data.validation.clear();  // process 0 alone validates
   spdlog::info("training on {} windows, validating on {} batches", data.styles.size(),
                data.validation.size());
 
@@ -155,6 +173,11 @@ int cmd_train(int argc, char** argv) {
                  run.state().epoch, run.state().step, run.state().iterations);
   const bool tty = c.progress;
   run.on_progress = [tty](const Progress& p) {
+    const IterationLosses& l = p.losses;  // every term to float precision, for comparisons
+    spdlog::debug("iteration {}: rec {:.7g} kl {:.7g} neutral {:.7g} neutral' {:.7g} adv {:.7g} "
+                  "sty {:.7g} cont {:.7g} total {:.7g} norm_neutral {:.7g} norm_coupled {:.7g}",
+                  p.iterations, l.rec, l.kl, l.neutral, l.neutral_coupled, l.adv, l.sty, l.cont,
+                  l.total, l.norm_neutral, l.norm_coupled);
     if (!tty && p.step != p.steps && p.iterations % 50 != 0) return;
     const std::string line = fmt::format("epoch {}/{} step {}/{} | {:.0f} clips/s | ETA {} | {}",
                                          p.epoch + 1, p.epochs, p.step, p.steps, p.clips_per_second,
@@ -196,7 +219,37 @@ int cmd_train(int argc, char** argv) {
   spdlog::info("training {} after {} iterations ({} epochs) in {}; checkpoint {}", how,
                run.state().iterations, run.state().epoch,
                duration_text(run.state().elapsed_seconds), c.out);
+  if (dist.size() > 1 && run.state().iterations > 0) {
+    const ReduceStats& r = dist.stats();
+    spdlog::info("gradient allreduce: {} calls, {:.0f} bytes and {:.3f} ms per iteration",
+                 r.calls, static_cast<double>(r.bytes) * 2 / static_cast<double>(r.calls),
+                 r.seconds * 2e3 / static_cast<double>(r.calls));
+  }
   return 0;
+}
+
+}  // namespace
+
+// Under mpirun: a usage error (options, a batch that cannot be split) arises on
+// every process alike before any collective, so each says why and exits 2
+// (mpirun ends the job at the first non-zero exit, so no one process can be
+// trusted to be the one that prints). Any other error may hit one process
+// alone and leave the others waiting in the next collective: it ends the
+// whole job (MPI_Abort) with exit 1.
+int cmd_train(int argc, char** argv) {
+  Distributed dist(nullptr, nullptr);
+  try {
+    return train(dist, argc, argv);
+  } catch (const UsageError&) {
+    throw;  // main prints it and exits 2
+  } catch (const std::exception& e) {
+    if (dist.size() == 1) throw;
+    std::fprintf(stderr, "nmd train: error on process %d of %d: %s\n", dist.rank(), dist.size(),
+                 e.what());
+    std::fflush(stderr);
+    dist.abort_job(1);
+    throw;
+  }
 }
 
 }  // namespace nmd::tools
