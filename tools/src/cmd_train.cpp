@@ -201,6 +201,8 @@ int train(Distributed& dist, int argc, char** argv) {
 
   std::signal(SIGINT, on_sigint);
   std::signal(SIGTERM, on_sigint);
+  const std::int64_t first_iteration = run.state().iterations;
+  const double first_seconds = run.state().elapsed_seconds;
   RunEnd end;
   try {
     end = run.run(&g_stop);
@@ -219,11 +221,16 @@ int train(Distributed& dist, int argc, char** argv) {
   spdlog::info("training {} after {} iterations ({} epochs) in {}; checkpoint {}", how,
                run.state().iterations, run.state().epoch,
                duration_text(run.state().elapsed_seconds), c.out);
-  if (dist.size() > 1 && run.state().iterations > 0) {
+  const double done = static_cast<double>(run.state().iterations - first_iteration);
+  const double seconds = run.state().elapsed_seconds - first_seconds;
+  if (done > 0 && seconds > 0)
+    spdlog::info("this session: {:.0f} iterations in {:.2f} s, {:.1f} clips/s", done, seconds,
+                 done * static_cast<double>(run.model().config().batch) / seconds);
+  if (dist.size() > 1 && done > 0) {
+    // The time includes waiting for the slowest process to reach the reduction.
     const ReduceStats& r = dist.stats();
     spdlog::info("gradient allreduce: {} calls, {:.0f} bytes and {:.3f} ms per iteration",
-                 r.calls, static_cast<double>(r.bytes) * 2 / static_cast<double>(r.calls),
-                 r.seconds * 2e3 / static_cast<double>(r.calls));
+                 r.calls, static_cast<double>(r.bytes) / done, r.seconds * 1e3 / done);
   }
   return 0;
 }
