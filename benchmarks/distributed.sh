@@ -26,3 +26,11 @@ done
 echo "median 1 x 2: $(cat "$out"/one.*.log | rate | median) clips/s"
 echo "median 2 x 1: $(cat "$out"/two.*.log | rate | median) clips/s"
 echo "median allreduce ms per iteration: $(cat "$out"/two.*.log | sed -n 's/.* bytes and \([0-9.]*\) ms per iteration.*/\1/p' | median)"
+# The reduction alone (no waiting for another process's compute): the sizes of
+# the two phases' buffers of the default model (G_N, then E_C + E_S + G_M).
+if command -v mpicc > /dev/null; then
+  mpicc -O2 "$(dirname "$0")/mpi_allreduce.c" -o "$out/mpi_allreduce"
+  for floats in 126420 460628; do
+    mpirun --oversubscribe -np 2 "$out/mpi_allreduce" "$floats" 200
+  done
+fi

@@ -17,9 +17,12 @@ ctest --test-dir build/release --output-on-failure -j "$jobs"
 
 echo "== sanitizer build (address, undefined)"
 # -O1 -g1: sanitizer reports keep function names and lines, and it compiles
-# faster than RelWithDebInfo (-O2 -g) on two cores.
+# faster than RelWithDebInfo (-O2 -g) on two cores. NMD_MPI=OFF: Open MPI's own
+# allocations at MPI_Init/MPI_Finalize are reported as leaks by LeakSanitizer,
+# so this build compiles the one-process distributed_single.cpp instead (the
+# mpirun tests run in the release build only; docs/distributed.md).
 cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1" \
-  -DNMD_SANITIZE=ON -DNMD_WERROR=ON -DNMD_BUILD_BENCHMARKS=OFF >/dev/null
+  -DNMD_SANITIZE=ON -DNMD_WERROR=ON -DNMD_BUILD_BENCHMARKS=OFF -DNMD_MPI=OFF >/dev/null
 cmake --build build/sanitize -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/sanitize --output-on-failure -j "$jobs"

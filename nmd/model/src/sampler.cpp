@@ -142,32 +142,15 @@ BatchSampler::BatchSampler(std::vector<int> styles, std::vector<int> contents,
 }
 
 void check_batch_parts(const NmdConfig& config, Index parts) {
-  const Index batch = config.batch, gs = config.grid_styles, gc = config.grid_contents;
-  if (parts < 1 || batch % parts != 0)
+  const Index batch = config.batch, cells = config.grid_styles * config.grid_contents;
+  // Part r takes windows [r pc/parts, (r+1) pc/parts) of every cell (pc per cell),
+  // so every part is the whole grid and every anchor has its partners in it.
+  if (parts < 1 || batch % (parts * cells) != 0)
     throw UsageError(cat("batch ", batch, " cannot be split into ", parts,
-                         " equal parts (one per process); use a batch that is a multiple of ",
-                         parts, " * ", gs * gc, " (the grid)"));
-  if (batch % (gs * gc) != 0) return;  // the sampler reports that itself
-  // The cell pattern of every batch (next() orders members style-major, then
-  // content, per_cell each): each part must hold every anchor's partners.
-  const Index per_cell = batch / (gs * gc), part = batch / parts;
-  for (Index g = 0; g < parts; ++g) {
-    std::vector<int> styles, contents;
-    for (Index i = g * part; i < (g + 1) * part; ++i) {
-      styles.push_back(static_cast<int>(i / (gc * per_cell)));
-      contents.push_back(static_cast<int>((i / per_cell) % gc));
-    }
-    try {
-      Rng probe(0);
-      draw_triplets(styles, contents, 1, probe);
-    } catch (const ValueError&) {
-      throw UsageError(cat("batch ", batch, " split into ", parts, " parts of ", part,
-                           " clips: a part of the ", gs, " x ", gc, " grid with ", per_cell,
-                           " clips per cell must span at least 2 styles and 2 contents, so its "
-                           "clips find their clustering partners; use a batch of at least ",
-                           2 * gc * per_cell * parts, " or fewer processes"));
-    }
-  }
+                         " equal parts (one per process) that each hold the whole ",
+                         config.grid_styles, " x ", config.grid_contents,
+                         " grid of styles and contents: use a batch that is a multiple of ",
+                         parts, " * ", cells, " = ", parts * cells));
 }
 
 void BatchSampler::set_triplet_groups(Index groups) {
@@ -234,6 +217,24 @@ Batch BatchSampler::next() {
     out.triplets = draw_triplets(out.styles, out.contents, k_, rng_);
     return out;
   }
+  // The same windows, part-major: part g holds members [g pc/G, (g+1) pc/G) of
+  // every cell, cell by cell, so each part is the whole grid.
+  const std::size_t share = per_cell / static_cast<std::size_t>(groups_);
+  const std::size_t cells = out.windows.size() / per_cell;
+  Batch ordered;
+  for (auto* v : {&ordered.windows, &ordered.styles, &ordered.contents})
+    v->reserve(out.windows.size());
+  for (std::size_t g = 0; g < static_cast<std::size_t>(groups_); ++g)
+    for (std::size_t cl = 0; cl < cells; ++cl)
+      for (std::size_t i = g * share; i < (g + 1) * share; ++i) {
+        const std::size_t from = cl * per_cell + i;
+        ordered.windows.push_back(out.windows[from]);
+        ordered.styles.push_back(out.styles[from]);
+        ordered.contents.push_back(out.contents[from]);
+      }
+  out.windows = std::move(ordered.windows);
+  out.styles = std::move(ordered.styles);
+  out.contents = std::move(ordered.contents);
   // Each part's partners drawn within the part, then indexed in the whole batch.
   const Index part = batch_ / groups_;
   Triplets& t = out.triplets;

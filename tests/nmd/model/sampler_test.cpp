@@ -189,26 +189,32 @@ TEST_CASE("labels that cannot fill a grid, or a bad grid, are refused clearly", 
                       Catch::Contains("anchor 0"));
 }
 
-TEST_CASE("triplet groups keep every partner in its anchor's part of the batch",
+TEST_CASE("triplet groups: each part is the whole grid, its partners its own",
           "[nmd][sampler][distributed]") {
   const Labels l = synthetic_labels();
-  // 4 styles x 2 contents x 2 per cell = 16 clips, style-major: a part of 8 spans
-  // 2 styles, a part of 4 only one.
-  const nmd::NmdConfig cfg = grid_config(16, 4, 2, 3);
-  const Index groups = GENERATE(1, 2);
+  // 3 styles x 2 contents x 4 per cell = 24 clips.
+  const nmd::NmdConfig cfg = grid_config(24, 3, 2, 3);
+  const Index groups = GENERATE(1, 2, 4);
   BatchSampler sampler(l.styles, l.contents, cfg, 5);
   sampler.set_triplet_groups(groups);
+  REQUIRE(sampler.triplet_groups() == groups);
   BatchSampler whole(l.styles, l.contents, cfg, 5);
-  const Index part = 16 / groups;
+  const Index part = 24 / groups;
   for (int n = 0; n < 30; ++n) {
     const nmd::Batch b = sampler.next();
     const nmd::Batch w = whole.next();
     check_triplet_rules(b);
     if (groups == 1) REQUIRE(b.triplets.sty_pos == w.triplets.sty_pos);
-    // The windows are the whole batch's as long as the generators agree (the
-    // first batch: the triplets are drawn after the windows).
-    if (n == 0) REQUIRE(b.windows == w.windows);
+    if (n == 0) {  // the same windows as the ungrouped batch (the generators still agree)
+      std::multiset<int> mine(b.windows.begin(), b.windows.end());
+      REQUIRE(mine == std::multiset<int>(w.windows.begin(), w.windows.end()));
+      if (groups > 1) REQUIRE(b.windows != w.windows);  // reordered
+    }
     for (Index g = 0; g < groups; ++g) {
+      std::set<std::pair<int, int>> cells;
+      for (Index i = g * part; i < (g + 1) * part; ++i)
+        cells.insert({b.styles[static_cast<std::size_t>(i)], b.contents[static_cast<std::size_t>(i)]});
+      REQUIRE(cells.size() == 6);  // the whole grid in every part
       const nmd::Triplets t = nmd::slice_triplets(b.triplets, g * part, part);
       REQUIRE(t.batch == part);
       for (const auto* v : {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg})
@@ -231,16 +237,16 @@ TEST_CASE("triplet groups keep every partner in its anchor's part of the batch",
   }
 }
 
-TEST_CASE("a batch that cannot be split into valid parts is refused clearly",
+TEST_CASE("a batch that cannot be split into whole grids is refused clearly",
           "[nmd][sampler][distributed]") {
   const Labels l = synthetic_labels();
-  BatchSampler sampler(l.styles, l.contents, grid_config(16, 4, 2, 1), 0);
+  BatchSampler sampler(l.styles, l.contents, grid_config(24, 3, 2, 1), 0);
   REQUIRE_THROWS_WITH(sampler.set_triplet_groups(3),
-                      Catch::Contains("batch 16 cannot be split into 3 equal parts"));
-  REQUIRE_THROWS_WITH(sampler.set_triplet_groups(4),
-                      Catch::Contains("must span at least 2 styles and 2 contents"));
+                      Catch::Contains("batch 24 cannot be split into 3 equal parts"));
+  REQUIRE_THROWS_WITH(sampler.set_triplet_groups(3), Catch::Contains("multiple of 3 * 6 = 18"));
+  REQUIRE_THROWS_AS(sampler.set_triplet_groups(8), nmd::UsageError);
   REQUIRE_THROWS_AS(sampler.set_triplet_groups(0), nmd::UsageError);
   REQUIRE(sampler.triplet_groups() == 1);  // unchanged by the refusals
-  REQUIRE_NOTHROW(nmd::check_batch_parts(grid_config(64, 4, 4, 1), 2));
-  REQUIRE_THROWS_AS(nmd::check_batch_parts(grid_config(64, 4, 4, 1), 4), nmd::UsageError);
+  REQUIRE_NOTHROW(nmd::check_batch_parts(grid_config(64, 4, 4, 1), 4));
+  REQUIRE_THROWS_AS(nmd::check_batch_parts(grid_config(64, 4, 4, 1), 8), nmd::UsageError);
 }

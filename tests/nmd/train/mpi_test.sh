@@ -7,8 +7,8 @@
 #       resume       2 processes -> 1 and 1 -> 2 continue the run exactly;
 #       kill         a rank killed by SIGKILL after iteration 2 ends the job,
 #                    non-zero, well within 60 s;
-#       usage        a batch that cannot be split (64 over 3, or over 4: parts of one
-#                    style, no clustering partners) is refused with exit 2.
+#       usage        a batch that cannot be split into whole grids (64 over 3, or
+#                    48 over 2: 3 clips per cell) is refused with exit 2.
 # A small model (H = 8) on set 2 (the cached features), one thread per process.
 set -euo pipefail
 case_name=$1 nmd=$2 repo=$3 data=$4 out=$5/$1
@@ -88,11 +88,11 @@ case $case_name in
     [[ $code == 2 ]] || fail "B = 64 over 3 processes: exit $code, expected 2: $(tail -5 "$out/u.log")"
     grep -q "cannot be split into 3 equal parts" "$out/u.log" || fail "no clear message: $(cat "$out/u.log")"
     set +e
-    $mpirun 4 "$nmd" train "${common[@]}" --max-iterations 1 --out "$out/v.st" > "$out/v.log" 2>&1
+    $mpirun 2 "$nmd" train "${common[@]}" --batch 48 --max-iterations 1 --out "$out/v.st" > "$out/v.log" 2>&1
     code=$?
     set -e
-    [[ $code == 2 ]] || fail "B = 64 over 4 processes (one style per part): exit $code, expected 2"
-    grep -q "must span at least 2 styles and 2 contents" "$out/v.log" || fail "no clear message: $(cat "$out/v.log")"
+    [[ $code == 2 ]] || fail "B = 48 over 2 processes (3 clips per cell): exit $code, expected 2"
+    grep -q "multiple of 2 \* 16 = 32" "$out/v.log" || fail "no clear message: $(cat "$out/v.log")"
     ;;
   *) fail "unknown case" ;;
 esac

@@ -1,5 +1,6 @@
 // The batch sampler: batches in which every anchor has its clustering partners.
-// The batch is ordered by cell: style-major, then content, per_cell windows each.
+// The batch is ordered by cell: style-major, then content, per_cell windows each
+// (with triplet groups: part by part, each part ordered so).
 // A batch is a grid of S_b styles x C_b contents drawn at random among the
 // (style, content) cells that have windows, with B / (S_b C_b) windows per cell;
 // each anchor's K partners per role are drawn uniformly among the valid members
@@ -44,9 +45,8 @@ Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& c
 // ValueError when a partner lies outside the part.
 Triplets slice_triplets(const Triplets& t, Index start, Index count);
 
-// Throws UsageError unless config.batch splits into `parts` equal contiguous
-// parts in each of which every anchor finds its clustering partners (each part
-// spans at least 2 styles and 2 contents of the grid, in whole cells).
+// Throws UsageError unless config.batch splits into `parts` equal parts that
+// each hold the whole grid: B a multiple of parts * S_b * C_b.
 void check_batch_parts(const NmdConfig& config, Index parts);
 
 class BatchSampler {
@@ -58,10 +58,13 @@ class BatchSampler {
   BatchSampler(std::vector<int> styles, std::vector<int> contents, const NmdConfig& config,
                std::uint64_t seed);
 
-  // Draws each anchor's partners within its own of `groups` equal contiguous
-  // parts of the batch (default 1: the whole batch), so that N processes that
-  // each train on one part (docs/distributed.md) compute their clustering losses
-  // without each other's codes. Throws UsageError as check_batch_parts.
+  // Splits every batch into `groups` equal contiguous parts, each the whole
+  // grid (part g holds members [g pc/G, (g+1) pc/G) of every cell, pc per cell;
+  // the windows are those of the ungrouped batch, reordered), and draws each
+  // anchor's partners within its part, so that N processes that each train on
+  // one part (docs/distributed.md) compute their clustering losses without
+  // each other's codes. groups = 1 (the default) is the ungrouped batch.
+  // Throws UsageError as check_batch_parts.
   void set_triplet_groups(Index groups);
   Index triplet_groups() const { return groups_; }
 
