@@ -7,6 +7,7 @@
 #       resume       2 processes -> 1 and 1 -> 2 continue the run exactly;
 #       kill         a rank killed by SIGKILL after iteration 2 ends the job,
 #                    non-zero, well within 60 s;
+#       stop         SIGTERM to mpirun: an orderly stop and a checkpoint;
 #       usage        a batch that cannot be split into whole grids (64 over 3, or
 #                    48 over 2: 3 clips per cell) is refused with exit 2.
 # A small model (H = 8) on set 2 (the cached features), one thread per process.
@@ -79,6 +80,25 @@ case $case_name in
     [[ $code != 124 ]] || fail "the job hung: timeout ended it after 60 s"
     [[ ! -e $out/k.st ]] || fail "a checkpoint was written by a broken job"
     grep -q "exited on signal 9" "$out/k.log" || fail "mpirun did not say which rank died: $(tail -5 "$out/k.log")"
+    ;;
+  stop)
+    # SIGTERM to mpirun, which forwards it: the processes agree to stop at the
+    # next iteration and process 0 writes the checkpoint.
+    timeout 60 $mpirun 2 "$nmd" train "${common[@]}" --max-iterations 1000000 --out "$out/s.st" \
+      > "$out/s.log" 2>&1 &
+    job=$!
+    for _ in $(seq 600); do
+      grep -q "iteration 3:" "$out/s.log" 2>/dev/null && break
+      sleep 0.1
+    done
+    kill -TERM "$(pgrep -P "$job" -x mpirun)"  # mpirun itself, not timeout's process group
+    set +e
+    wait "$job"
+    code=$?
+    set -e
+    [[ $code != 124 ]] || fail "the job hung after SIGTERM"
+    grep -q "training interrupted after" "$out/s.log" || fail "no orderly stop: $(tail -5 "$out/s.log")"
+    $compare --meta "$out/s.st" train.ranks 2 || fail "no checkpoint after SIGTERM"
     ;;
   usage)
     set +e
