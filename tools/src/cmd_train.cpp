@@ -55,10 +55,12 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       cxxopts::value<double>()->default_value("10"))(
       "max-iterations", "stop after this many iterations in total (-1: no limit)",
       cxxopts::value<long>()->default_value("-1"))(
-      "check-every", "under mpirun: iterations between the checks that every process holds "
+      "check-every",
+      "under mpirun: iterations between the checks that every process holds "
       "the same parameters (0: never)",
       cxxopts::value<long>()->default_value("100"))(
-      "triplet-groups", "draw clustering partners within this many equal parts of the batch "
+      "triplet-groups",
+      "draw clustering partners within this many equal parts of the batch "
       "(0: one per process; a single process given N takes the steps of N processes)",
       cxxopts::value<long>()->default_value("0"))(
       "lambda-adv", "weight of the adversarial term",
@@ -174,10 +176,11 @@ int train(Distributed& dist, int argc, char** argv) {
   const bool tty = c.progress;
   run.on_progress = [tty](const Progress& p) {
     const IterationLosses& l = p.losses;  // every term to float precision, for comparisons
-    spdlog::debug("iteration {}: rec {:.7g} kl {:.7g} neutral {:.7g} neutral' {:.7g} adv {:.7g} "
-                  "sty {:.7g} cont {:.7g} total {:.7g} norm_neutral {:.7g} norm_coupled {:.7g}",
-                  p.iterations, l.rec, l.kl, l.neutral, l.neutral_coupled, l.adv, l.sty, l.cont,
-                  l.total, l.norm_neutral, l.norm_coupled);
+    spdlog::debug(
+        "iteration {}: rec {:.7g} kl {:.7g} neutral {:.7g} neutral' {:.7g} adv {:.7g} "
+        "sty {:.7g} cont {:.7g} total {:.7g} norm_neutral {:.7g} norm_coupled {:.7g}",
+        p.iterations, l.rec, l.kl, l.neutral, l.neutral_coupled, l.adv, l.sty, l.cont, l.total,
+        l.norm_neutral, l.norm_coupled);
     if (!tty && p.step != p.steps && p.iterations % 50 != 0) return;
     const std::string line = fmt::format("epoch {}/{} step {}/{} | {:.0f} clips/s | ETA {} | {}",
                                          p.epoch + 1, p.epochs, p.step, p.steps, p.clips_per_second,
@@ -229,8 +232,8 @@ int train(Distributed& dist, int argc, char** argv) {
   if (dist.size() > 1 && done > 0) {
     // The time includes waiting for the slowest process to reach the reduction.
     const ReduceStats& r = dist.stats();
-    spdlog::info("gradient allreduce: {} calls, {:.0f} bytes and {:.3f} ms per iteration",
-                 r.calls, static_cast<double>(r.bytes) / done, r.seconds * 1e3 / done);
+    spdlog::info("gradient allreduce: {} calls, {:.0f} bytes and {:.3f} ms per iteration", r.calls,
+                 static_cast<double>(r.bytes) / done, r.seconds * 1e3 / done);
   }
   return 0;
 }

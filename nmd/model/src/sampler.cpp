@@ -69,8 +69,8 @@ Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& c
 
 Triplets slice_triplets(const Triplets& t, Index start, Index count) {
   if (start < 0 || count < 1 || start + count > t.batch)
-    throw ValueError(cat("slice_triplets: members [", start, ", ", start + count,
-                         ") of a batch of ", t.batch));
+    throw ValueError(
+        cat("slice_triplets: members [", start, ", ", start + count, ") of a batch of ", t.batch));
   Triplets out;
   out.batch = count;
   out.k = t.k;
@@ -149,8 +149,8 @@ void check_batch_parts(const NmdConfig& config, Index parts) {
     throw UsageError(cat("batch ", batch, " cannot be split into ", parts,
                          " equal parts (one per process) that each hold the whole ",
                          config.grid_styles, " x ", config.grid_contents,
-                         " grid of styles and contents: use a batch that is a multiple of ",
-                         parts, " * ", cells, " = ", parts * cells));
+                         " grid of styles and contents: use a batch that is a multiple of ", parts,
+                         " * ", cells, " = ", parts * cells));
 }
 
 void BatchSampler::set_triplet_groups(Index groups) {

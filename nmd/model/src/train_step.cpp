@@ -102,7 +102,8 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
   if (c.use_neutral_decoder) {
     // The adversarial term: G_N is frozen, its input gradient reaches E_C.
     const ag::Var l_neutral = ag::mse(model_.decode_neutral(z_c), x);
-    const ag::Var adv = ag::scale(clamped_neutral(l_neutral, c.tau), static_cast<Scalar>(-c.lambda_adv));
+    const ag::Var adv =
+        ag::scale(clamped_neutral(l_neutral, c.tau), static_cast<Scalar>(-c.lambda_adv));
     total = ag::add(total, adv);
     out.neutral_coupled = l_neutral.item();
     out.adv = adv.item();

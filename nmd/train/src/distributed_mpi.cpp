@@ -21,7 +21,9 @@ bool launched_by_mpi() {
   return false;
 }
 
-MPI_Datatype scalar_type() { return std::is_same_v<Scalar, float> ? MPI_FLOAT : MPI_DOUBLE; }
+MPI_Datatype scalar_type() {
+  return std::is_same_v<Scalar, float> ? MPI_FLOAT : MPI_DOUBLE;
+}
 
 }  // namespace
 
@@ -41,7 +43,9 @@ Distributed::~Distributed() {
   if (joined_) MPI_Finalize();
 }
 
-bool Distributed::built_with_mpi() { return true; }
+bool Distributed::built_with_mpi() {
+  return true;
+}
 
 void Distributed::average_gradients(const std::vector<ag::Param*>& params) {
   if (size_ == 1) return;

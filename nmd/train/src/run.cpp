@@ -73,8 +73,8 @@ TrainingRun::TrainingRun(TrainingData data, const NmdConfig& config, const Train
   const std::int64_t n = processes();
   const std::int64_t groups = options_.triplet_groups == 0 ? n : options_.triplet_groups;
   if (groups < 1 || groups % n != 0)
-    throw UsageError(cat("--triplet-groups ", groups, " must be a multiple of the ", n,
-                         " processes"));
+    throw UsageError(
+        cat("--triplet-groups ", groups, " must be a multiple of the ", n, " processes"));
   if (groups != 1) sampler_->set_triplet_groups(groups);
   if (n > 1) trainer_->set_reducer(options_.distributed);
   if (!resume_from.empty()) {
@@ -135,7 +135,7 @@ IterationLosses TrainingRun::distributed_iteration(const Batch& batch,
     eps.middleCols(k * part, part) = eps_.middleCols(k * b + start, part);
   IterationLosses l =
       trainer_->train_iteration(x, eps, slice_triplets(batch.triplets, start, part));
-  double* fields[] = {&l.neutral, &l.rec, &l.kl, &l.neutral_coupled,
+  double* fields[] = {&l.neutral, &l.rec, &l.kl,   &l.neutral_coupled,
                       &l.adv,     &l.sty, &l.cont, &l.total};
   std::vector<double> v;  // the 8 loss terms, then the stop request
   for (const double* f : fields) v.push_back(*f);

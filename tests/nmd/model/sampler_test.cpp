@@ -213,7 +213,8 @@ TEST_CASE("triplet groups: each part is the whole grid, its partners its own",
     for (Index g = 0; g < groups; ++g) {
       std::set<std::pair<int, int>> cells;
       for (Index i = g * part; i < (g + 1) * part; ++i)
-        cells.insert({b.styles[static_cast<std::size_t>(i)], b.contents[static_cast<std::size_t>(i)]});
+        cells.insert(
+            {b.styles[static_cast<std::size_t>(i)], b.contents[static_cast<std::size_t>(i)]});
       REQUIRE(cells.size() == 6);  // the whole grid in every part
       const nmd::Triplets t = nmd::slice_triplets(b.triplets, g * part, part);
       REQUIRE(t.batch == part);

@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "nmd/train/checkpoint.hpp"
-#include "nmd/train/distributed.hpp"
 #include "nmd/model/config.hpp"
 #include "nmd/model/train_step.hpp"
+#include "nmd/train/checkpoint.hpp"
+#include "nmd/train/distributed.hpp"
 
 namespace nmd::io {
 class Dataset;
@@ -113,8 +113,8 @@ class TrainingRun {
   Rng noise_rng_;
   TrainState state_;
   ag::Tape eval_tape_;
-  Matrix eps_;                 // C x (n*B): the global batch's noise, drawn by every process
-  bool stop_agreed_ = false;   // a stop request seen by any process (data parallel)
+  Matrix eps_;                // C x (n*B): the global batch's noise, drawn by every process
+  bool stop_agreed_ = false;  // a stop request seen by any process (data parallel)
 };
 
 }  // namespace nmd
