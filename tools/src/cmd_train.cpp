@@ -147,9 +147,6 @@ int train(Distributed& dist, int argc, char** argv) {
   c.run.distributed = &dist;
   if (c.resume.empty())  // before the data loads (a resumed run checks its own config)
     check_batch_parts(c.model, c.run.triplet_groups == 0 ? dist.size() : c.run.triplet_groups);
-  if (dist.size() > 1)
-    spdlog::info("data parallel: {} processes, {} clips each of every batch of {}", dist.size(),
-                 c.model.batch / dist.size(), c.model.batch);
 
   const io::DataSetName& set = io::data_set_by_key(c.set);
   const std::string dir = io::find_set_dir(io::resolve_data_dir(c.data), set);
@@ -173,6 +170,11 @@ int train(Distributed& dist, int argc, char** argv) {
   if (!c.resume.empty())
     spdlog::info("resuming {} at epoch {} step {} ({} iterations done)", c.resume,
                  run.state().epoch, run.state().step, run.state().iterations);
+  if (dist.size() > 1) {
+    const Index b = run.model().config().batch;  // a resumed run's own batch
+    spdlog::info("data parallel: {} processes, {} clips each of every batch of {}", dist.size(),
+                 b / dist.size(), b);
+  }
   const bool tty = c.progress;
   run.on_progress = [tty](const Progress& p) {
     const IterationLosses& l = p.losses;  // every term to float precision, for comparisons
