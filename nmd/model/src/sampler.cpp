@@ -67,6 +67,29 @@ Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& c
   return t;
 }
 
+Triplets slice_triplets(const Triplets& t, Index start, Index count) {
+  if (start < 0 || count < 1 || start + count > t.batch)
+    throw ValueError(
+        cat("slice_triplets: members [", start, ", ", start + count, ") of a batch of ", t.batch));
+  Triplets out;
+  out.batch = count;
+  out.k = t.k;
+  const std::vector<int>* from[] = {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg};
+  std::vector<int>* to[] = {&out.sty_pos, &out.sty_neg, &out.cont_pos, &out.cont_neg};
+  for (int role = 0; role < 4; ++role) {
+    to[role]->resize(static_cast<std::size_t>(t.k * count));
+    for (Index kk = 0; kk < t.k; ++kk)
+      for (Index a = 0; a < count; ++a) {
+        const int partner = (*from[role])[static_cast<std::size_t>(kk * t.batch + start + a)];
+        if (partner < start || partner >= start + count)
+          throw ValueError(cat("slice_triplets: anchor ", start + a, " has partner ", partner,
+                               " outside members [", start, ", ", start + count, ")"));
+        (*to[role])[static_cast<std::size_t>(kk * count + a)] = partner - static_cast<int>(start);
+      }
+  }
+  return out;
+}
+
 BatchSampler::BatchSampler(std::vector<int> styles, std::vector<int> contents,
                            const NmdConfig& config, std::uint64_t seed)
     : styles_(std::move(styles)),
@@ -116,6 +139,27 @@ BatchSampler::BatchSampler(std::vector<int> styles, std::vector<int> contents,
     throw ValueError(cat("BatchSampler: the training windows have ", styles_present_.size(),
                          " styles and ", contents_with_windows, " contents; a batch grid needs ",
                          grid_styles_, " x ", grid_contents_));
+}
+
+void check_batch_parts(const NmdConfig& config, Index parts) {
+  const Index batch = config.batch, cells = config.grid_styles * config.grid_contents;
+  // Part r takes windows [r pc/parts, (r+1) pc/parts) of every cell (pc per cell),
+  // so every part is the whole grid and every anchor has its partners in it.
+  if (parts < 1 || batch % (parts * cells) != 0)
+    throw UsageError(cat("batch ", batch, " cannot be split into ", parts,
+                         " equal parts (one per process) that each hold the whole ",
+                         config.grid_styles, " x ", config.grid_contents,
+                         " grid of styles and contents: use a batch that is a multiple of ", parts,
+                         " * ", cells, " = ", parts * cells));
+}
+
+void BatchSampler::set_triplet_groups(Index groups) {
+  NmdConfig c;
+  c.batch = batch_;
+  c.grid_styles = grid_styles_;
+  c.grid_contents = grid_contents_;
+  check_batch_parts(c, groups);
+  groups_ = groups;
 }
 
 const std::vector<int>& BatchSampler::cell(int style, int content) const {
@@ -169,7 +213,49 @@ Batch BatchSampler::next() {
         out.contents.push_back(c);
       }
     }
-  out.triplets = draw_triplets(out.styles, out.contents, k_, rng_);
+  if (groups_ == 1) {
+    out.triplets = draw_triplets(out.styles, out.contents, k_, rng_);
+    return out;
+  }
+  // The same windows, part-major: part g holds members [g pc/G, (g+1) pc/G) of
+  // every cell, cell by cell, so each part is the whole grid.
+  const std::size_t share = per_cell / static_cast<std::size_t>(groups_);
+  const std::size_t cells = out.windows.size() / per_cell;
+  Batch ordered;
+  for (auto* v : {&ordered.windows, &ordered.styles, &ordered.contents})
+    v->reserve(out.windows.size());
+  for (std::size_t g = 0; g < static_cast<std::size_t>(groups_); ++g)
+    for (std::size_t cl = 0; cl < cells; ++cl)
+      for (std::size_t i = g * share; i < (g + 1) * share; ++i) {
+        const std::size_t from = cl * per_cell + i;
+        ordered.windows.push_back(out.windows[from]);
+        ordered.styles.push_back(out.styles[from]);
+        ordered.contents.push_back(out.contents[from]);
+      }
+  out.windows = std::move(ordered.windows);
+  out.styles = std::move(ordered.styles);
+  out.contents = std::move(ordered.contents);
+  // Each part's partners drawn within the part, then indexed in the whole batch.
+  const Index part = batch_ / groups_;
+  Triplets& t = out.triplets;
+  t.batch = batch_;
+  t.k = k_;
+  for (auto* v : {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg})
+    v->assign(static_cast<std::size_t>(batch_ * k_), -1);
+  for (Index g = 0; g < groups_; ++g) {
+    const auto first = out.styles.begin() + g * part;
+    const auto first_c = out.contents.begin() + g * part;
+    const Triplets local = draw_triplets(std::vector<int>(first, first + part),
+                                         std::vector<int>(first_c, first_c + part), k_, rng_);
+    const std::vector<int>* from[] = {&local.sty_pos, &local.sty_neg, &local.cont_pos,
+                                      &local.cont_neg};
+    std::vector<int>* to[] = {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg};
+    for (int role = 0; role < 4; ++role)
+      for (Index kk = 0; kk < k_; ++kk)
+        for (Index a = 0; a < part; ++a)
+          (*to[role])[static_cast<std::size_t>(kk * batch_ + g * part + a)] =
+              (*from[role])[static_cast<std::size_t>(kk * part + a)] + static_cast<int>(g * part);
+  }
   return out;
 }
 

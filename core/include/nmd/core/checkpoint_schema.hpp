@@ -83,5 +83,6 @@ inline constexpr long kMaxCode = 8192;          // C and S
 // ---- the training state (training checkpoints only) -----------------------------
 inline constexpr const char* kTrainPrefix = "train.";
 inline constexpr const char* kTrainCommandLine = "train.command_line";
+inline constexpr const char* kTrainRanks = "train.ranks";  // processes of the run (data parallel)
 
 }  // namespace nmd::schema

@@ -1,4 +1,6 @@
 // The batch sampler: batches in which every anchor has its clustering partners.
+// The batch is ordered by cell: style-major, then content, per_cell windows each
+// (with triplet groups: part by part, each part ordered so).
 // A batch is a grid of S_b styles x C_b contents drawn at random among the
 // (style, content) cells that have windows, with B / (S_b C_b) windows per cell;
 // each anchor's K partners per role are drawn uniformly among the valid members
@@ -38,6 +40,15 @@ struct Batch {
 Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& contents, Index k,
                        Rng& rng);
 
+// The triplets of the `count` batch members from `start` on, re-indexed from 0
+// (the part of a batch one process of a data-parallel run trains on). Throws
+// ValueError when a partner lies outside the part.
+Triplets slice_triplets(const Triplets& t, Index start, Index count);
+
+// Throws UsageError unless config.batch splits into `parts` equal parts that
+// each hold the whole grid: B a multiple of parts * S_b * C_b.
+void check_batch_parts(const NmdConfig& config, Index parts);
+
 class BatchSampler {
  public:
   // styles[w], contents[w]: the labels (>= 0) of training window w. Uses
@@ -46,6 +57,16 @@ class BatchSampler {
   // UsageError when B is not a multiple of S_b * C_b.
   BatchSampler(std::vector<int> styles, std::vector<int> contents, const NmdConfig& config,
                std::uint64_t seed);
+
+  // Splits every batch into `groups` equal contiguous parts, each the whole
+  // grid (part g holds members [g pc/G, (g+1) pc/G) of every cell, pc per cell;
+  // the windows are those of the ungrouped batch, reordered), and draws each
+  // anchor's partners within its part, so that N processes that each train on
+  // one part (docs/distributed.md) compute their clustering losses without
+  // each other's codes. groups = 1 (the default) is the ungrouped batch.
+  // Throws UsageError as check_batch_parts.
+  void set_triplet_groups(Index groups);
+  Index triplet_groups() const { return groups_; }
 
   // The next batch (deterministic for the seed and the number of calls so far).
   Batch next();
@@ -64,6 +85,7 @@ class BatchSampler {
 
   std::vector<int> styles_, contents_;
   Index batch_, grid_styles_, grid_contents_, k_;
+  Index groups_ = 1;
   int num_styles_ = 0, num_contents_ = 0;  // 1 + the largest label
   std::vector<std::vector<int>> cells_;    // [style * num_contents_ + content] -> windows
   std::vector<int> styles_present_;        // styles with at least one window
