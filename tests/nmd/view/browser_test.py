@@ -150,12 +150,19 @@ def ensure_data(repo):
 
 def selftest(chromium, page, seek, shot):
     url = 'file://' + os.path.abspath(page) + '#selftest&seek=%g' % seek
-    p = run([chromium, '--headless', '--no-sandbox', '--use-gl=swiftshader',
-             '--enable-unsafe-swiftshader', '--hide-scrollbars', '--mute-audio',
-             '--no-first-run', '--disable-extensions', '--user-data-dir=' + os.path.dirname(shot) + '/profile',
-             '--window-size=%d,%d' % WINDOW, '--virtual-time-budget=4000',
-             '--screenshot=' + shot, '--dump-dom', url], timeout=120)
-    m = re.search(r'<pre id="nmd-selftest"[^>]*>(.*?)</pre>', p.stdout, re.S)
+    # On a loaded machine (the CI runs two builds' tests at once) the page may
+    # not have parsed its 0.6 MB script within the virtual time budget: try
+    # again with a longer one. A page that reports an error fails at once.
+    for budget in (4000, 12000, 30000):
+        p = run([chromium, '--headless', '--no-sandbox', '--use-gl=swiftshader',
+                 '--enable-unsafe-swiftshader', '--hide-scrollbars', '--mute-audio',
+                 '--no-first-run', '--disable-extensions', '--user-data-dir=' + os.path.dirname(shot) + '/profile',
+                 '--window-size=%d,%d' % WINDOW, '--virtual-time-budget=%d' % budget,
+                 '--screenshot=' + shot, '--dump-dom', url], timeout=180)
+        m = re.search(r'<pre id="nmd-selftest"[^>]*>(.*?)</pre>', p.stdout, re.S)
+        if m and m.group(1).strip():
+            break
+        print('no #selftest result with a virtual time budget of %d ms; trying a longer one' % budget)
     if not m or not m.group(1).strip():
         fail('no #selftest result in the page (chromium exit %d):\n%s' % (p.returncode, p.stderr[-3000:]))
     report = json.loads(html.unescape(m.group(1)))
