@@ -13,29 +13,6 @@
 namespace nmd::io {
 namespace {
 
-std::string join(const std::vector<std::string>& items) {
-  std::string out;
-  for (std::size_t i = 0; i < items.size(); ++i) {
-    if (items[i].find(',') != std::string::npos)
-      throw ValueError(cat("checkpoint: label '", items[i], "' contains a comma"));
-    out += (i ? "," : "") + items[i];
-  }
-  return out;
-}
-
-std::vector<std::string> split(const std::string& text) {
-  std::vector<std::string> out;
-  if (text.empty()) return out;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t comma = text.find(',', start);
-    out.push_back(text.substr(start, comma - start));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return out;
-}
-
 std::vector<std::int64_t> to_i64(const std::vector<int>& v) { return {v.begin(), v.end()}; }
 
 // Narrows checkpoint indices to int, refusing what does not fit.
@@ -85,10 +62,10 @@ void write_model_data(SafetensorsWriter& w, const ModelData& data, Index feature
   std::vector<std::string> names;
   for (int j : l.rotating) names.push_back(l.skeleton.joint(j).name);
   w.set_metadata(s::kSkeletonBvh, skeleton_bvh(l));
-  w.set_metadata(s::kRotatingNames, join(names));
+  w.set_metadata(s::kRotatingNames, join_metadata_list(names, "checkpoint"));
   w.set_metadata(s::kRoot, std::to_string(l.root));
-  w.set_metadata(s::kStyles, join(data.styles));
-  w.set_metadata(s::kContents, join(data.contents));
+  w.set_metadata(s::kStyles, join_metadata_list(data.styles, "checkpoint"));
+  w.set_metadata(s::kContents, join_metadata_list(data.contents, "checkpoint"));
   w.set_metadata(s::kDataSet, data.data_set);
 }
 
@@ -124,8 +101,8 @@ ModelData read_model_data(const Checkpoint& c, Index features) {
       throw fail(cat("layout.root is '", text, "', expected an integer"));
     l.root = root;
   }
-  data.styles = split(c.metadata(s::kStyles));
-  data.contents = split(c.metadata(s::kContents));
+  data.styles = split_metadata_list(c.metadata(s::kStyles));
+  data.contents = split_metadata_list(c.metadata(s::kContents));
   data.data_set = c.has_metadata(s::kDataSet) ? c.metadata(s::kDataSet) : "";
 
   const int joints = l.skeleton.num_joints();

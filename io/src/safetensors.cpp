@@ -130,6 +130,28 @@ void put_f64(std::vector<unsigned char>& out, double d) {
 
 }  // namespace
 
+std::string join_metadata_list(const std::vector<std::string>& items, const std::string& what) {
+  std::string out;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    if (items[i].find(',') != std::string::npos)
+      throw ValueError(cat(what, ": label '", items[i], "' contains a comma"));
+    out += (i ? "," : "") + items[i];
+  }
+  return out;
+}
+
+std::vector<std::string> split_metadata_list(const std::string& text) {
+  std::vector<std::string> out;
+  if (text.empty()) return out;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = text.find(',', start);
+    out.push_back(text.substr(start, comma - start));
+    if (comma == std::string::npos) return out;
+    start = comma + 1;
+  }
+}
+
 std::string json_quote(const std::string& s) {
   std::string out = "\"";
   for (const char ch : s) {

@@ -11,28 +11,6 @@ namespace {
 constexpr const char* kFormat = "nmd-classifiers-1";
 constexpr const char* kNets[] = {"content", "style", "style_dyn"};
 
-std::string join(const std::vector<std::string>& items) {
-  std::string out;
-  for (std::size_t i = 0; i < items.size(); ++i) {
-    if (items[i].find(',') != std::string::npos)
-      throw ValueError(cat("classifiers: label '", items[i], "' contains a comma"));
-    out += (i ? "," : "") + items[i];
-  }
-  return out;
-}
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  if (s.empty()) return out;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t comma = s.find(',', start);
-    out.push_back(s.substr(start, comma - start));
-    if (comma == std::string::npos) return out;
-    start = comma + 1;
-  }
-}
-
 Index parse_index(const io::Checkpoint& ck, const std::string& key) {
   const std::string& text = ck.metadata(key);
   try {
@@ -63,9 +41,9 @@ void save_classifiers(const std::string& path, const ClassifierSet& set) {
   w.set_metadata("data_set", set.data_set);
   w.set_metadata("frames", std::to_string(set.frames));
   w.set_metadata("hop", std::to_string(set.hop));
-  w.set_metadata("contents", join(set.contents));
-  w.set_metadata("styles", join(set.styles));
-  w.set_metadata("rotating_joints", join(set.rotating_joints));
+  w.set_metadata("contents", io::join_metadata_list(set.contents, "classifiers"));
+  w.set_metadata("styles", io::join_metadata_list(set.styles, "classifiers"));
+  w.set_metadata("rotating_joints", io::join_metadata_list(set.rotating_joints, "classifiers"));
   for (const auto& [key, value] : set.notes) w.set_metadata("note." + key, value);
   w.add_vector("stats.mean", set.stats.mean);
   w.add_vector("stats.stddev", set.stats.stddev);
@@ -91,9 +69,9 @@ ClassifierSet load_classifiers(const std::string& path) {
   set.data_set = ck.metadata("data_set");
   set.frames = parse_index(ck, "frames");
   set.hop = parse_index(ck, "hop");
-  set.contents = split(ck.metadata("contents"));
-  set.styles = split(ck.metadata("styles"));
-  set.rotating_joints = split(ck.metadata("rotating_joints"));
+  set.contents = io::split_metadata_list(ck.metadata("contents"));
+  set.styles = io::split_metadata_list(ck.metadata("styles"));
+  set.rotating_joints = io::split_metadata_list(ck.metadata("rotating_joints"));
   for (const auto& [key, value] : ck.all_metadata())
     if (key.rfind("note.", 0) == 0) set.notes[key.substr(5)] = value;
   const Index d = 4 * static_cast<Index>(set.rotating_joints.size());

@@ -98,6 +98,12 @@ class SafetensorsWriter {
   std::map<std::string, std::string> metadata_;
 };
 
+// A list of names as one metadata string, comma-separated (labels, joint
+// names), and back ("" is the empty list). Throws ValueError("<what>: label
+// '...' contains a comma") for a name that cannot be listed.
+std::string join_metadata_list(const std::vector<std::string>& items, const std::string& what);
+std::vector<std::string> split_metadata_list(const std::string& text);
+
 // JSON string literal of s (quotes included), escaping what JSON requires.
 std::string json_quote(const std::string& s);
 
