@@ -189,5 +189,4 @@ Matrix Dataset::batch(const std::vector<Index>& ids, bool normalised) const {
   return out;
 }
 
-
 }  // namespace nmd::io

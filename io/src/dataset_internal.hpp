@@ -47,7 +47,7 @@ inline std::uint64_t fnv1a(const std::string& s) {
 // Everything the cached features depend on: code version, the files (names,
 // sizes, modification times) and the options that shape the features.
 inline std::string cache_key_text(const std::vector<std::string>& files, const DataSetName& set,
-                           const DatasetOptions& o) {
+                                  const DatasetOptions& o) {
   std::ostringstream k;
   k.precision(17);
   k << kCacheVersion << "\nset " << set.key << " " << static_cast<int>(set.pattern) << "\nfps "

@@ -6,14 +6,16 @@
 #include <charconv>
 #include <cstdint>
 
+#include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/io/bvh.hpp"
-#include "nmd/core/checkpoint_schema.hpp"
 
 namespace nmd::io {
 namespace {
 
-std::vector<std::int64_t> to_i64(const std::vector<int>& v) { return {v.begin(), v.end()}; }
+std::vector<std::int64_t> to_i64(const std::vector<int>& v) {
+  return {v.begin(), v.end()};
+}
 
 // Narrows checkpoint indices to int, refusing what does not fit.
 std::vector<int> to_int(const std::vector<std::int64_t>& v, const std::string& name,
@@ -108,8 +110,8 @@ ModelData read_model_data(const Checkpoint& c, Index features) {
   const int joints = l.skeleton.num_joints();
   const int channels = l.skeleton.num_channels();
   if (l.dim() != features)
-    throw fail(cat("layout.rotating lists ", l.rotating.size(), " joints, the model has ",
-                   features, " features (", features / 4, " joints)"));
+    throw fail(cat("layout.rotating lists ", l.rotating.size(), " joints, the model has ", features,
+                   " features (", features / 4, " joints)"));
   for (int j : l.rotating) {
     if (j < 0 || j >= joints) throw fail(cat("layout.rotating: joint ", j, " out of range"));
     if (l.skeleton.joint(j).num_rotations != 3)

@@ -265,5 +265,4 @@ void SafetensorsWriter::write(const std::string& path) const {
   nmd::write_file_atomic(path, bytes.data(), bytes.size());
 }
 
-
 }  // namespace nmd::io

@@ -9,15 +9,16 @@
 
 namespace nmd::layers {
 
-
 RecurrentBase::RecurrentBase(const char* kind, const std::string& prefix, Index gates,
                              Index input_size, Index hidden_size, Rng& rng)
     : kind_(kind), prefix_(prefix), input_size_(input_size), hidden_size_(hidden_size) {
   if (input_size < 1 || hidden_size < 1)
     throw ValueError(cat(kind, " '", prefix, "': sizes must be positive, got input ", input_size,
                          ", hidden ", hidden_size));
-  weight_ih_l0 = ag::Param(schema::param(prefix, schema::kWeightIh), gates * hidden_size, input_size);
-  weight_hh_l0 = ag::Param(schema::param(prefix, schema::kWeightHh), gates * hidden_size, hidden_size);
+  weight_ih_l0 =
+      ag::Param(schema::param(prefix, schema::kWeightIh), gates * hidden_size, input_size);
+  weight_hh_l0 =
+      ag::Param(schema::param(prefix, schema::kWeightHh), gates * hidden_size, hidden_size);
   bias_ih_l0 = ag::Param(schema::param(prefix, schema::kBiasIh), gates * hidden_size, 1);
   bias_hh_l0 = ag::Param(schema::param(prefix, schema::kBiasHh), gates * hidden_size, 1);
   const double bound = 1.0 / std::sqrt(static_cast<double>(hidden_size));  // PyTorch's default

@@ -13,14 +13,14 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/eval/figures.hpp"
 #include "nmd/eval/report.hpp"
+#include "nmd/io/bvh.hpp"
 #include "nmd/io/data_path.hpp"
 #include "nmd/io/dataset.hpp"
-#include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/io/safetensors.hpp"
-#include "nmd/io/bvh.hpp"
 #include "nmd/transfer/stylizer.hpp"
 #include "nmd/view/page.hpp"
 
@@ -285,8 +285,9 @@ int cmd_eval(int argc, char** argv) {
           const std::string index = view::write_index_page(pairs_dir.string(), rows, vo);
           report.figures.push_back(
               {std::filesystem::relative(index, c.out).string(),
-               cat(m.name, ": the same pairs in the browser (content, style and result side by "
-                           "side, in 3-D)")});
+               cat(m.name,
+                   ": the same pairs in the browser (content, style and result side by "
+                   "side, in 3-D)")});
         } catch (const Error& e) {  // e.g. no viewer bundle: the numbers are still good
           spdlog::warn("no viewer pages: {}", e.what());
         }

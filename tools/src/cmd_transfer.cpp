@@ -106,9 +106,8 @@ int cmd_transfer(int argc, char** argv) {
       try {
         const io::Motion content = io::read_bvh(p.content);
         const io::Motion style = io::read_bvh(p.style);
-        const io::Motion out =
-            stylizer.transfer(content, stylizer.style_code(style, c.options.hop, p.style),
-                              c.options, p.content);
+        const io::Motion out = stylizer.transfer(
+            content, stylizer.style_code(style, c.options.hop, p.style), c.options, p.content);
         const auto parent = std::filesystem::path(p.out).parent_path();
         if (!parent.empty()) std::filesystem::create_directories(parent);
         io::write_bvh(p.out, out);

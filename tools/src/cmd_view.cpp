@@ -11,8 +11,8 @@
 #include "cli.hpp"
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
-#include "nmd/view/page.hpp"
 #include "nmd/transfer/pairs.hpp"
+#include "nmd/view/page.hpp"
 
 namespace nmd::tools {
 

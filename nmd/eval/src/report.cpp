@@ -264,9 +264,9 @@ void write_report(const std::string& dir, const EvalReport& report) {
   std::filesystem::create_directories(dir);
   const std::string md = report_markdown(report), json = report_json(report);
   nmd::write_file_atomic(dir + "/report.md", reinterpret_cast<const unsigned char*>(md.data()),
-                        md.size());
+                         md.size());
   nmd::write_file_atomic(dir + "/report.json", reinterpret_cast<const unsigned char*>(json.data()),
-                        json.size());
+                         json.size());
 }
 
 }  // namespace nmd::eval

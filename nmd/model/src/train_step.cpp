@@ -87,7 +87,7 @@ ag::Var TrainStep::clamped_neutral(ag::Var l_neutral, double tau) {
 }
 
 void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
-                               IterationLosses& out) {
+                              IterationLosses& out) {
   const NmdConfig& c = model_.config();
   const Index b = eps.cols() / c.content_segments;
   const PhaseGroups phase(coupled_, neutral_);
@@ -127,7 +127,7 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
 }
 
 IterationLosses TrainStep::train_iteration(const Matrix& batch, const Matrix& eps,
-                                            const Triplets& triplets) {
+                                           const Triplets& triplets) {
   const NmdConfig& c = model_.config();
   const Index n = c.content_segments;
   const Index b = eps.cols() / n;
@@ -146,7 +146,7 @@ IterationLosses TrainStep::train_iteration(const Matrix& batch, const Matrix& ep
 }
 
 IterationLosses TrainStep::train_iteration(const Matrix& batch, const Triplets& triplets,
-                                            Rng& rng) {
+                                           Rng& rng) {
   const NmdConfig& c = model_.config();
   eps_.resize(c.content_dim, c.content_segments * (batch.cols() / c.frames));
   rng.fill_normal(eps_);

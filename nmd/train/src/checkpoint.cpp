@@ -9,8 +9,8 @@
 #include <sstream>
 #include <type_traits>
 
-#include "nmd/core/error.hpp"
 #include "nmd/core/checkpoint_schema.hpp"
+#include "nmd/core/error.hpp"
 #include "nmd/io/safetensors.hpp"
 
 namespace nmd {
@@ -165,8 +165,7 @@ LoadedModel load_checkpoint(const std::string& path) {
   auto fail = [&](const std::string& what) -> IoError {
     return IoError(cat("checkpoint ", path, ": ", what));
   };
-  if (!c.has_metadata(schema::kFormatKey) ||
-      c.metadata(schema::kFormatKey) != schema::kFormat)
+  if (!c.has_metadata(schema::kFormatKey) || c.metadata(schema::kFormatKey) != schema::kFormat)
     throw fail(cat("not an NMD checkpoint (metadata 'format' is not '", schema::kFormat, "')"));
 
   std::vector<std::pair<std::string, std::string>> meta;
@@ -214,7 +213,8 @@ LoadedModel load_checkpoint(const std::string& path) {
     s.sampler_rng = read_rng(c, "train.sampler_rng");
     s.noise_rng = read_rng(c, "train.noise_rng");
     s.elapsed_seconds = c.matrix_f64("train.elapsed_seconds", 1, 1)(0, 0);
-    s.command_line = c.has_metadata(schema::kTrainCommandLine) ? c.metadata(schema::kTrainCommandLine) : "";
+    s.command_line =
+        c.has_metadata(schema::kTrainCommandLine) ? c.metadata(schema::kTrainCommandLine) : "";
     if (c.has_metadata(schema::kTrainRanks)) {
       try {
         s.ranks = std::stoll(c.metadata(schema::kTrainRanks));

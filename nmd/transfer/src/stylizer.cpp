@@ -17,7 +17,9 @@ namespace {
 
 constexpr double kModelFps = 30.0;
 
-bool at_rate(const io::Motion& m, double fps) { return std::abs(m.fps() - fps) < 1e-6; }
+bool at_rate(const io::Motion& m, double fps) {
+  return std::abs(m.fps() - fps) < 1e-6;
+}
 
 // Throws ValueError for a failed inference call; `what` names the clip.
 void check(const infer::Status& s, const std::string& what) {
@@ -52,8 +54,8 @@ infer::Session& Stylizer::session(Index hop) {
     o.hop = hop;
     const infer::Status s = session_.init(model_.weights, o);
     if (!s)
-      throw UsageError(cat("transfer: ", s.message, " (hop ", hop, ", T = ",
-                           model_.weights.config().frames, ")"));
+      throw UsageError(cat("transfer: ", s.message, " (hop ", hop,
+                           ", T = ", model_.weights.config().frames, ")"));
     session_hop_ = hop;
   }
   return session_;
@@ -122,9 +124,11 @@ Matrix Stylizer::content_codes(const io::Motion& clip, Index hop, std::vector<In
   for (Index at = 0; at + t <= x.cols(); at += hop) window_starts.push_back(at);
   if (window_starts.back() + t < x.cols()) window_starts.push_back(x.cols() - t);
   infer::Session& s = session(hop);
-  MatrixT<float> codes(c.content_dim * c.content_segments, static_cast<Index>(window_starts.size()));
+  MatrixT<float> codes(c.content_dim * c.content_segments,
+                       static_cast<Index>(window_starts.size()));
   for (std::size_t w = 0; w < window_starts.size(); ++w)
-    check(s.content_codes(x.data(), x.cols(), window_starts[w], codes.col(static_cast<Index>(w)).data()),
+    check(s.content_codes(x.data(), x.cols(), window_starts[w],
+                          codes.col(static_cast<Index>(w)).data()),
           what);
   if (starts != nullptr) *starts = window_starts;
   return codes.cast<Scalar>();

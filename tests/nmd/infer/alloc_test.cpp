@@ -9,8 +9,8 @@
 #include <fstream>
 #include <iterator>
 
-#include "common/alloc_counter.hpp"
 #include "checkpoint_bytes.hpp"
+#include "common/alloc_counter.hpp"
 #include "infer_noexcept.hpp"
 
 namespace {

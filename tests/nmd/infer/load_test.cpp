@@ -97,7 +97,8 @@ TEST_CASE("a bad checkpoint is refused with a status naming the fault", "[infer]
   // A window length that would size gigabytes of buffers is refused before any allocation.
   r = load_bytes(nmd::test::with_metadata(good, "config.frames", "1000000000"));
   CHECK(r.code == Code::kFormatError);
-  CHECK_THAT(r.message, Catch::Contains("config.frames' is '1000000000', expected an integer in [1, 1024]"));
+  CHECK_THAT(r.message,
+             Catch::Contains("config.frames' is '1000000000', expected an integer in [1, 1024]"));
 
   r = load_bytes(replaced(good, "nmd-checkpoint-1", "nmd-checkpoint-9"));
   CHECK_THAT(r.message, Catch::Contains("not an NMD checkpoint"));

@@ -97,11 +97,11 @@ class TapeReference {
   }
 
   Matrix transfer_features(const Matrix& content_features, const Vector& style,
-                                     const TapeOptions& options) {
+                           const TapeOptions& options) {
     const NmdConfig& c = model_.config();
     if (style.size() != c.style_dim)
-      throw ShapeError(
-          cat("transfer: a style code of ", style.size(), " entries, the model's has ", c.style_dim));
+      throw ShapeError(cat("transfer: a style code of ", style.size(), " entries, the model's has ",
+                           c.style_dim));
     if (!(options.strength >= 0.0 && options.strength <= 1.0))
       throw UsageError(cat("transfer: strength must be in [0, 1], got ", options.strength));
     std::vector<Index> starts;

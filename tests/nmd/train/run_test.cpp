@@ -186,7 +186,6 @@ TEST_CASE("a stop request checkpoints and returns", "[nmd][pipeline][resume]") {
   REQUIRE(m.state->iterations == 2);
 }
 
-
 TEST_CASE("checkpoint metadata is parsed strictly and sizes are bounded",
           "[nmd][pipeline][checkpoint]") {
   REQUIRE_THROWS_WITH(config_from_metadata({{"config.hidden", "128abc"}}),

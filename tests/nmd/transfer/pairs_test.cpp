@@ -20,9 +20,9 @@ std::string csv_file(const std::string& name, const std::string& text) {
 }  // namespace
 
 TEST_CASE("the pairs CSV: header in any order, comments, relative inputs", "[transfer][pairs]") {
-  const std::string csv = csv_file(
-      "pairs.csv",
-      "\xEF\xBB\xBF# comment\nstyle, content ,out\ns.bvh,/abs/c.bvh,o.bvh\n\nx/s2.bvh,c2.bvh,d/o2.bvh\n");
+  const std::string csv = csv_file("pairs.csv",
+                                   "\xEF\xBB\xBF# comment\nstyle, content "
+                                   ",out\ns.bvh,/abs/c.bvh,o.bvh\n\nx/s2.bvh,c2.bvh,d/o2.bvh\n");
   const std::vector<nmd::PairFiles> rows = nmd::read_pairs_csv(csv, "results");
   REQUIRE(rows.size() == 2);
   const fs::path dir = fs::path(csv).parent_path();

@@ -239,4 +239,3 @@ TEST_CASE("the index refuses a bad row before writing any page", "[view][index][
   }
   CHECK_FALSE(fs::exists(out));
 }
-

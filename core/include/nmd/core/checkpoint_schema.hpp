@@ -43,8 +43,8 @@ inline std::string param(const std::string& prefix, const char* name) {
 }
 
 // ---- the motion data: statistics and feature layout -----------------------------
-inline constexpr const char* kMean = "normalization.mean";  // F32 [D]
-inline constexpr const char* kStd = "normalization.std";    // F32 [D], every entry > 0
+inline constexpr const char* kMean = "normalization.mean";   // F32 [D]
+inline constexpr const char* kStd = "normalization.std";     // F32 [D], every entry > 0
 inline constexpr const char* kRotating = "layout.rotating";  // I64 [J]: joint indices
 inline constexpr const char* kConstantColumns = "layout.constant_columns";  // I64
 inline constexpr const char* kStaticJoints = "layout.static_joints";        // I64
@@ -68,7 +68,9 @@ inline constexpr const char* kContentDim = "content_dim";
 inline constexpr const char* kStyleDim = "style_dim";
 inline constexpr const char* kContentSegments = "content_segments";  // absent: 1
 
-inline std::string config_key(const char* key) { return std::string(kConfigPrefix) + key; }
+inline std::string config_key(const char* key) {
+  return std::string(kConfigPrefix) + key;
+}
 
 // The largest sizes a configuration may declare. Weights are bounded by the
 // file's size (every tensor is checked against the config and the file tiles

@@ -20,7 +20,9 @@
 namespace nmd {
 
 namespace file_detail {
-inline std::string errno_text() { return std::strerror(errno); }
+inline std::string errno_text() {
+  return std::strerror(errno);
+}
 }  // namespace file_detail
 
 // bytes = the whole of the regular file at path, of at most max_bytes bytes.
@@ -29,19 +31,20 @@ inline Status read_file_bytes(const std::string& path, std::vector<unsigned char
                               std::uint64_t max_bytes) noexcept {
   bytes.clear();
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
-  if (fd < 0) return Status::failure(Code::kIoError, "cannot open for reading: " + file_detail::errno_text());
+  if (fd < 0)
+    return Status::failure(Code::kIoError, "cannot open for reading: " + file_detail::errno_text());
   struct stat st {};
   if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd);
     return Status::failure(Code::kIoError, S_ISDIR(st.st_mode) ? "is a directory, not a file"
-                                                                : "is not a regular file");
+                                                               : "is not a regular file");
   }
   const auto size = static_cast<std::uint64_t>(st.st_size);
   if (size > max_bytes) {
     ::close(fd);
-    return Status::failure(Code::kIoError, "is " + std::to_string(size) +
-                                               " bytes, over the limit of " +
-                                               std::to_string(max_bytes));
+    return Status::failure(
+        Code::kIoError,
+        "is " + std::to_string(size) + " bytes, over the limit of " + std::to_string(max_bytes));
   }
   bytes.resize(static_cast<std::size_t>(size));  // bounded by max_bytes
   std::size_t done = 0;

@@ -20,7 +20,9 @@
 namespace nmd {
 
 namespace file_detail {
-inline std::string write_errno_text() { return std::strerror(errno); }
+inline std::string write_errno_text() {
+  return std::strerror(errno);
+}
 }  // namespace file_detail
 
 // Writes bytes to path atomically. Throws IoError naming the path; on failure
@@ -39,7 +41,8 @@ inline void write_file_atomic(const std::string& path, const unsigned char* data
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   ::unlink(tmp.c_str());  // a stale temporary of ours (same pid, earlier crash)
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
-  if (fd < 0) throw IoError("cannot write " + path + ": cannot create " + tmp + ": " + errno_text());
+  if (fd < 0)
+    throw IoError("cannot write " + path + ": cannot create " + tmp + ": " + errno_text());
   std::size_t done = 0;
   while (done < size) {
     const ssize_t n = ::write(fd, data + done, size - done);

@@ -199,8 +199,8 @@ class JsonCursor {
 
   Status error(const std::string& what) const {
     std::string got = p_ < end_ ? std::string("'") + *p_ + "'" : std::string("end of header");
-    return Status::failure(Code::kFormatError, "header JSON at byte " + std::to_string(offset()) + ": " + what +
-                           ", found " + got);
+    return Status::failure(Code::kFormatError, "header JSON at byte " + std::to_string(offset()) +
+                                                   ": " + what + ", found " + got);
   }
 
   Status string(std::string& out) {
@@ -369,14 +369,16 @@ class SafetensorsView {
   template <typename T>
   Status copy_float(const TensorInfo& t, T* dst, std::size_t count, bool col_major) const noexcept {
     if (t.dtype != DType::F32 && t.dtype != DType::F64)
-      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has dtype " + dtype_name(t.dtype) +
-                             ", expected F32 or F64");
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has dtype " +
+                                                     dtype_name(t.dtype) + ", expected F32 or F64");
     if (count != t.numel())
-      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has " + std::to_string(t.numel()) +
-                             " elements, the destination " + std::to_string(count));
+      return Status::failure(Code::kFormatError,
+                             "tensor '" + t.name + "' has " + std::to_string(t.numel()) +
+                                 " elements, the destination " + std::to_string(count));
     if (col_major && t.shape.size() > 2)
-      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has shape " + shape_string(t.shape) +
-                             ", expected at most 2 dimensions");
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has shape " +
+                                                     shape_string(t.shape) +
+                                                     ", expected at most 2 dimensions");
     const std::size_t rows = t.shape.size() == 2 ? static_cast<std::size_t>(t.shape[0]) : count;
     const std::size_t cols = t.shape.size() == 2 ? static_cast<std::size_t>(t.shape[1]) : 1;
     const unsigned char* src = bytes(t);
@@ -393,11 +395,12 @@ class SafetensorsView {
   // Copies an integer tensor (I64, I32) into dst of t.numel() elements.
   Status copy_int(const TensorInfo& t, std::int64_t* dst, std::size_t count) const noexcept {
     if (t.dtype != DType::I64 && t.dtype != DType::I32)
-      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has dtype " + dtype_name(t.dtype) +
-                             ", expected I64 or I32");
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has dtype " +
+                                                     dtype_name(t.dtype) + ", expected I64 or I32");
     if (count != t.numel())
-      return Status::failure(Code::kFormatError, "tensor '" + t.name + "' has " + std::to_string(t.numel()) +
-                             " elements, the destination " + std::to_string(count));
+      return Status::failure(Code::kFormatError,
+                             "tensor '" + t.name + "' has " + std::to_string(t.numel()) +
+                                 " elements, the destination " + std::to_string(count));
     const unsigned char* src = bytes(t);
     for (std::size_t k = 0; k < count; ++k) {
       if (t.dtype == DType::I64) {
@@ -428,16 +431,19 @@ class SafetensorsView {
 
   Status parse_impl(const unsigned char* data, std::size_t size) {
     if (size < 8)
-      return Status::failure(Code::kFormatError, "file of " + std::to_string(size) +
-                             " bytes is too short for the 8-byte header length");
+      return Status::failure(
+          Code::kFormatError,
+          "file of " + std::to_string(size) + " bytes is too short for the 8-byte header length");
     const std::uint64_t n = detail::load_u64_le(data);
     if (n > detail::kMaxHeaderBytes)
-      return Status::failure(Code::kFormatError, "header length " + std::to_string(n) + " exceeds the limit of " +
-                             std::to_string(detail::kMaxHeaderBytes) + " bytes");
+      return Status::failure(Code::kFormatError,
+                             "header length " + std::to_string(n) + " exceeds the limit of " +
+                                 std::to_string(detail::kMaxHeaderBytes) + " bytes");
     if (n > size - 8)
       return Status::failure(Code::kFormatError, "header length " + std::to_string(n) +
-                             " runs past the end of the file (" + std::to_string(size - 8) +
-                             " bytes after the length)");
+                                                     " runs past the end of the file (" +
+                                                     std::to_string(size - 8) +
+                                                     " bytes after the length)");
     const char* header = reinterpret_cast<const char*>(data + 8);
     if (!detail::valid_utf8(data + 8, static_cast<std::size_t>(n)))
       return Status::failure(Code::kFormatError, "header is not valid UTF-8");
@@ -454,7 +460,8 @@ class SafetensorsView {
         if (!s) return s;
         if (!(s = js.expect(':'))) return s;
         if (key == "__metadata__") {
-          if (seen_metadata) return Status::failure(Code::kFormatError, "header has two '__metadata__' entries");
+          if (seen_metadata)
+            return Status::failure(Code::kFormatError, "header has two '__metadata__' entries");
           seen_metadata = true;
           if (!(s = parse_metadata(js))) return s;
         } else {
@@ -481,7 +488,8 @@ class SafetensorsView {
       if (!(s = js.expect(':'))) return s;
       if (!js.peek('"')) return js.error("metadata value of '" + k + "' must be a string");
       if (!(s = js.string(v))) return s;
-      if (find_metadata(k)) return Status::failure(Code::kFormatError, "metadata key '" + k + "' appears twice");
+      if (find_metadata(k))
+        return Status::failure(Code::kFormatError, "metadata key '" + k + "' appears twice");
       metadata_.emplace_back(k, v);
       if (js.consume('}')) return Status::success();
       if (!js.consume(',')) return js.error("expected ',' or '}' in __metadata__");
@@ -505,7 +513,9 @@ class SafetensorsView {
           bool known = false;
           for (const DTypeInfo& d : kDTypes)
             if (v == d.name) t.dtype = d.dtype, known = true;
-          if (!known) return Status::failure(Code::kFormatError, "tensor '" + t.name + "': unknown dtype '" + v + "'");
+          if (!known)
+            return Status::failure(Code::kFormatError,
+                                   "tensor '" + t.name + "': unknown dtype '" + v + "'");
         } else if (k == "shape") {
           seen = &has_shape;
           if (!(s = js.uint_array(t.shape))) return s;
@@ -513,24 +523,30 @@ class SafetensorsView {
           seen = &has_offsets;
           if (!(s = js.uint_array(offsets))) return s;
           if (offsets.size() != 2)
-            return Status::failure(Code::kFormatError, "tensor '" + t.name +
-                                   "': data_offsets must hold 2 integers, not " +
-                                   std::to_string(offsets.size()));
+            return Status::failure(Code::kFormatError,
+                                   "tensor '" + t.name +
+                                       "': data_offsets must hold 2 integers, not " +
+                                       std::to_string(offsets.size()));
           t.begin = offsets[0];
           t.end = offsets[1];
         } else {
-          return Status::failure(Code::kFormatError, "tensor '" + t.name + "': unknown field '" + k + "'");
+          return Status::failure(Code::kFormatError,
+                                 "tensor '" + t.name + "': unknown field '" + k + "'");
         }
         if (*seen)
-          return Status::failure(Code::kFormatError, "tensor '" + t.name + "': field '" + k + "' appears twice");
+          return Status::failure(Code::kFormatError,
+                                 "tensor '" + t.name + "': field '" + k + "' appears twice");
         *seen = true;
         if (js.consume('}')) break;
         if (!js.consume(',')) return js.error("expected ',' or '}' in tensor '" + t.name + "'");
       }
     }
-    if (!has_dtype) return Status::failure(Code::kFormatError, "tensor '" + t.name + "': missing dtype");
-    if (!has_shape) return Status::failure(Code::kFormatError, "tensor '" + t.name + "': missing shape");
-    if (!has_offsets) return Status::failure(Code::kFormatError, "tensor '" + t.name + "': missing data_offsets");
+    if (!has_dtype)
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "': missing dtype");
+    if (!has_shape)
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "': missing shape");
+    if (!has_offsets)
+      return Status::failure(Code::kFormatError, "tensor '" + t.name + "': missing data_offsets");
     return Status::success();
   }
 
@@ -538,19 +554,21 @@ class SafetensorsView {
   Status validate() {
     for (const TensorInfo& t : tensors_) {
       if (t.end < t.begin)
-        return Status::failure(Code::kFormatError, "tensor '" + t.name + "': data_offsets [" + std::to_string(t.begin) +
-                               "," + std::to_string(t.end) + "] end before they begin");
+        return Status::failure(Code::kFormatError,
+                               "tensor '" + t.name + "': data_offsets [" + std::to_string(t.begin) +
+                                   "," + std::to_string(t.end) + "] end before they begin");
       std::uint64_t bytes = dtype_size(t.dtype);
       for (std::uint64_t d : t.shape) {
         if (d != 0 && bytes > UINT64_MAX / d)
-          return Status::failure(Code::kFormatError, "tensor '" + t.name + "': shape " + shape_string(t.shape) +
-                                 " overflows");
+          return Status::failure(Code::kFormatError, "tensor '" + t.name + "': shape " +
+                                                         shape_string(t.shape) + " overflows");
         bytes *= d;
       }
       if (bytes != t.end - t.begin)
-        return Status::failure(Code::kFormatError, "tensor '" + t.name + "': shape " + shape_string(t.shape) + " of " +
-                               dtype_name(t.dtype) + " needs " + std::to_string(bytes) +
-                               " bytes, data_offsets give " + std::to_string(t.end - t.begin));
+        return Status::failure(Code::kFormatError,
+                               "tensor '" + t.name + "': shape " + shape_string(t.shape) + " of " +
+                                   dtype_name(t.dtype) + " needs " + std::to_string(bytes) +
+                                   " bytes, data_offsets give " + std::to_string(t.end - t.begin));
     }
     std::vector<const TensorInfo*> by_offset;
     by_offset.reserve(tensors_.size());
@@ -562,19 +580,22 @@ class SafetensorsView {
     for (const TensorInfo* t : by_offset) {
       if (t->begin != pos)
         return Status::failure(Code::kFormatError, "tensor '" + t->name + "' starts at byte " +
-                               std::to_string(t->begin) + ", expected " + std::to_string(pos) +
-                               (t->begin < pos ? " (overlap)" : " (gap)"));
+                                                       std::to_string(t->begin) + ", expected " +
+                                                       std::to_string(pos) +
+                                                       (t->begin < pos ? " (overlap)" : " (gap)"));
       pos = t->end;
     }
     if (pos != data_size_)
-      return Status::failure(Code::kFormatError, "tensors cover " + std::to_string(pos) + " bytes of a data area of " +
-                             std::to_string(data_size_) +
-                             (pos < data_size_ ? " (trailing bytes)" : " (truncated file)"));
+      return Status::failure(Code::kFormatError,
+                             "tensors cover " + std::to_string(pos) + " bytes of a data area of " +
+                                 std::to_string(data_size_) +
+                                 (pos < data_size_ ? " (trailing bytes)" : " (truncated file)"));
     std::sort(tensors_.begin(), tensors_.end(),
               [](const TensorInfo& a, const TensorInfo& b) { return a.name < b.name; });
     for (std::size_t i = 1; i < tensors_.size(); ++i)
       if (tensors_[i].name == tensors_[i - 1].name)
-        return Status::failure(Code::kFormatError, "tensor '" + tensors_[i].name + "' appears twice");
+        return Status::failure(Code::kFormatError,
+                               "tensor '" + tensors_[i].name + "' appears twice");
     return Status::success();
   }
 

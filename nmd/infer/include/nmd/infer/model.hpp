@@ -16,8 +16,8 @@
 
 #include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/kernels/gru.hpp"
-#include "nmd/core/read_file.hpp"
 #include "nmd/core/kernels/lstm.hpp"
+#include "nmd/core/read_file.hpp"
 #include "nmd/infer/status.hpp"
 #include "nmd/io/safetensors_reader.hpp"
 
@@ -278,8 +278,8 @@ class Model {
       const std::size_t comma = names->find(',', start);
       joint_names_.push_back(names->substr(start, comma - start));
       if (joint_names_.back().empty())
-        return fail(Code::kFormatError, "checkpoint: an empty joint name in " +
-                                            std::string(schema::kRotatingNames));
+        return fail(Code::kFormatError,
+                    "checkpoint: an empty joint name in " + std::string(schema::kRotatingNames));
       if (comma == std::string::npos) break;
       start = comma + 1;
     }

@@ -33,7 +33,7 @@ struct IterationLosses {
   double cont = 0;             // L_cont, unweighted
   double total = 0;            // the coupled objective L
   double norm_neutral = 0;     // G_N's global gradient norm before clipping
-  double norm_coupled = 0;        // E_C + E_S + G_M's, before clipping
+  double norm_coupled = 0;     // E_C + E_S + G_M's, before clipping
 };
 
 class TrainStep {
@@ -65,7 +65,7 @@ class TrainStep {
   ag::Adam& optimizer() { return adam_; }
   ag::StepLR& scheduler() { return scheduler_; }
   static constexpr int kNeutralGroup = 0;  // the Adam group of G_N
-  static constexpr int kCoupledGroup = 1;     // the Adam group of E_C, E_S and G_M
+  static constexpr int kCoupledGroup = 1;  // the Adam group of E_C, E_S and G_M
 
  private:
   void neutral_phase(const Matrix& batch, const Matrix& eps, IterationLosses& out);
