@@ -116,6 +116,8 @@ void Dataset::assemble(Raw&& raw) {
       windows_.push_back({static_cast<int>(i), s});
   }
 
+  if (options_.canonical) canonicalize();
+
   // Mean and (population) std of every channel over the training frames, in
   // double: N is in the hundreds of thousands.
   const Index D = frames_.rows();
@@ -138,6 +140,39 @@ void Dataset::assemble(Raw&& raw) {
   const Eigen::VectorXd sd = (sq / count).cwiseSqrt().cwiseMax(options_.std_floor);
   mean_ = mean.cast<Scalar>();
   std_ = sd.cast<Scalar>();
+}
+
+void Dataset::canonicalize() {
+  // The heading-free root: the root's quaternion, with the side axis of the
+  // skeleton at its rest values (the constant channels).
+  for (std::size_t k = 0; k < layout_.rotating.size(); ++k)
+    if (layout_.rotating[k] == layout_.root) layout_.heading_joint = static_cast<int>(k);
+  if (layout_.heading_joint >= 0) {
+    Eigen::VectorXd row = Eigen::VectorXd::Zero(layout_.skeleton.num_channels());
+    for (std::size_t i = 0; i < layout_.constant_columns.size(); ++i)
+      row[layout_.constant_columns[i]] = layout_.constant_values[i];
+    layout_.side_axis = root_side_axis(layout_.skeleton, layout_.root, row.data());
+  }
+  FeatureLayout heading_only = layout_;
+  heading_only.sign_reference.clear();
+  for (const DatasetTake& t : takes_)
+    canonicalize_take(frames_.middleCols(t.first_frame, t.frames), heading_only);
+  // The references from the training frames, then one sign per take and joint.
+  MatrixT<float> train(frames_.rows(), 0);
+  Index n = 0;
+  for (const DatasetTake& t : takes_) n += t.split == Split::Train ? t.frames : 0;
+  train.resize(frames_.rows(), n);
+  n = 0;
+  for (const DatasetTake& t : takes_) {
+    if (t.split != Split::Train) continue;
+    train.middleCols(n, t.frames) = frames_.middleCols(t.first_frame, t.frames);
+    n += t.frames;
+  }
+  layout_.sign_reference = sign_references(train);
+  FeatureLayout signs_only = layout_;
+  signs_only.heading_joint = -1;
+  for (const DatasetTake& t : takes_)
+    canonicalize_take(frames_.middleCols(t.first_frame, t.frames), signs_only);
 }
 
 int Dataset::style_id(const std::string& name) const {

@@ -4,8 +4,12 @@
 
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
+
 #include "nmd/core/error.hpp"
+#include "nmd/io/feature_convention.hpp"
 #include "nmd/io/kinematics.hpp"
+#include "nmd/io/mirror.hpp"
 
 namespace nmd::io {
 namespace {
@@ -93,6 +97,66 @@ MatrixD motion_to_features(const Motion& motion, const FeatureLayout& layout) {
     }
   }
   return out;
+}
+
+Eigen::Vector3d root_side_axis(const Skeleton& skeleton, int root, const double* row) {
+  std::vector<int> children;
+  for (int j = 0; j < skeleton.num_joints(); ++j)
+    if (skeleton.joint(j).parent == root) children.push_back(j);
+  for (std::size_t a = 0; a < children.size(); ++a) {
+    const Joint& first = skeleton.joint(children[a]);
+    const std::string other = mirror_joint_name(first.name);
+    if (other == first.name) continue;
+    for (std::size_t b = a + 1; b < children.size(); ++b) {
+      const Joint& second = skeleton.joint(children[b]);
+      if (second.name != other) continue;
+      const Eigen::Vector3d side = local_translation(first, row) - local_translation(second, row);
+      if (side.norm() > 0) return side.normalized();
+    }
+  }
+  throw ValueError(cat("root_side_axis: the root joint '", skeleton.joint(root).name,
+                       "' has no left/right pair of children (such as UpperLeg_L / UpperLeg_R) "
+                       "to define its facing"));
+}
+
+std::vector<double> sign_references(const MatrixT<float>& frames) {
+  const Index J = frames.rows() / 4;
+  std::vector<double> out(static_cast<std::size_t>(4 * J));
+  for (Index k = 0; k < J; ++k) {
+    // M = sum_f q_f q_f^T is unchanged by q -> -q; its top eigenvector
+    // maximises sum_f (q_f . r)^2 over unit r, the rotation nearest to all.
+    const Eigen::Matrix4d m =
+        (frames.middleRows(4 * k, 4).cast<double>() * frames.middleRows(4 * k, 4).cast<double>().transpose());
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(m);
+    Eigen::Vector4d r = eig.eigenvectors().col(3);  // eigenvalues ascending
+    if (r[0] < 0) r = -r;
+    for (int i = 0; i < 4; ++i) out[static_cast<std::size_t>(4 * k + i)] = r[i];
+  }
+  return out;
+}
+
+void canonicalize_take(Eigen::Ref<MatrixT<float>> take, const FeatureLayout& layout) {
+  const Index F = take.cols(), D = take.rows();
+  if (layout.heading_joint >= 0) {
+    const Index r = 4 * layout.heading_joint;
+    const float side[3] = {static_cast<float>(layout.side_axis[0]),
+                           static_cast<float>(layout.side_axis[1]),
+                           static_cast<float>(layout.side_axis[2])};
+    for (Index f = 0; f < F; ++f) convention::remove_heading(&take(r, f), side);
+    // The yaw wraps at +-180 degrees, where R_y(-psi) changes sign: continuity again.
+    for (Index f = 1; f < F; ++f)
+      if (take.col(f).segment<4>(r).dot(take.col(f - 1).segment<4>(r)) < 0)
+        take.col(f).segment<4>(r) *= -1.0f;
+  }
+  if (layout.sign_reference.empty() || F == 0) return;
+  if (static_cast<Index>(layout.sign_reference.size()) != D)
+    throw ShapeError(cat("canonicalize_take: ", layout.sign_reference.size(),
+                         " reference entries for ", D, " features"));
+  for (Index j = 0; j + 3 < D; j += 4) {
+    float ref[4];
+    for (int i = 0; i < 4; ++i) ref[i] = static_cast<float>(layout.sign_reference[static_cast<std::size_t>(j + i)]);
+    if (convention::reference_sign(&take(j, 0), ref) < 0) take.middleRows(j, 4) *= -1.0f;
+  }
 }
 
 Motion features_to_motion(const MatrixD& features, const FeatureLayout& layout,

@@ -4,6 +4,9 @@
 #include "nmd/io/model_data.hpp"
 
 #include <charconv>
+#include <cstdlib>
+#include <sstream>
+#include <cmath>
 #include <cstdint>
 
 #include "nmd/core/checkpoint_schema.hpp"
@@ -69,6 +72,39 @@ void write_model_data(SafetensorsWriter& w, const ModelData& data, Index feature
   w.set_metadata(s::kStyles, join_metadata_list(data.styles, "checkpoint"));
   w.set_metadata(s::kContents, join_metadata_list(data.contents, "checkpoint"));
   w.set_metadata(s::kDataSet, data.data_set);
+  if (data.std_floor > 0) {
+    std::ostringstream floor;
+    floor.precision(17);
+    floor << data.std_floor;
+    w.set_metadata(s::kStdFloor, floor.str());
+  }
+  if (!l.sign_reference.empty()) {
+    if (static_cast<Index>(l.sign_reference.size()) != features)
+      throw ShapeError(cat("save_checkpoint: ", l.sign_reference.size(),
+                           " sign reference entries for a model of ", features, " features"));
+    w.add_vector(s::kSignReference, Eigen::Map<const VectorT<double>>(l.sign_reference.data(),
+                                                                      features));
+  }
+  if (l.heading_joint >= 0) {
+    w.add_vector(s::kSideAxis, VectorT<double>(l.side_axis));
+    w.set_metadata(s::kHeadingJoint, std::to_string(l.heading_joint));
+  }
+}
+
+FeatureOptions read_feature_options(const Checkpoint& c) {
+  namespace s = nmd::schema;
+  FeatureOptions o;
+  o.canonical = c.has(s::kSignReference);
+  if (c.has_metadata(s::kStdFloor)) {
+    const std::string& text = c.metadata(s::kStdFloor);
+    char* end = nullptr;
+    const double v = std::strtod(text.c_str(), &end);
+    if (text.empty() || end != text.c_str() + text.size() || !(v > 0) || !std::isfinite(v))
+      throw IoError(cat("checkpoint ", c.path(), ": data.std_floor is '", text,
+                        "', expected a positive number"));
+    o.std_floor = v;
+  }
+  return o;
 }
 
 ModelData read_model_data(const Checkpoint& c, Index features) {
@@ -106,6 +142,27 @@ ModelData read_model_data(const Checkpoint& c, Index features) {
   data.styles = split_metadata_list(c.metadata(s::kStyles));
   data.contents = split_metadata_list(c.metadata(s::kContents));
   data.data_set = c.has_metadata(s::kDataSet) ? c.metadata(s::kDataSet) : "";
+  data.std_floor = read_feature_options(c).std_floor;
+
+  if (c.has(s::kSignReference)) {
+    const Vector ref = c.vector(s::kSignReference, features);
+    if (!ref.allFinite()) throw fail("layout.sign_reference has non-finite entries");
+    l.sign_reference.assign(ref.data(), ref.data() + features);
+  }
+  if (c.has_metadata(s::kHeadingJoint)) {
+    const std::string& text = c.metadata(s::kHeadingJoint);
+    int k = -1;
+    const auto r = std::from_chars(text.data(), text.data() + text.size(), k);
+    if (r.ec != std::errc() || r.ptr != text.data() + text.size() || k < 0 ||
+        k >= static_cast<int>(features / 4))
+      throw fail(cat("layout.heading_joint is '", text, "', expected a joint in [0, ",
+                     features / 4, ")"));
+    l.heading_joint = k;
+    const Vector side = c.vector(s::kSideAxis, 3);
+    if (!side.allFinite() || !(side.norm() > 0))
+      throw fail("layout.side_axis is not a finite non-zero vector");
+    l.side_axis = side.cast<double>();
+  }
 
   const int joints = l.skeleton.num_joints();
   const int channels = l.skeleton.num_channels();

@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 
@@ -13,11 +14,18 @@
 #include "nmd/core/error.hpp"
 #include "nmd/io/data_path.hpp"
 #include "nmd/io/dataset.hpp"
+#include "nmd/io/model_data.hpp"
+#include "nmd/io/safetensors.hpp"
 #include "nmd/model/sampler.hpp"
 #include "nmd/train/run.hpp"
 
 namespace nmd::tools {
 namespace {
+
+// The std floor of new models (docs/grounding.md): 0.01 is a rotation of about
+// 1.1 degrees in a quaternion component, below which a channel's spread is
+// mocap noise, not motion.
+constexpr const char* kDefaultStdFloor = "0.01";
 
 std::atomic<bool> g_stop{false};
 
@@ -31,6 +39,8 @@ struct TrainConfig {
   TrainOptions run;
   double validation = 0.1, test = 0.1;
   std::uint64_t split_seed = 0;
+  double std_floor = 0;
+  bool canonical = true;
   bool progress = true;
 };
 
@@ -85,7 +95,12 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "test", "fraction of takes held out for testing",
       cxxopts::value<double>()->default_value("0.1"))(
       "split-seed", "seed of the split by take",
-      cxxopts::value<std::uint64_t>()->default_value("0"))("no-progress",
+      cxxopts::value<std::uint64_t>()->default_value("0"))(
+      "std-floor", "lower bound of a feature channel's std (docs/grounding.md)",
+      cxxopts::value<double>()->default_value(kDefaultStdFloor))(
+      "legacy-features",
+      "the features of models before the canonical conventions: the root's world heading "
+      "kept, first-frame quaternion signs (docs/grounding.md)")("no-progress",
                                                            "plain log lines even on a terminal");
   cxxopts::ParseResult a;
   if (!parse_or_help(o, argc, argv, a)) return false;
@@ -120,6 +135,12 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.validation = a["validation"].as<double>();
   c.test = a["test"].as<double>();
   c.split_seed = a["split-seed"].as<std::uint64_t>();
+  c.std_floor = a["std-floor"].as<double>();
+  c.canonical = a.count("legacy-features") == 0;
+  if (!(c.std_floor > 0) || !std::isfinite(c.std_floor))
+    throw UsageError("--std-floor must be a positive number");
+  if (!c.resume.empty() && (a.count("std-floor") || a.count("legacy-features")))
+    throw UsageError("--std-floor and --legacy-features are the resumed checkpoint's own");
   c.progress = a.count("no-progress") == 0 && stderr_is_tty();
   if (c.run.checkpoint_minutes < 0) throw UsageError("--checkpoint-minutes must be >= 0");
   return true;
@@ -155,10 +176,18 @@ int train(Distributed& dist, int argc, char** argv) {
   dopt.splits.validation = c.validation;
   dopt.splits.test = c.test;
   dopt.splits.seed = c.split_seed;
+  dopt.canonical = c.canonical;
+  dopt.std_floor = c.std_floor;
+  if (!c.resume.empty()) {  // the features the checkpoint was trained on
+    const io::FeatureOptions f = io::read_feature_options(io::Checkpoint::load(c.resume));
+    dopt.canonical = f.canonical;
+    dopt.std_floor = f.std_floor;
+  }
   spdlog::info("reading {} from {}", set.key, dir);
   const io::Dataset ds = io::Dataset::build(dir, set, dopt);
-  spdlog::info("{} takes ({} skipped), {} windows, D = {}, {} in {:.2f} s", ds.takes().size(),
-               ds.skipped().size(), ds.windows().size(), ds.dim(),
+  spdlog::info("{} takes ({} skipped), {} windows, D = {}, {} features, std floor {:g}, {} in {:.2f} s",
+               ds.takes().size(), ds.skipped().size(), ds.windows().size(), ds.dim(),
+               dopt.canonical ? "canonical" : "legacy", dopt.std_floor,
                ds.loaded_from_cache() ? "loaded from the cache" : "built", ds.build_seconds());
   c.model.features = ds.dim();
   TrainingData data = training_data_from(ds, set.key);

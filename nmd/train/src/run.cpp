@@ -51,6 +51,16 @@ TrainingRun::TrainingRun(TrainingData data, const NmdConfig& config, const Train
       throw IoError(cat("checkpoint ", resume_from,
                         ": has no training state to resume from "
                         "(it is a model only)"));
+    // The data must be the features the checkpoint was trained on.
+    const ModelData& had = loaded.data;
+    const ModelData& now = data_.model_data;
+    if (had.mean.size() != now.mean.size() ||
+        (had.mean - now.mean).cwiseAbs().maxCoeff() > 1e-6f ||
+        (had.stddev - now.stddev).cwiseAbs().maxCoeff() > 1e-6f ||
+        had.layout.canonical() != now.layout.canonical())
+      throw ValueError(cat("checkpoint ", resume_from,
+                           ": its normalisation statistics differ from the data set's (another "
+                           "data set, split or feature option): it cannot be resumed on this data"));
     cfg = loaded.model->config();
     cfg.epochs = config.epochs;
     model_ = std::make_unique<Nmd>(cfg, 0);
@@ -280,6 +290,7 @@ TrainingData training_data_from(const io::Dataset& dataset, const std::string& d
   data.model_data.layout = dataset.layout();
   data.model_data.mean = dataset.mean();
   data.model_data.stddev = dataset.stddev();
+  data.model_data.std_floor = dataset.options().std_floor;
   data.model_data.styles = dataset.styles();
   data.model_data.contents = dataset.contents();
   data.model_data.data_set = data_set_key;

@@ -11,6 +11,7 @@
 #include "io/motion_data.hpp"
 #include "nmd/infer.hpp"
 #include "nmd/io/bvh.hpp"
+#include "nmd/io/feature_convention.hpp"
 #include "nmd/io/features.hpp"
 #include "nmd/train/checkpoint.hpp"
 #include "tape_reference.hpp"
@@ -41,14 +42,25 @@ struct TrainingSide {
     z = stylizer->features(motion);
     raw = nmd::io::motion_to_features(motion, loaded.data.layout).cast<float>();
   }
-  // The tape's transfer_features as raw quaternion features.
+  // The tape's transfer_features as raw quaternion features (a heading-free
+  // root given the content frame's heading back).
   Matrix transfer(Index frames, const Vector& style, Index hop = 8) {
     nmd::test::TapeOptions options;
     options.hop = hop;
     const Matrix out = stylizer->transfer_features(z.leftCols(frames), style, options);
-    return ((out.array().colwise() * loaded.data.stddev.array()).colwise() +
-            loaded.data.mean.array())
-        .matrix();
+    Matrix y = ((out.array().colwise() * loaded.data.stddev.array()).colwise() +
+                loaded.data.mean.array())
+                   .matrix();
+    const nmd::io::FeatureLayout& l = loaded.data.layout;
+    if (l.heading_joint >= 0) {
+      const float side[3] = {float(l.side_axis[0]), float(l.side_axis[1]), float(l.side_axis[2])};
+      for (Index f = 0; f < frames; ++f) {
+        const float psi =
+            nmd::io::convention::facing_yaw(raw.col(f).data() + 4 * l.heading_joint, side);
+        nmd::io::convention::restore_heading(y.col(f).data() + 4 * l.heading_joint, psi);
+      }
+    }
+    return y;
   }
 };
 
@@ -85,6 +97,36 @@ const std::string& segments4_model() {
     const fs::path dir = fs::temp_directory_path() / "nmd_infer_test";
     fs::create_directories(dir);
     const std::string p = (dir / "segments4.safetensors").string();
+    nmd::save_checkpoint(p, model, shipped.data);
+    return p;
+  }();
+  return path;
+}
+
+// The same small model on the canonical features (a heading-free root and a
+// sign reference per joint, io/feature_convention.hpp), whose references come
+// from a walk: the data set's conventions against the inference library's.
+const std::string& canonical_model() {
+  static const std::string path = [] {
+    nmd::LoadedModel shipped = nmd::load_checkpoint(shipped_model());
+    nmd::NmdConfig config;
+    config.features = shipped.model->config().features;
+    config.hidden = 16;
+    config.content_dim = 12;
+    config.style_dim = 10;
+    config.content_segments = 4;
+    nmd::Nmd model(config, 11);
+    nmd::io::FeatureLayout& l = shipped.data.layout;
+    l.heading_joint = 0;  // Hips
+    Eigen::VectorXd row = Eigen::VectorXd::Zero(l.skeleton.num_channels());
+    for (std::size_t i = 0; i < l.constant_columns.size(); ++i)
+      row[l.constant_columns[i]] = l.constant_values[i];
+    l.side_axis = nmd::io::root_side_axis(l.skeleton, l.root, row.data());
+    l.sign_reference =
+        nmd::io::sign_references(nmd::io::motion_to_features(walk(), l).cast<float>());
+    const fs::path dir = fs::temp_directory_path() / "nmd_infer_test";
+    fs::create_directories(dir);
+    const std::string p = (dir / "canonical.safetensors").string();
     nmd::save_checkpoint(p, model, shipped.data);
     return p;
   }();
@@ -149,10 +191,43 @@ TEST_CASE("the inference path equals the training side with 4 content segments p
   check_parity(segments4_model());
 }
 
+TEST_CASE("the inference path equals the training side on the canonical features",
+          "[infer][parity]") {
+  const nmd::infer::Model model = load(canonical_model());
+  REQUIRE(model.heading_joint() == 0);
+  REQUIRE(model.sign_reference() != nullptr);
+  check_parity(canonical_model());
+}
+
+TEST_CASE("a heading-free model's output faces where its content clip faces", "[infer][parity]") {
+  // The walk turned by 70 degrees about the up axis gives the same output turned by 70.
+  const nmd::infer::Model model = load(canonical_model());
+  TrainingSide train(canonical_model(), walk());
+  const Index D = model.config().features, F = 120;
+  Matrix turned = train.raw.leftCols(F);
+  for (Index f = 0; f < F; ++f)
+    nmd::io::convention::yaw_times(1.2217305f, turned.col(f).data(), turned.col(f).data());
+  nmd::infer::Session session;
+  REQUIRE(session.init(model).ok());
+  Vector style(model.config().style_dim);
+  REQUIRE(session.encode_style(train.raw.data(), F, style.data()).ok());
+  Matrix a(D, F), b(D, F);
+  REQUIRE(session.transfer(train.raw.data(), F, style.data(), a.data()).ok());
+  REQUIRE(session.transfer(turned.data(), F, style.data(), b.data()).ok());
+  for (Index f = 0; f < F; ++f) {
+    nmd::io::convention::yaw_times(1.2217305f, a.col(f).data(), a.col(f).data());
+    // q and -q are one rotation: compare up to sign.
+    const float d = std::abs(a.col(f).head<4>().dot(b.col(f).head<4>()));
+    CHECK(d > 1.0f - 1e-5f);
+    CHECK((a.col(f).tail(D - 4) - b.col(f).tail(D - 4)).cwiseAbs().maxCoeff() < 1e-4f);
+  }
+}
+
 TEST_CASE("a stream with delay T - 1 equals whole-clip transfer", "[infer][stream]") {
   // hop 5 does not divide T: encoder slots outlast their windows.
   const auto [path, hop] = GENERATE(std::make_pair(shipped_model(), Index(8)),
-                                    std::make_pair(segments4_model(), Index(5)));
+                                    std::make_pair(segments4_model(), Index(5)),
+                                    std::make_pair(canonical_model(), Index(8)));
   const nmd::infer::Model model = load(path);
   TrainingSide train(path, walk());
   const Index D = model.config().features, T = model.config().frames;

@@ -32,7 +32,12 @@ class TapeReference {
 
   Matrix features(const io::Motion& motion) const {
     const io::Motion& m = motion;  // 30 fps clips only
-    const MatrixD raw = io::motion_to_features(m, data_.layout);
+    MatrixD raw = io::motion_to_features(m, data_.layout);
+    if (data_.layout.canonical()) {  // the training data's conventions (io::Dataset)
+      MatrixT<float> f = raw.cast<float>();
+      io::canonicalize_take(f, data_.layout);
+      raw = f.cast<double>();
+    }
     const Eigen::ArrayXd mean = data_.mean.cast<double>().array();
     const Eigen::ArrayXd sd = data_.stddev.cast<double>().array();
     return ((raw.array().colwise() - mean).colwise() / sd).matrix().cast<Scalar>();

@@ -49,6 +49,11 @@ inline constexpr const char* kRotating = "layout.rotating";  // I64 [J]: joint i
 inline constexpr const char* kConstantColumns = "layout.constant_columns";  // I64
 inline constexpr const char* kStaticJoints = "layout.static_joints";        // I64
 inline constexpr const char* kConstantValues = "layout.constant_values";    // F64 [K, 1]
+// The canonical feature conventions (io/feature_convention.hpp), absent in
+// checkpoints of the legacy features (which load and run as before):
+inline constexpr const char* kSignReference = "layout.sign_reference";  // F32 [D]
+inline constexpr const char* kSideAxis = "layout.side_axis";            // F32 [3], with:
+inline constexpr const char* kHeadingJoint = "layout.heading_joint";    // metadata: k in [0, J)
 // Metadata: the skeleton as a one-frame BVH text, the root joint, the labels.
 inline constexpr const char* kSkeletonBvh = "skeleton.bvh";
 inline constexpr const char* kRotatingNames = "layout.rotating_names";  // comma-separated
@@ -56,6 +61,7 @@ inline constexpr const char* kRoot = "layout.root";
 inline constexpr const char* kStyles = "labels.styles";
 inline constexpr const char* kContents = "labels.contents";
 inline constexpr const char* kDataSet = "data_set";
+inline constexpr const char* kStdFloor = "data.std_floor";  // the floor applied to the std
 
 // ---- the configuration: metadata "config.<key>" ---------------------------------
 inline constexpr const char* kConfigPrefix = "config.";

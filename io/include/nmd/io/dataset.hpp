@@ -86,6 +86,10 @@ struct DatasetOptions {
   bool merge_walk_run = true;      // Xia: run counts as walk (the paper)
   double static_tolerance = 1e-4;  // a channel moving less is constant
   double std_floor = 1e-4;         // lower bound of a channel's std
+  // Canonical features (feature_convention.hpp): heading-free root and one
+  // quaternion sign per joint, the references from the training split. Off:
+  // the legacy features the shipped classifiers read.
+  bool canonical = false;
   bool use_cache = true;
   std::string cache_dir;  // empty: repo_data_dir()/cache
   int threads = 0;        // 0: OpenMP's default
@@ -179,6 +183,8 @@ class Dataset {
   // False when the file is missing, unreadable or for another key.
   static bool load_cache(const std::string& path, const std::string& key, Raw& raw);
   void assemble(Raw&& raw);
+  // options_.canonical: the conventions of feature_convention.hpp on frames_.
+  void canonicalize();
 
   DatasetOptions options_;
   FeatureLayout layout_;

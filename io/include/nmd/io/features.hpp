@@ -20,6 +20,14 @@ struct FeatureLayout {
   std::vector<double> constant_values;  // their values
   std::vector<int> static_joints;       // joints with rotation channels, all constant
 
+  // The canonical conventions (feature_convention.hpp); the legacy features
+  // have neither: heading_joint -1 and no references (first frame w >= 0).
+  int heading_joint = -1;  // feature index k of the root quaternion made heading-free
+  Eigen::Vector3d side_axis = Eigen::Vector3d::Zero();  // root-local right -> left hip line
+  std::vector<double> sign_reference;  // 4 J: joint k's reference rotation at [4k, 4k+4)
+
+  bool canonical() const { return heading_joint >= 0 || !sign_reference.empty(); }
+
   Index dim() const { return 4 * static_cast<Index>(rotating.size()); }
 };
 
@@ -34,6 +42,24 @@ FeatureLayout make_feature_layout(const std::vector<const Motion*>& motions,
 // D x F features (frame f in column f; quaternion of rotating[k] in rows
 // 4k..4k+3 as w, x, y, z), sign-continuous, first frame w >= 0.
 MatrixD motion_to_features(const Motion& motion, const FeatureLayout& layout);
+
+// The root-local side axis of the skeleton: the local translation of the first
+// left/right pair of children of the root (mirror_joint_name), first minus
+// second in file order, at the rest values of `row` (a frame row holding the
+// constant position channels). Throws ValueError when the root has no such pair.
+Eigen::Vector3d root_side_axis(const Skeleton& skeleton, int root, const double* row);
+
+// The per-joint reference rotations (4 J, w >= 0 each) of D x N features: the
+// principal eigenvector of sum_f q_f q_f^T over the frames, which is the same
+// for q and -q (Markley's quaternion average), so any sign the frames have
+// gives the same reference.
+std::vector<double> sign_references(const MatrixT<float>& frames);
+
+// In place on one take (D x F, sign-continuous legacy features): the root
+// quaternion made heading-free (when layout.heading_joint >= 0) and continuous
+// again, then every joint's sequence negated when its first frame lies
+// outside its reference's hemisphere (when layout has references).
+void canonicalize_take(Eigen::Ref<MatrixT<float>> take, const FeatureLayout& layout);
 
 // Features back to a motion on layout.skeleton: quaternions re-normalised and
 // converted to each joint's Euler order (the equivalent angles nearest the

@@ -21,7 +21,17 @@ struct ModelData {
   std::vector<std::string> styles;  // label vocabularies of the training set
   std::vector<std::string> contents;
   std::string data_set;  // e.g. "bandai2"
+  double std_floor = 0;  // the floor of stddev (metadata data.std_floor); 0: not recorded
 };
+
+// What a checkpoint's features were built with, for a run that resumes it:
+// canonical conventions when it has sign references, and its std floor
+// (1e-4, the old default, when it does not say).
+struct FeatureOptions {
+  bool canonical = false;
+  double std_floor = 1e-4;
+};
+FeatureOptions read_feature_options(const Checkpoint& c);
 
 // Adds the statistics, layout, skeleton and labels to a checkpoint being
 // written. Throws ShapeError when the statistics or layout do not have

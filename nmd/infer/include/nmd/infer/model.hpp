@@ -115,6 +115,17 @@ class Model {
   const Mat& mean() const noexcept { return mean_; }
   const Mat& stddev() const noexcept { return stddev_; }
 
+  // The feature conventions (io/feature_convention.hpp). A model trained on
+  // the canonical features has a per-joint sign reference (D x 1) and a
+  // heading-free root: heading_joint() >= 0, with the root-local side axis
+  // (3 x 1). Checkpoints of the legacy features have neither and run as
+  // they always did (references (1, 0, 0, 0), the root's world yaw kept).
+  const float* sign_reference() const noexcept {
+    return sign_reference_.size() > 0 ? sign_reference_.data() : nullptr;
+  }
+  Index heading_joint() const noexcept { return heading_joint_; }
+  const float* side_axis() const noexcept { return side_axis_.data(); }
+
  private:
   std::vector<const Mat*> all_matrices() const {
     return {&content_lstm_.w_ih,
@@ -138,7 +149,9 @@ class Model {
             &decoder_out_.w,
             &decoder_out_.b,
             &mean_,
-            &stddev_};
+            &stddev_,
+            &sign_reference_,
+            &side_axis_};
   }
 
   void clear() noexcept { *this = Model(); }
@@ -262,7 +275,30 @@ class Model {
     if (!(s = tensor(v, kStd, D, 1, &stddev_))) return s;
     if (!(stddev_.array() > 0.0f).all())
       return fail(Code::kFormatError, "checkpoint: normalization.std has a non-positive entry");
+    if (!(s = read_conventions(v))) return s;
     return read_joint_names(v);
+  }
+
+  // The optional canonical-feature fields (checkpoint_schema.hpp).
+  Status read_conventions(const io::SafetensorsView& v) {
+    using namespace schema;
+    Status s;
+    if (v.find(kSignReference) != nullptr &&
+        !(s = tensor(v, kSignReference, config_.features, 1, &sign_reference_)))
+      return s;
+    const std::string* k = v.find_metadata(kHeadingJoint);
+    if (k == nullptr) return Status::success();
+    char* end = nullptr;
+    const long long value = std::strtoll(k->c_str(), &end, 10);
+    if (k->empty() || end != k->c_str() + k->size() || value < 0 || value >= config_.joints())
+      return fail(Code::kFormatError, std::string("checkpoint: metadata '") + kHeadingJoint +
+                                          "' is '" + *k + "', expected a joint in [0, " +
+                                          std::to_string(config_.joints()) + ")");
+    heading_joint_ = static_cast<Index>(value);
+    if (!(s = tensor(v, kSideAxis, 3, 1, &side_axis_))) return s;
+    if (!(side_axis_.norm() > 0.0f))
+      return fail(Code::kFormatError, std::string("checkpoint: ") + kSideAxis + " is zero");
+    return Status::success();
   }
 
   // The rotating joints' names, in feature order (metadata layout.rotating_names,
@@ -299,6 +335,9 @@ class Model {
   LinearWeights content_mu_, style_out_, decoder_init_, decoder_out_;
   GruWeights decoder_gru_;
   Mat mean_, stddev_;
+  Mat sign_reference_;      // D x 1, or empty (legacy features)
+  Mat side_axis_;           // 3 x 1, when heading_joint_ >= 0
+  Index heading_joint_ = -1;
 };
 
 }  // namespace nmd::infer

@@ -9,7 +9,10 @@
 // Clip layout: F frames of D floats, frame f at clip + f * D; a frame is the J
 // unit quaternions (w, x, y, z) of Model::joint_names() in that order (local
 // rotations, any sign: inputs are made sign-continuous as the training data
-// was). Outputs are unit quaternions in the same layout.
+// was). Outputs are unit quaternions in the same layout. A model trained on
+// heading-free features (Model::heading_joint) reads each frame's root
+// rotation without its heading, and the output's root takes the content
+// frame's heading back: the path and the facing are the content clip's.
 #pragma once
 
 #include <algorithm>
@@ -85,7 +88,16 @@ class Session {
       for (Index k = 0; k < count; ++k)
         detail::blend_add(runner_.decoded().col(k).data(), triangle(k), out + (start + k) * D_, D_);
     }
-    for (Index f = 0; f < frames; ++f) detail::blend_finish(out + f * D_, coverage(frames, f), D_);
+    for (Index f = 0; f < frames; ++f) {
+      detail::blend_finish(out + f * D_, coverage(frames, f), D_);
+      if (model_->heading_joint() >= 0) {
+        // The path's heading at frame f is the content frame's (validated above).
+        float* root = out + f * D_ + 4 * model_->heading_joint();
+        const float psi = io::convention::facing_yaw(
+            content + f * D_ + 4 * model_->heading_joint(), model_->side_axis());
+        io::convention::restore_heading(root, psi);
+      }
+    }
     return Status::success();
   }
 
@@ -179,7 +191,8 @@ class Session {
       have_ = -1;
       for (Index f = 0; f < start; ++f) {
         const float* prev = f > 0 ? prev_.data() : nullptr;
-        if (!detail::sign_continuous(clip + f * D_, prev, fixed_.data(), D_))
+        float yaw;
+        if (!detail::prepare_frame(*model_, clip + f * D_, prev, fixed_.data(), &yaw))
           return Status::failure(Code::kNumericError, "the clip has non-finite entries");
         prev_ = fixed_;
       }
@@ -191,7 +204,8 @@ class Session {
     for (Index k = from; k < count; ++k) {
       const Index f = start + k;
       const float* prev = f > 0 ? prev_.data() : nullptr;
-      if (!detail::sign_continuous(clip + f * D_, prev, fixed_.data(), D_)) {
+      float yaw;
+      if (!detail::prepare_frame(*model_, clip + f * D_, prev, fixed_.data(), &yaw)) {
         have_ = -1;
         return Status::failure(Code::kNumericError, "the clip has non-finite entries");
       }

@@ -62,6 +62,8 @@ class Stream {
     raw_.resize(D_, T_);
     acc_.resize(D_, T_);
     weight_.resize(T_, 1);
+    yaw_.resize(T_, 1);
+    yaw_.setZero();
     style_.resize(S_, 1);
     has_style_ = false;
     model_ = &model;
@@ -91,7 +93,7 @@ class Stream {
       return Status::failure(Code::kInvalidArgument, "a frame pointer is null");
     const Index t = frames_, slot = t % T_;
     const float* prev = t > 0 ? raw_.col((t - 1) % T_).data() : nullptr;
-    if (!detail::sign_continuous(frame, prev, raw_.col(slot).data(), D_))
+    if (!detail::prepare_frame(*model_, frame, prev, raw_.col(slot).data(), &yaw_(slot, 0)))
       return Status::failure(Code::kNumericError, "the frame has non-finite entries");
     encoder_step(t, raw_.col(slot).data());
 
@@ -104,6 +106,7 @@ class Stream {
     } else {
       std::memcpy(out, raw_.col(es).data(), sizeof(float) * static_cast<std::size_t>(D_));
     }
+    detail::restore_heading(*model_, out, yaw_(es, 0));
     if (e >= 0) {
       acc_.col(es).setZero();
       weight_(es, 0) = 0;
@@ -147,6 +150,7 @@ class Stream {
                          &raw_,
                          &acc_,
                          &weight_,
+                         &yaw_,
                          &style_})
       n += static_cast<std::size_t>(m->size()) * sizeof(float);
     return n;
@@ -231,9 +235,10 @@ class Stream {
   Mat h_next_, c_next_;        // H x slots: the step's output, swapped in
   Mat segment_h_;  // H x (n slots): hidden states at segment ends, slot w at [w n, (w+1) n)
   kernels::LstmWorkspace<float> lstm_ws_;
-  Mat raw_;     // D x T ring: the last T input frames, sign-fixed (frame f in column f % T)
+  Mat raw_;     // D x T ring: the last T input frames, prepared (frame f in column f % T)
   Mat acc_;     // D x T ring: weighted sums of the frames not yet emitted
   Mat weight_;  // T x 1 ring: their weights
+  Mat yaw_;     // T x 1 ring: the heading removed from each input frame (0: none)
   Mat style_;   // S x 1
   bool has_style_ = false;
 };

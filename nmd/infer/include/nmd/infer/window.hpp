@@ -14,6 +14,7 @@
 #include "nmd/core/kernels/linear.hpp"
 #include "nmd/core/kernels/lstm.hpp"
 #include "nmd/infer/model.hpp"
+#include "nmd/io/feature_convention.hpp"
 
 namespace nmd::infer::detail {
 
@@ -21,19 +22,48 @@ using CMap = Eigen::Map<const Mat>;
 using MMap = Eigen::Map<Mat>;
 
 // out = in with each quaternion negated when it points away from prev's (or,
-// for a first frame without prev, when its w < 0): the rule the training
+// for a first frame without prev, from its reference's: the model's
+// sign_reference, (1, 0, 0, 0) when null, i.e. w < 0): the rule the training
 // features follow. False (out unspecified) when `in` has a non-finite entry.
-inline bool sign_continuous(const float* in, const float* prev, float* out, Index D) noexcept {
+// out may alias in.
+inline bool sign_continuous(const float* in, const float* prev, const float* reference,
+                            float* out, Index D) noexcept {
   for (Index j = 0; j + 3 < D; j += 4) {
     float dot = 0;
     for (Index i = 0; i < 4; ++i) {
       if (!std::isfinite(in[j + i])) return false;
-      dot += prev != nullptr ? in[j + i] * prev[j + i] : 0.0f;
+      if (prev != nullptr)
+        dot += in[j + i] * prev[j + i];
+      else if (reference != nullptr)
+        dot += in[j + i] * reference[j + i];
     }
-    const bool flip = prev != nullptr ? dot < 0 : in[j] < 0;
+    const bool flip = prev != nullptr || reference != nullptr ? dot < 0 : in[j] < 0;
     for (Index i = 0; i < 4; ++i) out[j + i] = flip ? -in[j + i] : in[j + i];
   }
   return true;
+}
+
+// out = frame `in` as the model reads it (io/feature_convention.hpp): the
+// root quaternion made heading-free when the model's features are, then
+// sign_continuous with `prev` (the previous prepared frame, null on a clip's
+// first). *yaw = the heading removed (0 when none), which restore_heading
+// puts back on the decoded frame. False on a non-finite entry.
+inline bool prepare_frame(const Model& m, const float* in, const float* prev, float* out,
+                          float* yaw) noexcept {
+  const Index D = m.config().features;
+  for (Index i = 0; i < D; ++i) out[i] = in[i];
+  *yaw = 0.0f;
+  if (m.heading_joint() >= 0) {
+    *yaw = io::convention::remove_heading(out + 4 * m.heading_joint(), m.side_axis());
+    if (!std::isfinite(*yaw)) return false;
+  }
+  return sign_continuous(out, prev, m.sign_reference(), out, D);
+}
+
+// A decoded frame back in the world: the root's heading `yaw` (from the input
+// frame it stands for) re-applied when the model's features are heading-free.
+inline void restore_heading(const Model& m, float* frame, float yaw) noexcept {
+  if (m.heading_joint() >= 0) io::convention::restore_heading(frame + 4 * m.heading_joint(), yaw);
 }
 
 // The frame that padding position i of a clip of `frames` frames repeats:
