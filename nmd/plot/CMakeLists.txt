@@ -5,6 +5,7 @@ add_library(nmd_plot STATIC
   src/draw.cpp
   src/filmstrip.cpp
   src/image.cpp
+  src/line_chart.cpp
   src/pca.cpp
   src/png.cpp
   src/scatter.cpp

@@ -4,6 +4,7 @@ nmd_add_test(test_plot
   SOURCES
     filmstrip_test.cpp
     image_test.cpp
+    line_chart_test.cpp
     pca_test.cpp
     scatter_test.cpp
     stb_image_impl.cpp
