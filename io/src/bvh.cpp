@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <unordered_map>
 
 #include "nmd/core/error.hpp"
 #include "nmd/core/read_file.hpp"
@@ -169,9 +170,15 @@ class Parser {
         r.parent = open.empty() ? -1 : open.back();
         r.name = rest_of_line_name();
         if (r.name.empty()) fail(t.line, cat("expected a joint name after ", quote(t.text)));
-        for (const RawJoint& o : raw_)
-          if (o.name == r.name)
-            fail(t.line, cat("joint name ", quote(r.name), " already used on line ", o.line));
+        // A hash of the names seen: one lookup per joint (a scan of the
+        // earlier joints made 100,000 siblings take seconds).
+        const auto seen = name_lines_.emplace(r.name, r.line);
+        if (!seen.second)
+          fail(t.line, cat("joint name ", quote(r.name), " already used on line ", seen.first->second));
+        if (raw_.size() >= kMaxBvhJoints)
+          fail(t.line, cat("more than ", kMaxBvhJoints, " joints"));
+        if (open.size() >= kMaxBvhDepth)
+          fail(t.line, cat("joints nested more than ", kMaxBvhDepth, " deep"));
         expect_open(t);
         open.push_back(static_cast<int>(raw_.size()));
         raw_.push_back(std::move(r));
@@ -245,8 +252,9 @@ class Parser {
       fail(f1.line, cat("expected 'Frame Time:', found ", describe(f1)));
     const Token tt = next();
     m.frame_time = number(tt, "the frame time");
-    if (!(m.frame_time > 0.0))
-      fail(tt.line, cat("the frame time must be positive, found ", quote(tt.text)));
+    if (!(m.frame_time > 0.0) || m.frame_time > kMaxBvhFrameTime)
+      fail(tt.line, cat("the frame time must be in (0, ", kMaxBvhFrameTime,
+                        "] seconds, found ", quote(tt.text)));
     // The rest of the Frame Time line must be empty; frames start on the next line.
     while (pos_ < text_.size() && is_space(text_[pos_])) ++pos_;
     if (pos_ < text_.size() && text_[pos_] != '\n')
@@ -317,6 +325,7 @@ class Parser {
   std::size_t pos_ = 0;
   long line_ = 1;
   std::vector<RawJoint> raw_;
+  std::unordered_map<std::string, long> name_lines_;  // joint name -> its line
 };
 
 // Shortest text that parses back to exactly v, in fixed notation (no exponent,

@@ -38,8 +38,8 @@ void interpolate_frame(const Skeleton& sk, const double* a, const double* b, dou
 }  // namespace
 
 Motion resample(const Motion& motion, double fps) {
-  if (!(fps > 0.0) || !std::isfinite(fps))
-    throw ValueError(cat("resample: frame rate ", fps, " is not positive"));
+  if (!(fps > 0.0) || !(fps <= kMaxFps))
+    throw ValueError(cat("resample: frame rate ", fps, " is outside (0, ", kMaxFps, "]"));
   const double ratio = motion.fps() / fps;  // source frames per output frame
   if (std::abs(ratio - 1.0) <= 1e-3) return motion;
   const Index F = motion.num_frames();
@@ -57,7 +57,11 @@ Motion resample(const Motion& motion, double fps) {
   }
   // Output frame i sits at time i / fps; keep those within the source's span.
   const double duration = F == 0 ? -1.0 : static_cast<double>(F - 1) * motion.frame_time;
-  const Index n = F == 0 ? 0 : static_cast<Index>(std::floor(duration * fps + 1e-9)) + 1;
+  const double count = F == 0 ? 0.0 : std::floor(duration * fps + 1e-9) + 1.0;
+  if (count > static_cast<double>(kMaxResampledFrames))
+    throw ValueError(cat("resample: ", F, " frames at ", motion.fps(), " fps would give ", static_cast<long long>(count),
+                         " frames at ", fps, " fps, more than ", kMaxResampledFrames));
+  const Index n = static_cast<Index>(count);
   out.values.resize(n, C);
   for (Index i = 0; i < n; ++i) {
     const double s = static_cast<double>(i) * ratio;  // position in source frames

@@ -165,8 +165,10 @@ TEST_CASE("broken files give one error naming the file, the line and what was ex
       {kHeader + "MOTION\n", "expected 'Frames:', found end of file", 17},
       {kHeader + "MOTION\nFrames: -3\n", "expected the frame count", 17},
       {kHeader + "MOTION\nFrames: 1\nFrame Tme: 0.1\n", "expected 'Frame Time:'", 18},
-      {kHeader + "MOTION\nFrames: 1\nFrame Time: 0\n1 2 3 4 5\n", "frame time must be positive",
-       18},
+      {kHeader + "MOTION\nFrames: 1\nFrame Time: 0\n1 2 3 4 5\n",
+       "the frame time must be in (0, 1] seconds", 18},
+      {kHeader + "MOTION\nFrames: 2\nFrame Time: 1000\n1 2 3 4 5\n1 2 3 4 5\n",
+       "the frame time must be in (0, 1] seconds, found '1000'", 18},
       {kHeader + "MOTION\nFrames: 1\nFrame Time: 0.1 7\n1 2 3 4 5\n", "after the frame time", 18},
       {"HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 3 Xposition Yposition Zrot\n}\n",
        "expected a channel name (Xposition ... Zrotation) for joint 'Hips', found 'Zrot'", 5},
@@ -218,4 +220,26 @@ TEST_CASE("broken files give one error naming the file, the line and what was ex
     CHECK_THROWS_AS(parse_bvh(text, "cut.bvh"), nmd::IoError);
   }
   CHECK_NOTHROW(parse_bvh(good, "good.bvh"));
+}
+
+TEST_CASE("hierarchies past the limits are refused: joints, nesting; many siblings are fine",
+          "[io][bvh]") {
+  // 10,000 nested joints (the writer would indent each line by its depth).
+  std::string deep = "HIERARCHY\nROOT J0\n{\nOFFSET 0 0 0\n";
+  for (int i = 1; i < 10000; ++i) deep += "JOINT J" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n";
+  REQUIRE_THROWS_WITH(parse_bvh(deep, "deep.bvh"),
+                      Catch::Matchers::Contains("joints nested more than 256 deep"));
+  // 100,000 siblings: refused at the joint limit, after one hash lookup each.
+  std::string wide = "HIERARCHY\nROOT R\n{\nOFFSET 0 0 0\n";
+  for (int i = 0; i < 100000; ++i)
+    wide += "JOINT S" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n}\n";
+  REQUIRE_THROWS_WITH(parse_bvh(wide, "wide.bvh"),
+                      Catch::Matchers::Contains("more than 4096 joints"));
+  // At the limits a file reads: 4,096 joints, 256 deep.
+  std::string ok = "HIERARCHY\nROOT J0\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n";
+  for (int i = 256; i < 4096; ++i) ok += "JOINT S" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n}\n";
+  for (int i = 1; i < 256; ++i) ok += "JOINT J" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n";
+  for (int i = 1; i < 256; ++i) ok += "}\n";
+  ok += "}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n0 0 0\n";
+  CHECK(parse_bvh(ok, "ok.bvh").skeleton.num_joints() == 4096);
 }

@@ -100,6 +100,16 @@ TEST_CASE("resampling rejects a bad frame rate", "[io][resample]") {
   CHECK_THROWS_AS(resample(m, 0.0), nmd::ValueError);
   CHECK_THROWS_AS(resample(m, -30.0), nmd::ValueError);
   CHECK_THROWS_AS(resample(m, NAN), nmd::ValueError);
+  CHECK_THROWS_AS(resample(m, 1e300), nmd::ValueError);  // was an undefined double -> int
+  CHECK_THROWS_AS(resample(m, kMaxFps * 1.01), nmd::ValueError);
+  // A long clip resampled up past the output bound is refused with the counts.
+  Motion slow = turning_root(3);
+  slow.frame_time = 1.0;  // 2 s at 1 fps -> 20,001 frames at 10,000 fps: allowed
+  CHECK(resample(slow, kMaxFps).num_frames() == 20001);
+  Motion long_slow = turning_root(500);
+  long_slow.frame_time = 1.0;  // 499 s -> 4,990,001 frames at 10,000 fps
+  CHECK_THROWS_WITH(resample(long_slow, kMaxFps),
+                    Catch::Matchers::Contains("would give 4990001 frames"));
   CHECK(resample(turning_root(1), 30.0).num_frames() == 1);
   CHECK(resample(turning_root(0), 30.0).num_frames() == 0);
 }

@@ -46,8 +46,8 @@ bool parse_args(int argc, char** argv, ConvertConfig& c) {
   c.output = files[1];
   if (a.count("fps")) {
     c.fps = a["fps"].as<double>();
-    if (!(c.fps > 0.0) || !std::isfinite(c.fps))
-      throw UsageError(cat("--fps ", c.fps, ": expected a positive rate"));
+    if (!(c.fps > 0.0) || !(c.fps <= io::kMaxFps))
+      throw UsageError(cat("--fps ", c.fps, ": expected a rate in (0, ", io::kMaxFps, "]"));
   }
   c.mirror = a.count("mirror") > 0;
   const std::string axis = a["lateral-axis"].as<std::string>();
