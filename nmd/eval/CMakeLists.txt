@@ -8,6 +8,7 @@ add_library(nmd_eval
   src/train_classifier.cpp
   src/pairs.cpp
   src/metrics.cpp
+  src/grounding.cpp
   src/protocol.cpp
   src/report.cpp
   src/figures.cpp

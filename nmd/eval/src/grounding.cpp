@@ -1,0 +1,263 @@
+// Grounding metrics from forward kinematics of the output, the content clip and
+// the style clip (formulas in grounding.hpp and docs/evaluation.md).
+#include "nmd/eval/grounding.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "nmd/core/error.hpp"
+#include "nmd/core/foot_contacts.hpp"
+#include "nmd/io/kinematics.hpp"
+
+namespace nmd::eval {
+namespace {
+
+constexpr int kUp = 1;  // Y up
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = 180.0 / kPi;
+const double kNaN = std::nan("");
+
+// The first of `names` in the skeleton, else -1.
+int find_any(const io::Skeleton& s, std::initializer_list<const char*> names) {
+  for (const char* n : names) {
+    const int j = s.find(n);
+    if (j >= 0) return j;
+  }
+  return -1;
+}
+
+// Rows of one joint out of a Pose: 3 x F.
+Eigen::Matrix3Xd joint_positions(const io::Pose& pose, int j) {
+  Eigen::Matrix3Xd out(3, pose.frames);
+  for (Index f = 0; f < pose.frames; ++f) out.col(f) = pose.position(f, j);
+  return out;
+}
+
+// Horizontal speed at frame f: contacts::joint_speed (the central difference
+// of the contact labels) on the positions with their height set to 0, so the
+// result is |p_xz[f+1] - p_xz[f-1]| / (2 dt).
+std::vector<double> horizontal_speeds(const Eigen::Matrix3Xd& p, double frame_time) {
+  Eigen::Matrix3Xd flat = p;
+  flat.row(kUp).setZero();
+  std::vector<double> v(static_cast<std::size_t>(p.cols()));
+  for (Index f = 0; f < p.cols(); ++f)
+    v[static_cast<std::size_t>(f)] = contacts::joint_speed(flat.data(), p.cols(), f, frame_time);
+  return v;
+}
+
+double mean_of(const std::vector<double>& v, std::size_t n) {
+  if (n == 0) return kNaN;
+  double s = 0;
+  for (std::size_t i = 0; i < n; ++i) s += v[i];
+  return s / static_cast<double>(n);
+}
+
+// Population standard deviation of the first n values.
+double std_of(const std::vector<double>& v, std::size_t n) {
+  const double m = mean_of(v, n);
+  double s = 0;
+  for (std::size_t i = 0; i < n; ++i) s += (v[i] - m) * (v[i] - m);
+  return n == 0 ? kNaN : std::sqrt(s / static_cast<double>(n));
+}
+
+// a - b wrapped to (-pi, pi].
+double angle_diff(double a, double b) {
+  return std::remainder(a - b, 2 * kPi);
+}
+
+// Facing change from frame 0 to frame n-1, unwrapped: the sum of the wrapped
+// frame-to-frame differences (a turn of more than 180 degrees is counted whole).
+double total_turn(const std::vector<double>& facing, std::size_t n) {
+  double t = 0;
+  for (std::size_t f = 1; f < n; ++f) t += angle_diff(facing[f], facing[f - 1]);
+  return t;
+}
+
+double ratio(double a, double b) {
+  return std::abs(b) > 1e-9 && std::isfinite(a) ? a / b : kNaN;
+}
+
+// The horizontal unit vector from the left to the right up-leg at frame f
+// (zero when the hip line is vertical).
+Eigen::Vector3d hip_line(const GroundingTrack& t, Index f) {
+  Eigen::Vector3d r = t.up_leg_right.col(f) - t.up_leg_left.col(f);
+  r[kUp] = 0;
+  const double n = r.norm();
+  return n > 1e-12 ? Eigen::Vector3d(r / n) : Eigen::Vector3d::Zero();
+}
+
+// forward = up x right = (r.z, 0, -r.x): the right-hand rule about +Y turns
+// the left->right line a quarter turn to the front (a body facing +Z has its
+// right up-leg at -X).
+Eigen::Vector3d forward_of(const Eigen::Vector3d& right) {
+  return {right.z(), 0.0, -right.x()};
+}
+
+}  // namespace
+
+GroundingJoints find_grounding_joints(const io::Skeleton& s) {
+  GroundingJoints g;
+  std::string missing;
+  auto need = [&](int& slot, std::initializer_list<const char*> names) {
+    slot = find_any(s, names);
+    if (slot < 0) {
+      std::string alt;
+      for (const char* n : names) alt += (alt.empty() ? "" : " or ") + std::string(n);
+      missing += (missing.empty() ? "" : ", ") + alt;
+    }
+  };
+  need(g.feet[0], {"Foot_L", "LeftFoot"});
+  need(g.feet[1], {"Toes_L", "LeftToeBase"});
+  need(g.feet[2], {"Foot_R", "RightFoot"});
+  need(g.feet[3], {"Toes_R", "RightToeBase"});
+  need(g.up_leg_left, {"UpperLeg_L", "LeftUpLeg"});
+  need(g.up_leg_right, {"UpperLeg_R", "RightUpLeg"});
+  need(g.pelvis, {"Hips"});
+  if (g.pelvis >= 0) {
+    g.spine = s.find("Spine");
+    if (g.spine < 0 || s.joint(g.spine).parent != g.pelvis) {  // else any non-leg child of Hips
+      g.spine = -1;
+      for (int c : s.children(g.pelvis))
+        if (c != g.up_leg_left && c != g.up_leg_right) {
+          g.spine = c;
+          break;
+        }
+    }
+    if (g.spine < 0) missing += (missing.empty() ? "" : ", ") + std::string("a Spine below Hips");
+  }
+  if (!missing.empty())
+    throw ValueError(cat("grounding metrics: the skeleton has no ", missing,
+                         " (Bandai-Namco or CMU/Xia joint names expected)"));
+  return g;
+}
+
+GroundingTrack grounding_track(const io::Motion& motion) {
+  const GroundingJoints g = find_grounding_joints(motion.skeleton);
+  const io::Pose pose = io::forward_kinematics(motion);
+  GroundingTrack t;
+  t.frames = pose.frames;
+  t.frame_time = motion.frame_time;
+  for (int k = 0; k < 4; ++k)
+    t.feet[static_cast<std::size_t>(k)] =
+        joint_positions(pose, g.feet[static_cast<std::size_t>(k)]);
+  t.up_leg_left = joint_positions(pose, g.up_leg_left);
+  t.up_leg_right = joint_positions(pose, g.up_leg_right);
+  t.pelvis = joint_positions(pose, g.pelvis);
+  t.spine = joint_positions(pose, g.spine);
+  return t;
+}
+
+const std::vector<std::string>& grounding_metric_names() {
+  static const std::vector<std::string> names = {
+      "skate_planted",     "skate_floor",  "height_planted", "heading_error",
+      "pelvis_turn_error", "lean_side",    "lean_forward",   "sway_side",
+      "sway_forward",      "pace_content", "pace_style"};
+  return names;
+}
+
+std::vector<double> grounding_values(const GroundingMetrics& m) {
+  return {m.skate_planted,     m.skate_floor,  m.height_planted, m.heading_error,
+          m.pelvis_turn_error, m.lean_side,    m.lean_forward,   m.sway_side,
+          m.sway_forward,      m.pace_content, m.pace_style};
+}
+
+std::vector<double> facing_angles(const GroundingTrack& t) {
+  std::vector<double> a(static_cast<std::size_t>(t.frames));
+  for (Index f = 0; f < t.frames; ++f) {
+    const Eigen::Vector3d fw = forward_of(hip_line(t, f));
+    a[static_cast<std::size_t>(f)] = std::atan2(fw.x(), fw.z());
+  }
+  return a;
+}
+
+void pelvis_tilt(const GroundingTrack& t, std::vector<double>& side, std::vector<double>& forward) {
+  side.assign(static_cast<std::size_t>(t.frames), 0.0);
+  forward.assign(static_cast<std::size_t>(t.frames), 0.0);
+  for (Index f = 0; f < t.frames; ++f) {
+    const Eigen::Vector3d up =
+        t.spine.col(f) - t.pelvis.col(f);  // the Hips->Spine offset in the world
+    const Eigen::Vector3d right = hip_line(t, f);
+    // The tilt's two components: the angle of `up` from +Y within the vertical
+    // plane through the hip line (side) and through the facing (forward).
+    side[static_cast<std::size_t>(f)] = std::atan2(up.dot(right), up[kUp]);
+    forward[static_cast<std::size_t>(f)] = std::atan2(up.dot(forward_of(right)), up[kUp]);
+  }
+}
+
+GroundingMetrics grounding_metrics(const GroundingTrack& content, const GroundingTrack& style,
+                                   const GroundingTrack& output) {
+  for (const GroundingTrack* t : {&style, &output})
+    if (std::abs(t->frame_time - content.frame_time) >
+        1e-4 * content.frame_time)  // 0.0333333 vs 1/30
+      throw ValueError(cat("grounding metrics: frame times ", content.frame_time, " s (content), ",
+                           style.frame_time, " s (style), ", output.frame_time,
+                           " s (output) differ"));
+  if (content.frames < 1 || output.frames < 1 || style.frames < 1)
+    throw ValueError("grounding metrics: an empty clip");
+  const std::size_t n = static_cast<std::size_t>(std::min(content.frames, output.frames));
+  const double dt = content.frame_time;
+  const contacts::Thresholds th;  // the one definition of planted
+  GroundingMetrics m;
+
+  // Feet: pooled over the four joints and their frames.
+  double skate_p = 0, height_p = 0, skate_f = 0;
+  std::size_t planted = 0, near_floor = 0;
+  std::vector<unsigned char> contact(static_cast<std::size_t>(content.frames));
+  for (std::size_t k = 0; k < 4; ++k) {
+    const Eigen::Matrix3Xd& pc = content.feet[k];
+    const Eigen::Matrix3Xd& po = output.feet[k];
+    contacts::label(pc.data(), pc.cols(), kUp, dt, th, contact.data());
+    const std::vector<double> vo = horizontal_speeds(po, dt);
+    const double floor_o = contacts::floor_height(po.data(), po.cols(), kUp);
+    for (std::size_t f = 0; f < n; ++f)
+      if (contact[f]) {
+        skate_p += vo[f];
+        height_p += po(kUp, static_cast<Index>(f)) - floor_o;
+        ++planted;
+      }
+    for (Index f = 0; f < po.cols(); ++f)  // the output's own floor contacts, by height alone
+      if (po(kUp, f) - floor_o <= th.height) {
+        skate_f += vo[static_cast<std::size_t>(f)];
+        ++near_floor;
+      }
+  }
+  m.skate_planted = planted ? skate_p / static_cast<double>(planted) : kNaN;
+  m.height_planted = planted ? height_p / static_cast<double>(planted) : kNaN;
+  m.skate_floor = near_floor ? skate_f / static_cast<double>(near_floor) : kNaN;
+
+  // Facing: mean |wrap(facing_o - facing_c)|, and the difference of the total turns.
+  const std::vector<double> fc = facing_angles(content), fo = facing_angles(output);
+  double heading = 0;
+  for (std::size_t f = 0; f < n; ++f) heading += std::abs(angle_diff(fo[f], fc[f]));
+  m.heading_error = kDeg * heading / static_cast<double>(n);
+  m.pelvis_turn_error = kDeg * std::abs(total_turn(fo, n) - total_turn(fc, n));
+
+  // Lean: difference of mean tilts; sway: ratio of their (population) stds.
+  std::vector<double> sc, fwc, so, fwo;
+  pelvis_tilt(content, sc, fwc);
+  pelvis_tilt(output, so, fwo);
+  m.lean_side = kDeg * (mean_of(so, n) - mean_of(sc, n));
+  m.lean_forward = kDeg * (mean_of(fwo, n) - mean_of(fwc, n));
+  auto sway = [&](const std::vector<double>& o, const std::vector<double>& c) {
+    const double sd_c = std_of(c, n);
+    return sd_c > 1e-6 ? std_of(o, n) / sd_c : kNaN;  // a content tilt that never varies: no ratio
+  };
+  m.sway_side = sway(so, sc);
+  m.sway_forward = sway(fwo, fwc);
+
+  // Pace: mean horizontal pelvis speed.
+  const std::vector<double> rc = horizontal_speeds(content.pelvis, dt);
+  const std::vector<double> ro = horizontal_speeds(output.pelvis, dt);
+  const std::vector<double> rs = horizontal_speeds(style.pelvis, dt);
+  m.pace_content = ratio(mean_of(ro, n), mean_of(rc, n));
+  m.pace_style = ratio(mean_of(ro, ro.size()), mean_of(rs, rs.size()));
+  return m;
+}
+
+GroundingMetrics grounding_metrics(const io::Motion& content, const io::Motion& style,
+                                   const io::Motion& output) {
+  return grounding_metrics(grounding_track(content), grounding_track(style),
+                           grounding_track(output));
+}
+
+}  // namespace nmd::eval
