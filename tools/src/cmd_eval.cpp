@@ -1,8 +1,9 @@
 // `nmd eval`: the CRA/SRA/SRA-dyn protocol of the spec on one or more models:
-// heterogeneous pairs of whole test takes, the calibration rows (real mocap,
-// output = content clip, output = style clip, posture swap) and one row per
-// model on the same pairs, confusion matrices, latent PCA plots and filmstrips,
-// written as report.md and report.json.
+// heterogeneous pairs of whole takes of the validation split (or, once, the
+// test split), the calibration rows (real mocap, output = content clip,
+// output = style clip, posture swap, still pose) and one row per model on the
+// same pairs, the grounding metrics of every pair, confusion matrices, latent
+// PCA plots and filmstrips, written as report.md, report.json and pairs.csv.
 #include <spdlog/spdlog.h>
 
 #include <charconv>
@@ -34,6 +35,7 @@ struct ModelArg {
 struct EvalConfig {
   std::vector<ModelArg> models;
   std::string classifiers, data, set = "bandai2", out;
+  io::Split split = io::Split::Validation;
   Index pairs = 300;
   int trials = 5;
   std::uint64_t seed = 0;
@@ -65,7 +67,7 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   cxxopts::Options o(
       "nmd eval",
       "Evaluate style-transfer models with the CRA / SRA / SRA-dyn protocol on heterogeneous\n"
-      "pairs of whole test takes, with calibration rows on the same pairs.\n"
+      "pairs of whole takes of one split, with calibration rows on the same pairs.\n"
       "  nmd eval --model M [--model NAME=M2 ...] --classifiers C --out report/");
   add_common_options(o);
   o.add_options()("model", "model to evaluate, PATH or NAME=PATH (repeatable)",
@@ -77,6 +79,10 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
       cxxopts::value<std::string>()->default_value(""))(
       "set", "data set: bandai2, bandai1 or xia",
       cxxopts::value<std::string>()->default_value("bandai2"))(
+      "split",
+      "takes the pairs are drawn from: validation (to screen choices) or test (read once, for "
+      "the shipped model)",
+      cxxopts::value<std::string>()->default_value("validation"))(
       "pairs", "heterogeneous pairs per trial", cxxopts::value<long>()->default_value("300"))(
       "trials", "trials", cxxopts::value<int>()->default_value("5"))(
       "seed", "seed of the pair sampler", cxxopts::value<std::uint64_t>()->default_value("0"))(
@@ -101,6 +107,13 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   c.out = a["out"].as<std::string>();
   c.data = a["data"].as<std::string>();
   c.set = a["set"].as<std::string>();
+  const std::string split = a["split"].as<std::string>();
+  if (split == "validation")
+    c.split = io::Split::Validation;
+  else if (split == "test")
+    c.split = io::Split::Test;
+  else
+    throw UsageError(cat("--split must be validation or test, got '", split, "'"));
   c.pairs = a["pairs"].as<long>();
   c.trials = a["trials"].as<int>();
   c.seed = a["seed"].as<std::uint64_t>();
@@ -146,6 +159,9 @@ void log_row(const eval::RowResult& r) {
   spdlog::info("{:<24} CRA {:5.1f} ± {:4.1f}  SRA {:5.1f} ± {:4.1f}  SRA-dyn {:5.1f} ± {:4.1f}",
                r.name, 100 * r.cra_stat.mean, 100 * r.cra_stat.std, 100 * r.sra_stat.mean,
                100 * r.sra_stat.std, 100 * r.sra_dyn_stat.mean, 100 * r.sra_dyn_stat.std);
+  if (r.grounding.pairs > 0)  // mean[0..3]: skate_planted, skate_floor, height_planted, heading
+    spdlog::info("{:<24} skate {:.2f} cm/s on planted frames, height {:.2f} cm, heading {:.1f} deg",
+                 "", r.grounding.mean[0], r.grounding.mean[2], r.grounding.mean[3]);
 }
 
 }  // namespace
@@ -175,11 +191,11 @@ int cmd_eval(int argc, char** argv) {
   if (ds.contents() != classifiers.contents || ds.styles() != classifiers.styles)
     throw ValueError(cat("the label vocabularies of ", dir, " differ from the classifiers'"));
 
-  const std::vector<eval::EvalClip> clips = eval::test_clips(ds, dir, true);
+  const std::vector<eval::EvalClip> clips = eval::split_clips(ds, c.split, dir, true);
   std::vector<std::vector<eval::ClipPair>> trials =
       eval::sample_trials(eval::clip_labels(clips), c.pairs, c.trials, c.seed);
-  spdlog::info("{} test clips; {} trials of {} heterogeneous pairs (seed {})", clips.size(),
-               c.trials, c.pairs, c.seed);
+  spdlog::info("{} {} clips; {} trials of {} heterogeneous pairs (seed {})", clips.size(),
+               io::split_name(c.split), c.trials, c.pairs, c.seed);
 
   eval::EvalReport report;
   report.command_line = c.command_line;
@@ -189,7 +205,10 @@ int cmd_eval(int argc, char** argv) {
   report.seed = c.seed;
   report.pairs = c.pairs;
   report.trials = c.trials;
+  report.split = io::split_name(c.split);
   report.clips = static_cast<Index>(clips.size());
+  for (const eval::EvalClip& clip : clips) report.clip_names.push_back(clip.name);
+  report.clip_labels = eval::clip_labels(clips);
   std::vector<std::string> group_names;
   eval::content_groups(ds.contents(), &group_names);
   for (const eval::EvalClip& clip : clips)
@@ -203,8 +222,8 @@ int cmd_eval(int argc, char** argv) {
   report.rows.push_back(protocol.real_mocap());
   report.rows.push_back(protocol.output_content_clip());
   report.rows.push_back(protocol.output_style_clip());
-  report.rows.push_back(protocol.posture_swap_row());
-  report.rows.push_back(protocol.still_pose_row());
+  report.rows.push_back(protocol.posture_swap_row(&ds.layout()));
+  report.rows.push_back(protocol.still_pose_row(&ds.layout()));
   for (const eval::RowResult& r : report.rows) log_row(r);
 
   std::filesystem::create_directories(c.out);
@@ -241,9 +260,9 @@ int cmd_eval(int argc, char** argv) {
         const std::string file = std::filesystem::path(f).filename().string();
         const bool content = file.find("content-pca") != std::string::npos;
         report.figures.push_back({file, cat(m.name, ": PCA of the ",
-                                            content ? "content codes (every test window), "
+                                            content ? "content codes (every window), "
                                                       "coloured by content"
-                                                    : "style codes (every test clip), "
+                                                    : "style codes (every clip), "
                                                       "coloured by style")});
       }
       if (c.filmstrip_pairs > 0) {

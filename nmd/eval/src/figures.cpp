@@ -79,9 +79,9 @@ std::vector<std::string> write_latent_figures(Stylizer& stylizer,
   const std::string content_path = prefix + "content-pca.png";
   const std::string style_path = prefix + "style-pca.png";
   write_pca(content_codes, content_labels, contents,
-            cat(tag, ": content codes mu of ", total, " test windows, by content"), content_path);
+            cat(tag, ": content codes mu of ", total, " windows, by content"), content_path);
   write_pca(style_codes, style_labels, styles,
-            cat(tag, ": style codes of ", clips.size(), " test clips, by style"), style_path);
+            cat(tag, ": style codes of ", clips.size(), " clips, by style"), style_path);
   return {content_path, style_path};
 }
 

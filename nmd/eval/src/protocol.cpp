@@ -1,6 +1,8 @@
-// The rows of the CRA/SRA table on whole test takes.
+// The rows of the CRA/SRA table on whole takes of one split, with the
+// grounding metrics of every pair.
 #include "nmd/eval/protocol.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "nmd/core/error.hpp"
@@ -11,11 +13,11 @@
 
 namespace nmd::eval {
 
-std::vector<EvalClip> test_clips(const io::Dataset& dataset, const std::string& bvh_dir,
-                                 bool with_motion) {
+std::vector<EvalClip> split_clips(const io::Dataset& dataset, io::Split split,
+                                  const std::string& bvh_dir, bool with_motion) {
   const std::vector<int> groups = content_groups(dataset.contents());
   std::vector<EvalClip> out;
-  for (int take : split_takes(dataset, io::Split::Test, false)) {
+  for (int take : split_takes(dataset, split, false)) {
     const io::DatasetTake& t = dataset.takes()[static_cast<std::size_t>(take)];
     EvalClip c;
     c.take = take;
@@ -33,7 +35,8 @@ std::vector<EvalClip> test_clips(const io::Dataset& dataset, const std::string& 
     }
     out.push_back(std::move(c));
   }
-  if (out.empty()) throw ValueError("test_clips: the data set has no test takes");
+  if (out.empty())
+    throw ValueError(cat("split_clips: the data set has no ", io::split_name(split), " takes"));
   return out;
 }
 
@@ -62,12 +65,14 @@ RowResult score_row(const std::string& name, const std::vector<std::vector<ClipP
   for (const std::vector<ClipPair>& trial : trials) {
     Confusion content(contents), style(styles), style_dyn(styles);
     for (const ClipPair& p : trial) {
-      const PairJudgement j = judge(p);
+      PairJudgement j = judge(p);
       const int want_content = clips.at(static_cast<std::size_t>(p.content_clip)).content;
       const int want_style = clips.at(static_cast<std::size_t>(p.style_clip)).style;
       content.add(want_content, j.content.content);
       style.add(want_style, j.style.style);
       style_dyn.add(want_style, j.style.style_dyn);
+      r.pairs.push_back({static_cast<int>(&trial - trials.data()),
+                         static_cast<int>(&p - trial.data()), p, std::move(j)});
     }
     r.cra.push_back(content.accuracy());
     r.sra.push_back(style.accuracy());
@@ -80,6 +85,72 @@ RowResult score_row(const std::string& name, const std::vector<std::vector<ClipP
   r.sra_stat = mean_std(r.sra);
   r.sra_dyn_stat = mean_std(r.sra_dyn);
   return r;
+}
+
+namespace {
+
+bool is_locomotion(const std::string& content) {
+  return action_group(content) == "locomotion";
+}
+
+bool is_turn(const std::string& content) {
+  return content.rfind("walk-turn-", 0) == 0;
+}
+
+// Mean of the finite values; NaN when there are none.
+struct FiniteMean {
+  double sum = 0;
+  Index n = 0;
+  void add(double v) {
+    if (std::isfinite(v)) {
+      sum += v;
+      ++n;
+    }
+  }
+  double value() const { return n ? sum / static_cast<double>(n) : std::nan(""); }
+};
+
+}  // namespace
+
+GroundingSummary summarise_grounding(const std::vector<PairRecord>& pairs,
+                                     const std::vector<ClipLabel>& clips,
+                                     const std::vector<std::string>& contents) {
+  const std::size_t m = grounding_metric_names().size();
+  std::vector<FiniteMean> all(m), loco(m);
+  FiniteMean side_abs, forward_abs, turn;
+  GroundingSummary s;
+  s.turn_error_max = std::nan("");
+  for (const PairRecord& r : pairs) {
+    if (!r.judgement.grounding) continue;
+    const GroundingMetrics& g = *r.judgement.grounding;
+    const std::string& content = contents.at(
+        static_cast<std::size_t>(clips.at(static_cast<std::size_t>(r.pair.content_clip)).content));
+    const std::vector<double> v = grounding_values(g);
+    ++s.pairs;
+    const bool walking = is_locomotion(content);
+    if (walking) ++s.locomotion_pairs;
+    for (std::size_t i = 0; i < m; ++i) {
+      all[i].add(v[i]);
+      if (walking) loco[i].add(v[i]);
+    }
+    side_abs.add(std::abs(g.lean_side));
+    forward_abs.add(std::abs(g.lean_forward));
+    if (is_turn(content) && std::isfinite(g.pelvis_turn_error)) {
+      ++s.turn_pairs;
+      turn.add(g.pelvis_turn_error);
+      s.turn_error_max = std::isfinite(s.turn_error_max)
+                             ? std::max(s.turn_error_max, g.pelvis_turn_error)
+                             : g.pelvis_turn_error;
+    }
+  }
+  for (std::size_t i = 0; i < m; ++i) {
+    s.mean.push_back(all[i].value());
+    s.locomotion.push_back(loco[i].value());
+  }
+  s.lean_side_abs = side_abs.value();
+  s.lean_forward_abs = forward_abs.value();
+  s.turn_error_mean = turn.value();
+  return s;
 }
 
 Matrix posture_swap(const Matrix& content, const Matrix& style) {
@@ -118,9 +189,12 @@ Matrix still_pose(const Matrix& style, Index frames) {
 }
 
 Matrix transfer_output(Stylizer& stylizer, const io::Motion& content, const Vector& style_code,
-                       const io::FeatureLayout& layout, const TransferOptions& options) {
-  const io::Motion out = stylizer.transfer(content, style_code, options);
-  return io::motion_to_features(out, layout).cast<Scalar>();
+                       const io::FeatureLayout& layout, const TransferOptions& options,
+                       io::Motion* motion) {
+  io::Motion out = stylizer.transfer(content, style_code, options);
+  Matrix features = io::motion_to_features(out, layout).cast<Scalar>();
+  if (motion != nullptr) *motion = std::move(out);
+  return features;
 }
 
 Protocol::Protocol(ClassifierSet& classifiers, const std::vector<EvalClip>& clips,
@@ -128,7 +202,10 @@ Protocol::Protocol(ClassifierSet& classifiers, const std::vector<EvalClip>& clip
     : classifiers_(classifiers),
       clips_(clips),
       labels_(clip_labels(clips)),
-      trials_(std::move(trials)) {}
+      trials_(std::move(trials)),
+      motions_(!clips.empty() && std::all_of(clips.begin(), clips.end(), [](const EvalClip& c) {
+        return c.motion.num_frames() > 0;
+      })) {}
 
 const Prediction& Protocol::clip_prediction(int clip) {
   auto it = clip_cache_.find(clip);
@@ -142,46 +219,91 @@ const Prediction& Protocol::clip_prediction(int clip) {
 
 RowResult Protocol::score(const std::string& name,
                           const std::function<PairJudgement(const ClipPair&)>& f) {
-  return score_row(name, trials_, labels_, static_cast<int>(classifiers_.contents.size()),
-                   static_cast<int>(classifiers_.styles.size()), f);
+  RowResult r = score_row(name, trials_, labels_, static_cast<int>(classifiers_.contents.size()),
+                          static_cast<int>(classifiers_.styles.size()), f);
+  r.grounding = summarise_grounding(r.pairs, labels_, classifiers_.contents);
+  return r;
+}
+
+bool Protocol::has_motions() const {
+  return motions_;
+}
+
+const GroundingTrack& Protocol::clip_track(int clip) {
+  auto it = track_cache_.find(clip);
+  if (it == track_cache_.end())
+    it = track_cache_
+             .emplace(clip, grounding_track(clips_.at(static_cast<std::size_t>(clip)).motion))
+             .first;
+  return it->second;
+}
+
+std::optional<GroundingMetrics> Protocol::pair_grounding(const ClipPair& p,
+                                                         const GroundingTrack& output) {
+  if (!has_motions()) return std::nullopt;
+  return grounding_metrics(clip_track(p.content_clip), clip_track(p.style_clip), output);
+}
+
+std::optional<GroundingMetrics> Protocol::pair_grounding(const ClipPair& p,
+                                                         const io::Motion& output) {
+  if (!has_motions()) return std::nullopt;
+  return pair_grounding(p, grounding_track(output));
+}
+
+io::Motion Protocol::features_motion(const Matrix& features, const io::FeatureLayout& layout,
+                                     const ClipPair& p) const {
+  return io::features_to_motion(features.cast<double>(), layout,
+                                clips_[static_cast<std::size_t>(p.content_clip)].motion);
 }
 
 RowResult Protocol::real_mocap() {
   return score("real mocap", [&](const ClipPair& p) {
-    return PairJudgement{clip_prediction(p.content_clip), clip_prediction(p.style_clip)};
+    PairJudgement j{clip_prediction(p.content_clip), clip_prediction(p.style_clip), {}};
+    if (has_motions()) j.grounding = pair_grounding(p, clip_track(p.content_clip));
+    return j;
   });
 }
 
 RowResult Protocol::output_content_clip() {
   return score("output = content clip", [&](const ClipPair& p) {
     const Prediction& c = clip_prediction(p.content_clip);
-    return PairJudgement{c, c};
+    PairJudgement j{c, c, {}};
+    if (has_motions()) j.grounding = pair_grounding(p, clip_track(p.content_clip));
+    return j;
   });
 }
 
 RowResult Protocol::output_style_clip() {
   return score("output = style clip", [&](const ClipPair& p) {
     const Prediction& s = clip_prediction(p.style_clip);
-    return PairJudgement{s, s};
+    PairJudgement j{s, s, {}};
+    if (has_motions()) j.grounding = pair_grounding(p, clip_track(p.style_clip));
+    return j;
   });
 }
 
-RowResult Protocol::posture_swap_row() {
+RowResult Protocol::posture_swap_row(const io::FeatureLayout* layout) {
   return score("posture swap", [&](const ClipPair& p) {
-    const Prediction q = classify(
-        classifiers_, posture_swap(clips_[static_cast<std::size_t>(p.content_clip)].features,
-                                   clips_[static_cast<std::size_t>(p.style_clip)].features));
-    return PairJudgement{q, q};
+    const Matrix out = posture_swap(clips_[static_cast<std::size_t>(p.content_clip)].features,
+                                    clips_[static_cast<std::size_t>(p.style_clip)].features);
+    const Prediction q = classify(classifiers_, out);
+    PairJudgement j{q, q, {}};
+    if (layout != nullptr && has_motions())
+      j.grounding = pair_grounding(p, features_motion(out, *layout, p));
+    return j;
   });
 }
 
-RowResult Protocol::still_pose_row() {
+RowResult Protocol::still_pose_row(const io::FeatureLayout* layout) {
   return score("style pose held still", [&](const ClipPair& p) {
     const EvalClip& content = clips_[static_cast<std::size_t>(p.content_clip)];
-    const Prediction q =
-        classify(classifiers_, still_pose(clips_[static_cast<std::size_t>(p.style_clip)].features,
-                                          content.features.cols()));
-    return PairJudgement{q, q};
+    const Matrix out = still_pose(clips_[static_cast<std::size_t>(p.style_clip)].features,
+                                  content.features.cols());
+    const Prediction q = classify(classifiers_, out);
+    PairJudgement j{q, q, {}};
+    if (layout != nullptr && has_motions())
+      j.grounding = pair_grounding(p, features_motion(out, *layout, p));
+    return j;
   });
 }
 
@@ -189,7 +311,8 @@ RowResult Protocol::model_row(const std::string& name, Stylizer& stylizer,
                               const io::FeatureLayout& layout, const TransferOptions& options,
                               const std::function<void(Index, Index)>& on_progress) {
   std::map<int, Vector> style_codes;
-  std::map<std::pair<int, int>, Prediction> done;  // a pair drawn in two trials is transferred once
+  // A pair drawn in two trials is transferred once.
+  std::map<std::pair<int, int>, PairJudgement> done;
   Index total = 0, count = 0;
   for (const auto& t : trials_) total += static_cast<Index>(t.size());
   return score(name, [&](const ClipPair& p) {
@@ -203,13 +326,15 @@ RowResult Protocol::model_row(const std::string& name, Stylizer& stylizer,
                             stylizer.style_code(
                                 clips_[static_cast<std::size_t>(p.style_clip)].motion, options.hop))
                    .first;
+      io::Motion motion;
       const Matrix out =
           transfer_output(stylizer, clips_[static_cast<std::size_t>(p.content_clip)].motion,
-                          code->second, layout, options);
-      it = done.emplace(key, classify(classifiers_, out)).first;
+                          code->second, layout, options, &motion);
+      const Prediction q = classify(classifiers_, out);
+      it = done.emplace(key, PairJudgement{q, q, pair_grounding(p, motion)}).first;
     }
     if (on_progress) on_progress(++count, total);
-    return PairJudgement{it->second, it->second};
+    return it->second;
   });
 }
 

@@ -3,6 +3,8 @@
 
 #include <openssl/evp.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -31,7 +33,13 @@ std::string pct_stat(const MeanStd& s) {
   return pct(s.mean) + " ± " + pct(s.std);
 }
 
+// A mean that may be NaN (no pair defines it): "–".
+std::string opt_fixed(double x, int digits) {
+  return std::isfinite(x) ? fixed(x, digits) : std::string("–");
+}
+
 std::string json_number(double x) {
+  if (!std::isfinite(x)) return "null";
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.6g", x);
   return buf;
@@ -82,6 +90,65 @@ void markdown_confusion(std::ostringstream& out, const std::string& title, const
   out << "\n";
 }
 
+// The grounding tables: every row's means over its pairs, then the foot
+// metrics and pace over the walk/run pairs alone.
+void markdown_grounding(std::ostringstream& out, const EvalReport& r) {
+  bool any = false;
+  for (const RowResult& row : r.rows) any = any || row.grounding.pairs > 0;
+  if (!any) return;
+  const std::vector<std::string>& names = grounding_metric_names();
+  out << "## Grounding (from the output motion; docs/evaluation.md \"Grounding metrics\")\n\n"
+         "Means over every trial's pairs. Skate in cm/s (horizontal foot speed), height in cm, "
+         "angles in degrees, sway and pace are ratios (1 = the reference's). \"planted\" is "
+         "the content clip's foot joint planted (core/foot_contacts.hpp: within 2.5 cm of its "
+         "floor, slower than 15 cm/s); \"floor\" the output's own frames within 2.5 cm of its "
+         "floor. |lean| is the mean absolute lean; turn max is the largest pelvis-turn error "
+         "over the walk-turn pairs.\n\n| row | pairs |";
+  for (const std::string& n : names) out << " " << n << " |";
+  out << " \\|lean_side\\| | \\|lean_forward\\| | turn pairs | turn max |\n|---|---:|";
+  for (std::size_t i = 0; i < names.size() + 4; ++i) out << "---:|";
+  out << "\n";
+  for (const RowResult& row : r.rows) {
+    const GroundingSummary& g = row.grounding;
+    if (g.pairs == 0) continue;
+    out << "| " << row.name << " | " << g.pairs << " |";
+    for (double v : g.mean) out << " " << opt_fixed(v, 2) << " |";
+    out << " " << opt_fixed(g.lean_side_abs, 2) << " | " << opt_fixed(g.lean_forward_abs, 2)
+        << " | " << g.turn_pairs << " | " << opt_fixed(g.turn_error_max, 1) << " |\n";
+  }
+  const char* loco[] = {"skate_planted", "skate_floor", "height_planted", "pace_content"};
+  out << "\nWalk/run pairs only (content clip walk, run, walk-turn-*):\n\n| row | pairs |";
+  for (const char* n : loco) out << " " << n << " |";
+  out << "\n|---|---:|---:|---:|---:|---:|\n";
+  for (const RowResult& row : r.rows) {
+    const GroundingSummary& g = row.grounding;
+    if (g.pairs == 0) continue;
+    out << "| " << row.name << " | " << g.locomotion_pairs << " |";
+    for (const char* n : loco) {
+      const std::size_t i =
+          static_cast<std::size_t>(std::find(names.begin(), names.end(), n) - names.begin());
+      out << " " << opt_fixed(g.locomotion[i], 2) << " |";
+    }
+    out << "\n";
+  }
+  out << "\n";
+}
+
+// A CSV field: quoted when it holds a comma, a quote or a line break.
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+std::string csv_number(double x) {
+  if (!std::isfinite(x)) return "nan";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
 }  // namespace
 
 std::string sha256_file(const std::string& path) {
@@ -111,12 +178,13 @@ std::string sha256_file(const std::string& path) {
 
 std::string report_markdown(const EvalReport& r) {
   std::ostringstream out;
-  out << "# NMD evaluation: CRA / SRA / SRA-dyn on " << r.data_set << "\n\n";
+  out << "# NMD evaluation: CRA / SRA / SRA-dyn on " << r.data_set << " (" << r.split
+      << " split)\n\n";
   out << "- command: `" << r.command_line << "`\n";
   out << "- date: " << r.date << ", " << fixed(r.seconds, 1) << " s\n";
   out << "- data: " << r.data_dir << "\n";
   out << "- pairs: " << r.trials << " trials of " << r.pairs << " heterogeneous pairs (seed "
-      << r.seed << ") drawn from " << r.clips << " whole original test takes (";
+      << r.seed << ") drawn from " << r.clips << " whole original " << r.split << " takes (";
   bool first = true;
   for (const auto& [g, n] : r.group_clips) {
     out << (first ? "" : ", ") << g << " " << n;
@@ -141,6 +209,7 @@ std::string report_markdown(const EvalReport& r) {
          "still\" is the style clip's mean pose for the content clip's length, the output of a "
          "model that moves nothing (its SRA-dyn is what the style-dyn classifier's answer for "
          "no movement earns).\n\n";
+  markdown_grounding(out, r);
   if (!r.remarks.empty()) {
     out << "## Remarks\n\n";
     for (const std::string& s : r.remarks) out << "- " << s << "\n";
@@ -209,6 +278,7 @@ std::string report_json(const EvalReport& r) {
   out << "  \"seed\": " << r.seed << ",\n";
   out << "  \"pairs_per_trial\": " << r.pairs << ",\n";
   out << "  \"trials\": " << r.trials << ",\n";
+  out << "  \"split\": " << io::json_quote(r.split) << ",\n";
   out << "  \"clips\": " << r.clips << ",\n";
   out << "  \"std\": \"sample (divisor n - 1)\",\n";
   out << "  \"contents\": " << json_strings(r.contents) << ",\n";
@@ -253,16 +323,71 @@ std::string report_json(const EvalReport& r) {
           << "},\n";
     out << "      \"content_confusion\": " << json_confusion(row.content_confusion) << ",\n";
     out << "      \"style_confusion\": " << json_confusion(row.style_confusion) << ",\n";
-    out << "      \"style_dyn_confusion\": " << json_confusion(row.style_dyn_confusion)
-        << "\n    }";
+    out << "      \"style_dyn_confusion\": " << json_confusion(row.style_dyn_confusion);
+    const GroundingSummary& g = row.grounding;
+    if (g.pairs > 0) {
+      const std::vector<std::string>& names = grounding_metric_names();
+      out << ",\n      \"grounding\": {\"pairs\": " << g.pairs
+          << ", \"locomotion_pairs\": " << g.locomotion_pairs
+          << ", \"turn_pairs\": " << g.turn_pairs << ",\n        \"mean\": {";
+      for (std::size_t k = 0; k < names.size(); ++k)
+        out << (k ? ", " : "") << "\"" << names[k] << "\": " << json_number(g.mean[k]);
+      out << "},\n        \"locomotion\": {";
+      for (std::size_t k = 0; k < names.size(); ++k)
+        out << (k ? ", " : "") << "\"" << names[k] << "\": " << json_number(g.locomotion[k]);
+      out << "},\n        \"lean_side_abs\": " << json_number(g.lean_side_abs)
+          << ", \"lean_forward_abs\": " << json_number(g.lean_forward_abs)
+          << ", \"turn_error_mean\": " << json_number(g.turn_error_mean)
+          << ", \"turn_error_max\": " << json_number(g.turn_error_max) << "}";
+    }
+    out << "\n    }";
   }
   out << "\n  ]\n}\n";
+  return out.str();
+}
+
+std::string pairs_csv(const EvalReport& r) {
+  std::ostringstream out;
+  out << "row,trial,pair,content_clip,style_clip,content_label,style_label,predicted_content,"
+         "predicted_style,predicted_style_dyn";
+  for (const std::string& n : grounding_metric_names()) out << "," << n;
+  out << "\n";
+  auto name_of = [](const std::vector<std::string>& names, int id) {
+    return id >= 0 && static_cast<std::size_t>(id) < names.size()
+               ? names[static_cast<std::size_t>(id)]
+               : std::to_string(id);
+  };
+  for (const RowResult& row : r.rows)
+    for (const PairRecord& p : row.pairs) {
+      const auto c = static_cast<std::size_t>(p.pair.content_clip);
+      const auto s = static_cast<std::size_t>(p.pair.style_clip);
+      const std::string content_clip =
+          c < r.clip_names.size() ? r.clip_names[c] : std::to_string(c);
+      const std::string style_clip = s < r.clip_names.size() ? r.clip_names[s] : std::to_string(s);
+      const int content_label = c < r.clip_labels.size() ? r.clip_labels[c].content : -1;
+      const int style_label = s < r.clip_labels.size() ? r.clip_labels[s].style : -1;
+      out << csv_field(row.name) << "," << p.trial + 1 << "," << p.index + 1 << ","
+          << csv_field(content_clip) << "," << csv_field(style_clip) << ","
+          << csv_field(name_of(r.contents, content_label)) << ","
+          << csv_field(name_of(r.styles, style_label)) << ","
+          << csv_field(name_of(r.contents, p.judgement.content.content)) << ","
+          << csv_field(name_of(r.styles, p.judgement.style.style)) << ","
+          << csv_field(name_of(r.styles, p.judgement.style.style_dyn));
+      if (p.judgement.grounding)
+        for (double v : grounding_values(*p.judgement.grounding)) out << "," << csv_number(v);
+      else
+        for (std::size_t k = 0; k < grounding_metric_names().size(); ++k) out << ",";
+      out << "\n";
+    }
   return out.str();
 }
 
 void write_report(const std::string& dir, const EvalReport& report) {
   std::filesystem::create_directories(dir);
   const std::string md = report_markdown(report), json = report_json(report);
+  const std::string csv = pairs_csv(report);
+  nmd::write_file_atomic(dir + "/pairs.csv", reinterpret_cast<const unsigned char*>(csv.data()),
+                         csv.size());
   nmd::write_file_atomic(dir + "/report.md", reinterpret_cast<const unsigned char*>(md.data()),
                          md.size());
   nmd::write_file_atomic(dir + "/report.json", reinterpret_cast<const unsigned char*>(json.data()),

@@ -2,7 +2,7 @@
 # hand-made cases, the posture swap, classifier training on a small real subset,
 # and `nmd eval` end to end on a tiny setting.
 nmd_add_test(test_eval
-  SOURCES pairs_test.cpp metrics_test.cpp protocol_test.cpp classifier_test.cpp
+  SOURCES pairs_test.cpp metrics_test.cpp protocol_test.cpp classifier_test.cpp grounding_test.cpp
   LIBS nmd::eval)
 
 # `nmd eval` from outside on the shipped model and classifiers: 6 pairs, 1 trial.

@@ -1,9 +1,12 @@
 # Checks `nmd eval` from outside: run with -DNMD=<nmd binary> -DREPO=<checkout>
 # -DDATA=<data folder> -DOUT=<scratch folder> -P eval_command_test.cmake.
-# The shipped model and classifiers on 6 pairs, 1 trial: the report files and
-# figures exist, the calibration rows come out as they must (output = content
-# clip has the real-mocap CRA, output = style clip its SRA, the content clip
-# never has the style clip's style), and bad usage exits 2, a missing file 1.
+# The shipped model and classifiers on 6 pairs, 1 trial of the default
+# (validation) split: the report files and figures exist, the calibration rows
+# come out as they must (output = content clip has the real-mocap CRA, output =
+# style clip its SRA, the content clip never has the style clip's style, the
+# mocap's own heading error is 0), pairs.csv has its header and one line per
+# pair and row, --split test reads the test takes, and bad usage exits 2, a
+# missing file 1.
 file(REMOVE_RECURSE ${OUT})
 if(NOT EXISTS ${REPO}/data/bandai-namco-2/.extracted)  # a fresh clone: extract set 2 first
   execute_process(COMMAND ${CMAKE_COMMAND} -E env NMD_DATA=${DATA} ${REPO}/tools/extract-data.sh
@@ -57,6 +60,32 @@ if(NOT content_sra EQUAL 0)
   message(FATAL_ERROR "the content clip was given the style clip's style (SRA ${content_sra}); "
                       "pairs must have different styles and the classifiers must be right")
 endif()
+string(JSON split GET ${json} split)
+if(NOT split STREQUAL "validation")
+  message(FATAL_ERROR "report.json: split '${split}', expected the default, validation")
+endif()
+# The grounding metrics: the mocap against itself faces the same way, and its
+# own planted feet move a little (about 5 cm/s on set 2), below the 15 cm/s
+# threshold that defines planted.
+string(JSON heading GET ${json} rows 1 grounding mean heading_error)
+string(JSON skate GET ${json} rows 0 grounding mean skate_planted)
+if(NOT heading EQUAL 0 OR skate LESS 0.5 OR skate GREATER 15)
+  message(FATAL_ERROR "output = content clip: heading error ${heading}, skate ${skate} cm/s")
+endif()
+file(STRINGS ${OUT}/pairs.csv csv)
+list(LENGTH csv lines)
+list(GET csv 0 header)
+set(want_header "row,trial,pair,content_clip,style_clip,content_label,style_label,predicted_content,predicted_style,predicted_style_dyn,skate_planted,skate_floor,height_planted,heading_error,pelvis_turn_error,lean_side,lean_forward,sway_side,sway_forward,pace_content,pace_style")
+if(NOT header STREQUAL want_header)
+  message(FATAL_ERROR "pairs.csv header:\n${header}\nexpected\n${want_header}")
+endif()
+if(NOT lines EQUAL 37)
+  message(FATAL_ERROR "pairs.csv has ${lines} lines, expected 37 (the header, 6 rows x 6 pairs)")
+endif()
+list(GET csv 36 last)
+if(NOT last MATCHES "^shipped,1,6,")
+  message(FATAL_ERROR "pairs.csv's last line is not the model's 6th pair: ${last}")
+endif()
 string(JSON pairs GET ${json} pairs_per_trial)
 string(JSON hash GET ${json} files 1 sha256)
 file(SHA256 ${model} want)
@@ -64,7 +93,17 @@ if(NOT pairs EQUAL 6 OR NOT hash STREQUAL want)
   message(FATAL_ERROR "report.json: ${pairs} pairs, model sha256 ${hash} (file: ${want})")
 endif()
 
+# The test split, once, without a model: the calibration rows on the test takes.
+run(0 --classifiers ${classifiers} --data ${DATA} --split test --pairs 3 --trials 1 --no-progress
+    --out ${OUT}/test)
+file(READ ${OUT}/test/report.json json)
+string(JSON split GET ${json} split)
+if(NOT split STREQUAL "test")
+  message(FATAL_ERROR "--split test: report.json says '${split}'")
+endif()
+
 run(2 --model ${model} --out ${OUT}/x)  # no --classifiers
+run(2 --classifiers ${classifiers} --out ${OUT}/x --split train)
 run(2 --classifiers ${classifiers} --out ${OUT}/x --pairs 0)
 run(1 --model ${OUT}/missing.safetensors --classifiers ${classifiers} --data ${DATA} --out ${OUT}/x
     --pairs 2 --trials 1)

@@ -54,7 +54,7 @@ TEST_CASE("a row scores CRA, SRA and SRA-dyn per trial from known predictions", 
     q.content = c == 2 ? 1 : c;
     q.style = p.style_clip == 2 ? 0 : clips[static_cast<std::size_t>(p.style_clip)].style;
     q.style_dyn = 1;
-    return PairJudgement{q, q};
+    return PairJudgement{q, q, {}};
   };
   const RowResult r = score_row("hand-made", trials, clips, 3, 3, judge);
   // Trial 1: contents 0,1,2,0 -> predicted 0,1,1,0: 3/4. Styles wanted 1,2,1,2 ->
@@ -75,4 +75,11 @@ TEST_CASE("a row scores CRA, SRA and SRA-dyn per trial from known predictions", 
   REQUIRE(r.style_confusion.count(1, 1) == 2);
   REQUIRE(r.style_confusion.count(0, 0) == 1);
   REQUIRE(r.style_dyn_confusion.count(2, 1) == 3);
+  // Every pair is kept, in order, with its trial and position (pairs.csv's lines).
+  REQUIRE(r.pairs.size() == 6);
+  REQUIRE(r.pairs[4].trial == 1);
+  REQUIRE(r.pairs[4].index == 0);
+  REQUIRE(r.pairs[4].pair == ClipPair{0, 2});
+  REQUIRE(r.pairs[2].judgement.content.content == 1);  // clip 2's content called 1
+  REQUIRE(!r.pairs[0].judgement.grounding);
 }

@@ -1,6 +1,6 @@
 // The report's figures (built with nmd::plot): PCA to 2-D of a model's content
-// codes (every window of the test clips, coloured by content) and style codes
-// (one per test clip, coloured by style), and a stick-figure filmstrip of a few
+// codes (every window of the evaluated clips, coloured by content) and style codes
+// (one per evaluated clip, coloured by style), and a stick-figure filmstrip of a few
 // transfers (content clip, style clip, result).
 #pragma once
 

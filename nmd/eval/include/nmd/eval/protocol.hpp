@@ -1,17 +1,21 @@
-// The CRA/SRA protocol on whole test takes: the clips, the predictions of the
+// The CRA/SRA protocol on whole takes of one split (validation to screen
+// choices, test once for the shipped model): the clips, the predictions of the
 // three classifiers, the rows of the table (real mocap, the calibration rows
 // "output = content clip" / "output = style clip", the posture swap, and one row
-// per model) scored on the same pairs, trial by trial.
+// per model) scored on the same pairs, trial by trial, with the grounding
+// metrics of every pair whose output is a motion.
 // Dimensions: D features (raw unit quaternions, 4 per rotating joint), F clip frames.
 #pragma once
 
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "nmd/eval/classifier_set.hpp"
+#include "nmd/eval/grounding.hpp"
 #include "nmd/eval/metrics.hpp"
 #include "nmd/eval/pairs.hpp"
 #include "nmd/io/dataset.hpp"
@@ -20,7 +24,7 @@
 
 namespace nmd::eval {
 
-// A whole test take, original (not mirrored), at 30 fps.
+// A whole take of the evaluated split, original (not mirrored), at 30 fps.
 struct EvalClip {
   int take = 0;  // index into Dataset::takes()
   std::string name;
@@ -29,10 +33,11 @@ struct EvalClip {
   io::Motion motion;  // the BVH file at 30 fps (for transfers and figures)
 };
 
-// The original test takes of a data set, read from `bvh_dir` (the folder the
-// data set was built from); `with_motion` false leaves the motions empty.
-std::vector<EvalClip> test_clips(const io::Dataset& dataset, const std::string& bvh_dir,
-                                 bool with_motion = true);
+// The original takes of one split of a data set, read from `bvh_dir` (the
+// folder the data set was built from); `with_motion` false leaves the motions
+// empty. Throws ValueError when the split has no takes.
+std::vector<EvalClip> split_clips(const io::Dataset& dataset, io::Split split,
+                                  const std::string& bvh_dir, bool with_motion = true);
 
 // The labels of a set of clips, for the sampler.
 std::vector<ClipLabel> clip_labels(const std::vector<EvalClip>& clips);
@@ -49,10 +54,36 @@ Prediction classify(ClassifierSet& classifiers, const Matrix& raw);
 // what the content classifier reads, `style` of what the style classifiers read
 // (the same output for every row but "real mocap", which judges the content
 // clip for content and the style clip for style).
+// `grounding` is set when the row's output is a motion and the clips hold theirs.
 struct PairJudgement {
   Prediction content;
   Prediction style;
+  std::optional<GroundingMetrics> grounding;
 };
+
+// One pair of one trial as a row judged it (the lines of pairs.csv).
+struct PairRecord {
+  int trial = 0;  // from 0
+  int index = 0;  // position in the trial, from 0
+  ClipPair pair;
+  PairJudgement judgement;
+};
+
+// The grounding metrics of a row averaged over its pairs (every trial's pairs
+// pooled; NaN values, a metric undefined for a pair, left out of its mean).
+struct GroundingSummary {
+  Index pairs = 0;                                 // pairs with metrics (0: the row has none)
+  std::vector<double> mean;                        // grounding_metric_names() order
+  Index locomotion_pairs = 0;                      // content clip walk, run or walk-turn-*
+  std::vector<double> locomotion;                  // the means over those pairs
+  double lean_side_abs = 0, lean_forward_abs = 0;  // mean |lean| over the pairs
+  Index turn_pairs = 0;                            // content clip walk-turn-*
+  double turn_error_mean = 0, turn_error_max = 0;  // pelvis_turn_error over those
+};
+// `contents` names the content ids of `clips`.
+GroundingSummary summarise_grounding(const std::vector<PairRecord>& pairs,
+                                     const std::vector<ClipLabel>& clips,
+                                     const std::vector<std::string>& contents);
 
 struct RowResult {
   std::string name;
@@ -61,6 +92,8 @@ struct RowResult {
   // Pooled over the trials: true label of the pair (content clip's content,
   // style clip's style) x predicted.
   Confusion content_confusion, style_confusion, style_dyn_confusion;
+  std::vector<PairRecord> pairs;  // every trial's pairs, in order
+  GroundingSummary grounding;     // filled by Protocol
 };
 
 // Scores one row: CRA = share of pairs whose content prediction is the content
@@ -84,9 +117,11 @@ Matrix still_pose(const Matrix& style, Index frames);
 
 // The model's output for a pair as a reader of `nmd transfer`'s BVH file sees
 // it: Stylizer::transfer of the content motion with the style clip's code, then
-// the motion's features in `layout` (sign-continuous quaternions, raw).
+// the motion's features in `layout` (sign-continuous quaternions, raw). The
+// motion itself goes to `motion` when given.
 Matrix transfer_output(Stylizer& stylizer, const io::Motion& content, const Vector& style_code,
-                       const io::FeatureLayout& layout, const TransferOptions& options);
+                       const io::FeatureLayout& layout, const TransferOptions& options,
+                       io::Motion* motion = nullptr);
 
 // The calibration and model rows of the table, on the same trials.
 class Protocol {
@@ -95,11 +130,17 @@ class Protocol {
   Protocol(ClassifierSet& classifiers, const std::vector<EvalClip>& clips,
            std::vector<std::vector<ClipPair>> trials);
 
+  // The grounding output of the calibration rows: real mocap and output =
+  // content clip, the content clip's motion; output = style clip, the style
+  // clip's. The posture swap and the still pose have motions only with a
+  // `layout` (their features on the content clip's root trajectory,
+  // io::features_to_motion).
   RowResult real_mocap();
   RowResult output_content_clip();
   RowResult output_style_clip();
-  RowResult posture_swap_row();
-  RowResult still_pose_row();  // the style clip's mean pose for the content clip's length
+  RowResult posture_swap_row(const io::FeatureLayout* layout = nullptr);
+  // The style clip's mean pose for the content clip's length.
+  RowResult still_pose_row(const io::FeatureLayout* layout = nullptr);
   // One model (its stylizer and the layout of the classifiers' features).
   RowResult model_row(const std::string& name, Stylizer& stylizer, const io::FeatureLayout& layout,
                       const TransferOptions& options,
@@ -109,6 +150,14 @@ class Protocol {
 
  private:
   const Prediction& clip_prediction(int clip);  // cached
+  bool has_motions() const;
+  const GroundingTrack& clip_track(int clip);  // cached
+  // The metrics of `output` for a pair, none when the clips have no motions.
+  std::optional<GroundingMetrics> pair_grounding(const ClipPair& p, const GroundingTrack& output);
+  std::optional<GroundingMetrics> pair_grounding(const ClipPair& p, const io::Motion& output);
+  // A raw feature matrix as a motion on the content clip's root trajectory.
+  io::Motion features_motion(const Matrix& features, const io::FeatureLayout& layout,
+                             const ClipPair& p) const;
   RowResult score(const std::string& name, const std::function<PairJudgement(const ClipPair&)>& f);
 
   ClassifierSet& classifiers_;
@@ -116,6 +165,8 @@ class Protocol {
   std::vector<ClipLabel> labels_;
   std::vector<std::vector<ClipPair>> trials_;
   std::map<int, Prediction> clip_cache_;
+  std::map<int, GroundingTrack> track_cache_;
+  bool motions_ = false;  // every clip holds its motion: the grounding metrics can be read
 };
 
 }  // namespace nmd::eval

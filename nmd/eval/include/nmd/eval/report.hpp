@@ -1,6 +1,7 @@
 // The evaluation report: every number of a run of the protocol with what is
 // needed to reproduce it (command line, seed, date, sha256 of every input
-// file), written as Markdown for people and JSON for programs.
+// file), written as Markdown for people and JSON for programs, and every
+// pair's predictions and grounding metrics as pairs.csv.
 #pragma once
 
 #include <cstdint>
@@ -34,7 +35,10 @@ struct EvalReport {
   std::uint64_t seed = 0;
   Index pairs = 0;  // per trial
   int trials = 0;
-  Index clips = 0;                           // test clips the pairs are drawn from
+  std::string split = "validation";          // the split the clips come from
+  Index clips = 0;                           // clips the pairs are drawn from
+  std::vector<std::string> clip_names;       // per clip, for pairs.csv
+  std::vector<ClipLabel> clip_labels;        // per clip, for pairs.csv
   std::map<std::string, Index> group_clips;  // clips per action group
   std::vector<ReportFile> files;
   std::map<std::string, std::string> classifier_notes;
@@ -51,7 +55,13 @@ struct EvalReport {
 std::string report_markdown(const EvalReport& report);
 // JSON with every number of the Markdown and the per-trial values.
 std::string report_json(const EvalReport& report);
-// Writes report.md and report.json into `dir` (created when missing), atomically.
+// One line per (row, trial, pair): row, trial, pair, content_clip, style_clip,
+// content_label, style_label, predicted_content, predicted_style,
+// predicted_style_dyn, then every grounding metric (empty for a row without
+// motions, "nan" where a metric is undefined). Trials and pairs count from 1.
+std::string pairs_csv(const EvalReport& report);
+// Writes report.md, report.json and pairs.csv into `dir` (created when
+// missing), atomically.
 void write_report(const std::string& dir, const EvalReport& report);
 
 }  // namespace nmd::eval
