@@ -2,6 +2,7 @@
 # between io's motions and nmd::infer's frames), for nmd transfer, encode, eval.
 add_library(nmd_transfer
   src/pairs.cpp
+  src/rig.cpp
   src/stylizer.cpp
 )
 add_library(nmd::transfer ALIAS nmd_transfer)

@@ -37,3 +37,9 @@ if(NOT NMD_SANITIZE)
             -DMODEL=${PROJECT_SOURCE_DIR}/docs/models/nmd-bandai2.safetensors
             -P ${CMAKE_CURRENT_SOURCE_DIR}/subproject_test.cmake)
 endif()
+
+# The foot lock (infer/foot_lock.hpp) on constructed legs and real set-2 walks;
+# nmd::transfer builds the rig from a BVH skeleton.
+nmd_add_test(test_foot_lock
+  SOURCES foot_lock_test.cpp
+  LIBS nmd::transfer)

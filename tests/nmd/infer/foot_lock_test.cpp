@@ -1,0 +1,291 @@
+// nmd::infer::FootLock (infer/foot_lock.hpp): two-bone IK on constructed legs,
+// the rig of a real skeleton against io's forward kinematics, the contact
+// labels of a real walk at hand-checked frames, and the lock on real
+// Bandai-Namco set-2 walks (unchanged when the feet are already planted;
+// planted again after the legs are perturbed).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+
+#include "io/motion_data.hpp"
+#include "nmd/core/foot_contacts.hpp"
+#include "nmd/infer/foot_lock.hpp"
+#include "nmd/io/bvh.hpp"
+#include "nmd/io/features.hpp"
+#include "nmd/io/kinematics.hpp"
+#include "nmd/transfer/rig.hpp"
+#include "nmd/transfer/stylizer.hpp"
+
+namespace {
+
+using namespace nmd;
+using Vec3 = Eigen::Vector3d;
+using Quat = Eigen::Quaterniond;
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A leg hanging from the origin along -Y: thigh and shin of 40 cm, the knee
+// bent forward (+Z) by `bend` radians (the thigh turned forward by bend / 2,
+// the shin back by bend).
+struct Leg {
+  Vec3 thigh{0, -40, 0}, shin{0, -40, 0};
+  Quat ga, gb;
+  explicit Leg(double bend)
+      : ga(Eigen::AngleAxisd(-bend / 2, Vec3::UnitX())),
+        gb(ga * Eigen::AngleAxisd(bend, Vec3::UnitX())) {}
+  Vec3 knee() const { return ga * thigh; }
+  Vec3 ankle() const { return knee() + gb * shin; }
+};
+
+void ik(Leg& leg, const Vec3& target, double eps = 1e-3) {
+  infer::two_bone_ik<double>(Vec3::Zero(), leg.knee(), leg.ankle(), target, Vec3(0, 0, 1), eps,
+                             leg.ga, leg.gb);
+}
+
+// The component of the knee perpendicular to the hip-ankle line, normalised.
+Vec3 knee_direction(const Leg& leg) {
+  const Vec3 u = leg.ankle().normalized();
+  const Vec3 k = leg.knee();
+  return (k - k.dot(u) * u).normalized();
+}
+
+}  // namespace
+
+TEST_CASE("two-bone IK reaches a reachable target and keeps the knee's side",
+          "[infer][foot_lock]") {
+  const Vec3 targets[] = {{0, -70, 0},  {5, -60, 10}, {-8, -55, -12}, {15, -72, 5},
+                          {0, -30, 20}, {-3, -79, 2}, {20, -50, 30}};
+  for (double bend : {0.3, 0.8, 1.5}) {
+    for (const Vec3& t : targets) {
+      Leg leg(bend);
+      const Vec3 side = knee_direction(leg);
+      ik(leg, t);
+      INFO("bend " << bend << " target " << t.transpose());
+      CHECK((leg.ankle() - t).norm() < 1e-4);
+      // The bones keep their lengths (rotations only).
+      CHECK(std::abs(leg.knee().norm() - 40) < 1e-9);
+      CHECK(std::abs((leg.ankle() - leg.knee()).norm() - 40) < 1e-9);
+      // The knee bends toward its original side: forward, out of the
+      // hip-target line, for targets near the original ankle.
+      if (std::abs(t.x()) < 10) CHECK(knee_direction(leg).dot(side) > 0.5);
+    }
+  }
+}
+
+TEST_CASE("two-bone IK on an over-reach gives a straight leg pointing at the target",
+          "[infer][foot_lock]") {
+  for (const Vec3& t : {Vec3(0, -200, 0), Vec3(30, -100, 40), Vec3(-80, -10, 5)}) {
+    Leg leg(0.6);
+    ik(leg, t, 1e-3 * 80);
+    const Vec3 a = leg.ankle();
+    INFO("target " << t.transpose());
+    CHECK(a.normalized().dot(t.normalized()) > 1 - 1e-9);  // points at the target
+    CHECK(a.norm() == Approx(80 - 0.08).margin(1e-6));     // full length less epsilon
+    // Knee angle within a few degrees of straight: cos >= cos(6 deg).
+    CHECK(leg.knee().normalized().dot((a - leg.knee()).normalized()) > std::cos(6 * kPi / 180));
+  }
+}
+
+TEST_CASE("two-bone IK bends a straight leg toward the hint", "[infer][foot_lock]") {
+  Leg leg(0.0);
+  infer::two_bone_ik<double>(Vec3::Zero(), leg.knee(), leg.ankle(), Vec3(0, -60, 0),
+                             Vec3(0, 0, 1), 1e-3, leg.ga, leg.gb);
+  CHECK((leg.ankle() - Vec3(0, -60, 0)).norm() < 1e-4);
+  CHECK(leg.knee().z() > 20);  // forward
+}
+
+namespace {
+
+struct Walk {
+  io::Motion motion;
+  io::FeatureLayout layout;
+  RigD rig;
+  MatrixD features;  // D x F
+  MatrixD root;      // 3 x F
+};
+
+const io::FeatureLayout& bandai_layout() {
+  static const std::unique_ptr<ClipModel> model =
+      load_clip_model(test::repo_dir() + "/docs/models/nmd-bandai2.safetensors");
+  return model->data.layout;
+}
+
+Walk walk(const std::string& stem) {
+  Walk w;
+  w.motion = at_model_rate(io::read_bvh(test::bandai_file(2, stem)));
+  w.layout = bandai_layout();
+  w.rig = make_rig(w.layout, w.motion.skeleton, w.motion.frame(0));
+  w.features = io::motion_to_features(w.motion, w.layout);
+  w.root = root_translations(w.layout, w.motion);
+  return w;
+}
+
+// World positions of rig joint j over the clip (3 x F) from features.
+MatrixD joint_track(const Walk& w, const MatrixD& features, int j) {
+  const Index J = w.rig.joints(), F = features.cols();
+  std::vector<Quat> G(static_cast<std::size_t>(J));
+  std::vector<Vec3> P(static_cast<std::size_t>(J));
+  MatrixD out(3, F);
+  for (Index f = 0; f < F; ++f) {
+    infer::detail::forward_kinematics(w.rig, w.root.col(f).data(), features.col(f).data(),
+                                      G.data(), P.data());
+    out.col(f) = P[static_cast<std::size_t>(j)];
+  }
+  return out;
+}
+
+struct Planted {
+  double speed = 0;   // mean horizontal speed on content-planted frames, cm/s
+  double height = 0;  // mean |height above floor - content's| there, cm
+  int frames = 0;
+};
+
+// Over every leg's ankle and toe: the horizontal speed (central difference)
+// and the height error of `features` on the frames the content clip plants
+// that joint.
+Planted planted(const Walk& w, const MatrixD& content, const MatrixD& features) {
+  Planted r;
+  const Index F = features.cols();
+  const double dt = w.motion.frame_time;
+  for (const auto& leg : w.rig.legs)
+    for (int j : {leg.foot, leg.toe}) {
+      const MatrixD c = joint_track(w, content, j), p = joint_track(w, features, j);
+      std::vector<unsigned char> contact(static_cast<std::size_t>(F));
+      contacts::label(c.data(), F, 1, dt, contacts::Thresholds{}, contact.data());
+      const double cf = contacts::floor_height(c.data(), F, 1);
+      const double pf = contacts::floor_height(p.data(), F, 1);
+      for (Index f = 0; f < F; ++f) {
+        if (!contact[static_cast<std::size_t>(f)]) continue;
+        const Index a = std::max<Index>(0, f - 1), b = std::min(F - 1, f + 1);
+        Vec3 d = p.col(b) - p.col(a);
+        d.y() = 0;
+        r.speed += d.norm() / (static_cast<double>(b - a) * dt);
+        r.height += std::abs((p(1, f) - pf) - (c(1, f) - cf));
+        ++r.frames;
+      }
+    }
+  if (r.frames > 0) {
+    r.speed /= r.frames;
+    r.height /= r.frames;
+  }
+  return r;
+}
+
+MatrixD lock(const Walk& w, const MatrixD& content, const MatrixD& output) {
+  infer::FootLockT<double> fl;
+  REQUIRE(fl.init(w.rig, output.cols()));
+  MatrixD out(output.rows(), output.cols());
+  const Status s = fl.apply(w.root.data(), content.data(), output.data(), output.cols(),
+                            w.motion.frame_time, out.data());
+  INFO(s.message);
+  REQUIRE(s);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("the rig of a real skeleton gives io's joint positions", "[infer][foot_lock]") {
+  const Walk w = walk("walk_normal_001");
+  const io::Pose pose = io::forward_kinematics(w.motion);
+  double worst = 0;
+  for (Index k = 0; k < w.rig.joints(); ++k) {
+    const MatrixD track = joint_track(w, w.features, static_cast<int>(k));
+    for (Index f = 0; f < w.motion.num_frames(); ++f)
+      worst = std::max(worst, (track.col(f) - pose.position(f, w.layout.rotating[k])).norm());
+  }
+  CHECK(worst < 1e-6);
+  REQUIRE(w.rig.legs.size() == 2);
+}
+
+TEST_CASE("the lock changes nothing on real walks whose feet are already planted",
+          "[infer][foot_lock]") {
+  for (const char* stem : {"walk_normal_001", "walk_normal_003", "walk_elderly_001"}) {
+    const Walk w = walk(stem);
+    const MatrixD out = lock(w, w.features, w.features);
+    double worst = 0;
+    for (Index k = 0; k < w.rig.joints(); ++k) {
+      const MatrixD a = joint_track(w, w.features, static_cast<int>(k));
+      const MatrixD b = joint_track(w, out, static_cast<int>(k));
+      worst = std::max(worst, (a - b).colwise().norm().maxCoeff());
+    }
+    INFO(stem << ": the largest joint move " << worst << " cm");
+    std::printf("foot lock, %s through its own contacts: largest joint move %.3f cm\n", stem, worst);
+    CHECK(worst < 0.5);
+  }
+}
+
+namespace {
+
+// The walk with its hip rotations perturbed: a slow drift (a few degrees over
+// a second) and per-frame noise of about a degree, as a decoder's errors.
+MatrixD perturb_legs(const Walk& w) {
+  MatrixD out = w.features;
+  std::uint64_t state = 12345;
+  auto noise = [&] {  // uniform in [-1, 1], a fixed LCG so the test is reproducible
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) / static_cast<double>(1ULL << 52) - 1.0;
+  };
+  for (Index f = 0; f < out.cols(); ++f) {
+    const double t = static_cast<double>(f) * w.motion.frame_time;
+    for (const auto& leg : w.rig.legs) {
+      const Index j = leg.upper;
+      Quat q(out(4 * j, f), out(4 * j + 1, f), out(4 * j + 2, f), out(4 * j + 3, f));
+      q = q * Eigen::AngleAxisd(0.12 * std::sin(2 * kPi * 0.7 * t) + 0.02 * noise(), Vec3::UnitX()) *
+          Eigen::AngleAxisd(0.08 * std::sin(2 * kPi * 0.4 * t + 1) + 0.02 * noise(), Vec3::UnitZ());
+      out(4 * j, f) = q.w();
+      out(4 * j + 1, f) = q.x();
+      out(4 * j + 2, f) = q.y();
+      out(4 * j + 3, f) = q.z();
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("the lock plants the feet of a walk whose legs are perturbed", "[infer][foot_lock]") {
+  for (const char* stem : {"walk_normal_001", "walk_normal_003", "walk_elderly_001"}) {
+    const Walk w = walk(stem);
+    const MatrixD perturbed = perturb_legs(w);
+    const MatrixD out = lock(w, w.features, perturbed);
+    const Planted own = planted(w, w.features, w.features);
+    const Planted before = planted(w, w.features, perturbed);
+    const Planted after = planted(w, w.features, out);
+    std::printf(
+        "foot lock, %s perturbed: planted speed %.2f -> %.2f cm/s (mocap %.2f), height error "
+        "%.2f -> %.2f cm, %d frames\n",
+        stem, before.speed, after.speed, own.speed, before.height, after.height, after.frames);
+    CHECK(before.speed > 10);
+    CHECK(after.speed < 2);
+    CHECK(after.height < 0.5);
+    // No foot joint below its floor (the perturbed output's).
+    for (const auto& leg : w.rig.legs)
+      for (int j : {leg.foot, leg.toe}) {
+        const MatrixD p = joint_track(w, perturbed, j), q = joint_track(w, out, j);
+        CHECK(contacts::floor_height(q.data(), q.cols(), 1) >=
+              contacts::floor_height(p.data(), p.cols(), 1) - 1e-6);
+      }
+  }
+}
+
+TEST_CASE("contact labels of a real walk at hand-checked frames", "[infer][foot_lock][contacts]") {
+  // walk_normal_001, left foot, heights above the joint's floor and speeds
+  // (cm, cm/s) read off the clip:
+  //   frames 53, 56, 88: ankle 0.00-0.14 cm at 0.3-4.4 cm/s, toe 0.01-0.28 cm
+  //     at 0.3-1.5 cm/s: standing on the foot;
+  //   frames 37, 71, 105: ankle 13.8-14.5 cm at 220-282 cm/s, toe 9.7-10.5 cm
+  //     at 261-341 cm/s: mid-swing.
+  const Walk w = walk("walk_normal_001");
+  const Index F = w.motion.num_frames();
+  const auto& leg = w.rig.legs[0];
+  REQUIRE(w.motion.skeleton.joint(w.layout.rotating[static_cast<std::size_t>(leg.foot)]).name ==
+          "Foot_L");
+  for (int j : {leg.foot, leg.toe}) {
+    const MatrixD p = joint_track(w, w.features, j);
+    std::vector<unsigned char> contact(static_cast<std::size_t>(F));
+    contacts::label(p.data(), F, 1, w.motion.frame_time, contacts::Thresholds{}, contact.data());
+    for (Index f : {53, 56, 88}) CHECK(contact[static_cast<std::size_t>(f)] == 1);
+    for (Index f : {37, 71, 105}) CHECK(contact[static_cast<std::size_t>(f)] == 0);
+  }
+}
