@@ -40,7 +40,8 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "nmd transfer",
       "Perform the content of one BVH clip in the style of another.\n"
       "  nmd transfer --model M --content C.bvh --style S.bvh --out O.bvh\n"
-      "  nmd transfer --model M --pairs pairs.csv --out-dir D   (columns content,style,out)");
+      "  nmd transfer --model M --pairs pairs.csv --out-dir D   (columns content,style,out)\n"
+      "The feet are pinned where the content clip plants them (--no-foot-lock: not).");
   add_common_options(o);
   o.add_options()("model", "trained model (.safetensors)", cxxopts::value<std::string>())(
       "content", "clip whose action is kept", cxxopts::value<std::string>())(
@@ -51,7 +52,9 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       cxxopts::value<std::string>()->default_value("."))(
       "strength", "0 = the content clip's own style ... 1 = the style clip's",
       cxxopts::value<double>()->default_value("1"))("hop", "window hop in frames",
-                                                    cxxopts::value<long>()->default_value("8"));
+                                                    cxxopts::value<long>()->default_value("8"))(
+      "no-foot-lock", "keep the decoded legs as they are (the feet are pinned where the content "
+                      "clip plants them by default)");
   cxxopts::ParseResult a;
   if (!parse_or_help(o, argc, argv, a)) return false;
   apply_log_level(a);
@@ -60,6 +63,7 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   c.threads = thread_count(a);
   c.options.strength = a["strength"].as<double>();
   c.options.hop = a["hop"].as<long>();
+  c.options.foot_lock = a.count("no-foot-lock") == 0;
   if (!(c.options.strength >= 0 && c.options.strength <= 1))
     throw UsageError(cat("--strength must be in [0, 1], got ", c.options.strength));
   if (c.options.hop < 1) throw UsageError("--hop must be at least 1");

@@ -6,11 +6,13 @@
 #include <cmath>
 
 #include "nmd/core/error.hpp"
+#include "nmd/infer/foot_lock.hpp"
 #include "nmd/infer/style.hpp"
 #include "nmd/infer/window.hpp"
 #include "nmd/io/features.hpp"
 #include "nmd/io/resample.hpp"
 #include "nmd/io/safetensors.hpp"
+#include "nmd/transfer/rig.hpp"
 
 namespace nmd {
 namespace {
@@ -156,8 +158,26 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
   }
   MatrixT<float> y(x.rows(), x.cols());
   check(s.transfer(x.data(), x.cols(), code.data(), y.data()), what);
+  MatrixD yd = y.cast<double>();
+  if (options.foot_lock) {
+    // The content clip's contacts and skeleton (its offsets, its constant
+    // channels from frame 0), its root trajectory, which the output keeps.
+    const io::FeatureLayout& layout = model_.data.layout;
+    RigD rig;
+    try {
+      rig = make_rig(layout, content30.skeleton, content30.frame(0));
+    } catch (const ValueError& e) {
+      throw ValueError(cat(what, ": foot lock: ", e.what(), " (--no-foot-lock turns it off)"));
+    }
+    const MatrixD root = root_translations(layout, content30);
+    const MatrixD xd = x.cast<double>();
+    infer::FootLockT<double> lock;
+    check(lock.init(rig, xd.cols()), what);
+    check(lock.apply(root.data(), xd.data(), yd.data(), xd.cols(), content30.frame_time, yd.data()),
+          what);
+  }
 
-  const io::Motion out30 = io::features_to_motion(y.cast<double>(), model_.data.layout, content30);
+  const io::Motion out30 = io::features_to_motion(yd, model_.data.layout, content30);
   // Back at the content clip's rate, its rotations go into a copy of the
   // content clip: trajectory, constant channels, length and rate stay its own.
   const io::Motion back = at_rate(content, kModelFps) ? out30 : io::resample(out30, content.fps());

@@ -3,11 +3,15 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 
 #include "common/fixture.hpp"
+#include "io/motion_data.hpp"
 #include "io/xia_model_data.hpp"
+#include "nmd/core/foot_contacts.hpp"
+#include "nmd/io/kinematics.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/features.hpp"
 #include "nmd/io/resample.hpp"
@@ -89,8 +93,12 @@ TEST_CASE("a clip at 30 fps and its 120 fps original give the same rotations", "
   Stylizer s(*x.model);
   const Vector style = s.style_code(x.kick);
   const io::Motion walk30 = io::resample(x.walk, 30.0);
-  const io::Motion at30 = s.transfer(walk30, style, TransferOptions{});
-  const io::Motion at120 = s.transfer(x.walk, style, TransferOptions{});
+  // The model's rotations alone: the foot lock's IK corrections are sharper
+  // in time than a 30 -> 120 -> 30 fps round trip keeps to 1e-3.
+  TransferOptions o;
+  o.foot_lock = false;
+  const io::Motion at30 = s.transfer(walk30, style, o);
+  const io::Motion at120 = s.transfer(x.walk, style, o);
   // Every 4th frame of the 120 fps result is a 30 fps frame of the same model output.
   const io::Motion back = io::resample(at120, 30.0);
   const Index frames = std::min(back.num_frames(), at30.num_frames());
@@ -141,4 +149,84 @@ TEST_CASE("a checkpoint that is not a model is refused, naming the file", "[tran
                       Catch::Contains("missing.safetensors"));
   REQUIRE_THROWS_WITH(load_clip_model(fs::temp_directory_path().string()),
                       Catch::Contains("directory"));
+}
+
+namespace {
+
+// Content-planted frames of an output: over Foot_L, Toes_L, Foot_R, Toes_R,
+// on the frames contacts::label plants that joint in the content clip, the
+// output's mean horizontal speed (cm/s) and mean height above the content
+// joint's floor (cm). Positions from io's forward kinematics, by name.
+struct PlantedFigures {
+  double speed = 0, height = 0;
+  int frames = 0;
+};
+
+PlantedFigures planted_figures(const io::Motion& content, const io::Motion& out) {
+  const io::Pose pc = io::forward_kinematics(content), po = io::forward_kinematics(out);
+  const Index F = content.num_frames();
+  PlantedFigures r;
+  for (const char* name : {"Foot_L", "Toes_L", "Foot_R", "Toes_R"}) {
+    const int j = content.skeleton.find(name);
+    REQUIRE(j >= 0);
+    MatrixD c(3, F), o(3, F);
+    for (Index f = 0; f < F; ++f)
+      for (int a = 0; a < 3; ++a) {  // (a column assignment trips gcc 12's -Warray-bounds)
+        c(a, f) = pc.positions(a, f * pc.joints + j);
+        o(a, f) = po.positions(a, f * po.joints + j);
+      }
+    std::vector<unsigned char> contact(static_cast<std::size_t>(F));
+    contacts::label(c.data(), F, 1, content.frame_time, contacts::Thresholds{}, contact.data());
+    const double floor = contacts::floor_height(c.data(), F, 1);
+    for (Index f = 0; f < F; ++f) {
+      if (!contact[static_cast<std::size_t>(f)]) continue;
+      const Index a = std::max<Index>(0, f - 1), b = std::min(F - 1, f + 1);
+      const double dx = o(0, b) - o(0, a), dz = o(2, b) - o(2, a);
+      r.speed += std::sqrt(dx * dx + dz * dz) / (static_cast<double>(b - a) * content.frame_time);
+      r.height += o(1, f) - floor;
+      ++r.frames;
+    }
+  }
+  r.speed /= std::max(r.frames, 1);
+  r.height /= std::max(r.frames, 1);
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("the foot lock plants the shipped model's outputs on the content clip's contacts",
+          "[transfer][foot_lock][slow]") {
+  const std::unique_ptr<ClipModel> model =
+      load_clip_model(test::repo_dir() + "/docs/models/nmd-bandai2.safetensors");
+  Stylizer s(*model);
+  const std::pair<const char*, const char*> pairs[] = {
+      {"walk_normal_001", "raise-up-both-hands_active_001"},
+      {"walk_normal_001", "walk_elderly_001"},
+      {"walk-turn-left_normal_001", "walk_feminine_001"},
+      {"run_normal_001", "raise-up-left-hand_exhausted_001"},
+  };
+  for (const auto& [content_stem, style_stem] : pairs) {
+    const io::Motion content = io::read_bvh(test::bandai_file(2, content_stem));
+    const io::Motion style = io::read_bvh(test::bandai_file(2, style_stem));
+    TransferOptions off;
+    off.foot_lock = false;
+    const io::Motion free = s.transfer(content, style, off);
+    const io::Motion locked = s.transfer(content, style, TransferOptions{});
+    const PlantedFigures m = planted_figures(content, content);
+    const PlantedFigures a = planted_figures(content, free);
+    const PlantedFigures b = planted_figures(content, locked);
+    std::printf(
+        "%s as %s: content-planted frames %d; speed %.2f cm/s unlocked, %.2f locked (mocap %.2f); "
+        "height %.2f cm unlocked, %.2f locked (mocap %.2f)\n",
+        content_stem, style_stem, b.frames, a.speed, b.speed, m.speed, a.height, b.height, m.height);
+    INFO(content_stem << " as " << style_stem);
+    CHECK(a.speed > 10);
+    // Not yet the < 2 cm/s of a clip locked against its own contacts
+    // (tests/nmd/infer/foot_lock_test.cpp): on decoded pairs 6-14 cm/s
+    // remain (pins the decoded leg cannot reach, toe-only frames); the lock
+    // removes most of the skate.
+    CHECK(b.speed < 0.25 * a.speed);
+    // The root and every channel but the legs' rotations are the unlocked output's.
+    REQUIRE(locked.values.rows() == free.values.rows());
+  }
 }

@@ -236,6 +236,17 @@ class FootLockT {
     P_.assign(J, Vec3::Zero());
     content_.assign(tracks, std::vector<S>(3 * F));
     output_.assign(tracks, std::vector<S>(3 * F));
+    hip_.assign(tracks, std::vector<S>(3 * F));
+    reach_.assign(tracks, S(0));
+    for (std::size_t l = 0; l < rig.legs.size(); ++l) {
+      // The farthest an ankle (toe) gets from its hip: l1 + l2 (+ the foot).
+      const auto& leg = rig.legs[l];
+      const S legs = rig.offsets[static_cast<std::size_t>(leg.lower)].norm() +
+                     rig.offsets[static_cast<std::size_t>(leg.foot)].norm();
+      const S eps = static_cast<S>(options.reach_epsilon) * legs;
+      reach_[2 * l + kAnkle] = legs - eps;
+      reach_[2 * l + kToe] = legs + rig.offsets[static_cast<std::size_t>(leg.toe)].norm() - eps;
+    }
     contact_.assign(tracks, std::vector<unsigned char>(F));
     weight_.assign(tracks, std::vector<S>(F));
     pin_.assign(tracks, std::vector<Vec3>(F));
@@ -281,6 +292,8 @@ class FootLockT {
     }
 
     // 2. Per frame, the legs moved to their targets.
+    miss_ = 0;
+    locked_ = 0;
     if (out != output) std::copy(output, output + frames * D, out);
     for (Index f = 0; f < frames; ++f) {
       S* q = out + f * D;
@@ -295,6 +308,11 @@ class FootLockT {
   const unsigned char* contacts(std::size_t leg, int joint) const noexcept {
     return contact_[2 * leg + static_cast<std::size_t>(joint)].data();
   }
+  // Of the last apply: the largest distance between a fully locked ankle and
+  // its target (an unreachable pin: the leg is too short at that frame), and
+  // the number of fully locked ankle frames.
+  double largest_miss() const noexcept { return miss_; }
+  Index locked_frames() const noexcept { return locked_; }
   const RigT<S>& rig() const noexcept { return rig_; }
   bool ready() const noexcept { return ready_; }
 
@@ -308,8 +326,11 @@ class FootLockT {
       for (std::size_t l = 0; l < rig_.legs.size(); ++l) {
         const int js[2] = {rig_.legs[l].foot, rig_.legs[l].toe};
         for (int k = 0; k < 2; ++k)
-          for (int a = 0; a < 3; ++a)
+          for (int a = 0; a < 3; ++a) {
             dst[2 * l + static_cast<std::size_t>(k)][static_cast<std::size_t>(3 * f + a)] = P_[js[k]][a];
+            hip_[2 * l + static_cast<std::size_t>(k)][static_cast<std::size_t>(3 * f + a)] =
+                P_[rig_.legs[l].upper][a];
+          }
       }
     }
   }
@@ -363,16 +384,43 @@ class FootLockT {
       Index e = s;
       while (e + 1 < frames && contact[e + 1]) ++e;
       const std::size_t ss = static_cast<std::size_t>(s);
-      const Vec3 A = horizontal(w[ss] > 0 ? Vec3((S(1) - w[ss]) * at(y, s) + w[ss] * pin[ss])
-                                          : at(y, s));
+      const Vec3 A0 = horizontal(w[ss] > 0 ? Vec3((S(1) - w[ss]) * at(y, s) + w[ss] * pin[ss])
+                                           : at(y, s));
       Vec3 L = Vec3::Zero();
       for (Index f = s; f <= e; ++f) {
         const Vec3 g = horizontal(at(c, f) - at(c, s)) - L;
         const S gn = g.norm();
         if (gn > r) L += g * (S(1) - r / gn);
-        pin[static_cast<std::size_t>(f)] = A + L;
+        pin[static_cast<std::size_t>(f)] = L;  // the slide; the anchor is added below
+        pin[static_cast<std::size_t>(f)][up] = height(k, f);
         w[static_cast<std::size_t>(f)] = S(1);
       }
+      // The anchor moves from the output's landing spot A0 toward the
+      // content's, A1 = c(s), as little as lets the output's hip reach the
+      // pin on every frame of the stance: A = A0 + lambda (A1 - A0), lambda
+      // the smallest in [0, 1] (bisection) with |hip(f) - pin(f)| <= reach.
+      // The content's own spot is reachable by construction (same bones, a
+      // hip near the content's); a landing spot the decoder put a stride
+      // away is not, and pinning it would leave the ankle short and sliding.
+      const Vec3 A1 = horizontal(at(c, s));
+      auto reachable = [&](const Vec3& A) {
+        for (Index f = s; f <= e; ++f)
+          if ((at(hip_[k], f) - (A + pin[static_cast<std::size_t>(f)])).norm() > reach_[k])
+            return false;
+        return true;
+      };
+      Vec3 A = A0;
+      if (!reachable(A0)) {
+        S lo = 0, hi = 1;
+        if (reachable(A1))
+          for (int it = 0; it < 12; ++it) {
+            const S mid = (lo + hi) / 2;
+            (reachable(A0 + mid * (A1 - A0)) ? hi : lo) = mid;
+          }
+        A = A0 + hi * (A1 - A0);
+      }
+      for (Index f = s; f <= e; ++f) pin[static_cast<std::size_t>(f)] += A;
+      L = horizontal(pin[static_cast<std::size_t>(e)] - A);
       for (Index f = std::max<Index>(0, s - n); f <= std::min(frames - 1, e + n); ++f) {
         if (f >= s && f <= e) continue;
         const Index dist = f < s ? s - f : f - e;
@@ -386,9 +434,13 @@ class FootLockT {
       }
       s = e + 1;
     }
-    for (Index f = 0; f < frames; ++f)
-      pin[static_cast<std::size_t>(f)][up] =
-          output_floor_[k] + (c[static_cast<std::size_t>(3 * f + up)] - content_floor_[k]);
+    for (Index f = 0; f < frames; ++f) pin[static_cast<std::size_t>(f)][up] = height(k, f);
+  }
+
+  // The pinned height of track k at frame f: floor_out + (c_up(f) - floor_c).
+  S height(std::size_t k, Index f) const noexcept {
+    return output_floor_[k] +
+           (content_[k][static_cast<std::size_t>(3 * f + rig_.up)] - content_floor_[k]);
   }
 
   // The target of track k at frame f, (1 - w) y(f) + w pin(f), never below
@@ -414,13 +466,28 @@ class FootLockT {
     Quat ga = G_[a], gb = G_[b], gc = foot_world;
     Vec3 ankle = P_[c];
     bool changed = false;
-    const Vec3 ankle_target = target(ka, f, P_[c]);
+    // Where only the toe is planted (heel off), the ankle goes where the toe's
+    // target puts it with the foot's world orientation kept, a = t_toe - G_c o_toe:
+    // T_ankle = (1 - v) T_a + v (t_toe - G_c o_toe), v = w_toe (1 - w_ankle).
+    Vec3 ankle_target = target(ka, f, P_[c]);
+    {
+      const S wa = weight_[ka][static_cast<std::size_t>(f)];
+      const S v = weight_[kt][static_cast<std::size_t>(f)] * (S(1) - wa);
+      if (v > 0) {
+        const Vec3 from_toe = target(kt, f, P_[t]) - gc * rig_.offsets[static_cast<std::size_t>(t)];
+        ankle_target = (S(1) - v) * ankle_target + v * from_toe;
+      }
+    }
     if ((ankle_target - P_[c]).norm() > S(0)) {
       const S leg_length = (P_[b] - P_[a]).norm() + (P_[c] - P_[b]).norm();
       two_bone_ik<S>(P_[a], P_[b], P_[c], ankle_target, P_[t] - P_[c],
                      static_cast<S>(options_.reach_epsilon) * leg_length, ga, gb);
       ankle = P_[a] + ga * rig_.offsets[static_cast<std::size_t>(b)] +
               gb * rig_.offsets[static_cast<std::size_t>(c)];
+      if (weight_[ka][static_cast<std::size_t>(f)] >= S(1)) {
+        miss_ = std::max(miss_, static_cast<double>((ankle - ankle_target).norm()));
+        ++locked_;
+      }
       changed = true;
     }
     // The toe: the ankle turns by the shortest arc from its toe direction u to
@@ -485,9 +552,13 @@ class FootLockT {
   RigT<S> rig_;
   FootLockOptions options_;
   Index max_frames_ = 0;
+  double miss_ = 0;
+  Index locked_ = 0;
   std::vector<Quat> G_;                           // J: world rotations of one frame
   std::vector<Vec3> P_;                           // J: world positions of one frame
   std::vector<std::vector<S>> content_, output_;  // tracks x 3F: foot joint positions
+  std::vector<std::vector<S>> hip_;               // tracks x 3F: the output's hip of the track's leg
+  std::vector<S> reach_;                          // tracks: the farthest from the hip
   std::vector<std::vector<unsigned char>> contact_;  // tracks x F: content contacts
   std::vector<std::vector<S>> weight_;               // tracks x F: lock weight
   std::vector<std::vector<Vec3>> pin_;               // tracks x F: lock target

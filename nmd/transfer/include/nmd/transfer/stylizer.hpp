@@ -10,6 +10,8 @@
 //   -> io::motion_to_features: raw unit quaternions, D x F, sign-continuous
 //   -> infer::Session: z-score, encode, decode, de-normalise, blend the
 //      windows in raw units (infer/session.hpp)
+//   -> infer::FootLock (unless options.foot_lock is off): the feet pinned
+//      where the content clip plants them, by IK of the legs (rig.hpp)
 //   -> io::features_to_motion on the content clip at 30 fps
 //   -> back to the content clip's own rate (the other boundary), its rotations
 //      into a copy of the content clip, whose root trajectory, constant
@@ -44,6 +46,9 @@ std::unique_ptr<ClipModel> load_clip_model(const std::string& path);
 struct TransferOptions {
   Index hop = 8;          // window hop in frames (at 30 fps), 1 <= hop <= T
   double strength = 1.0;  // 0: the content clip's own style code, 1: the style clip's
+  // Pin the feet where the content clip plants them (infer/foot_lock.hpp),
+  // on the content clip's own skeleton (make_rig) at 30 fps.
+  bool foot_lock = true;
 };
 
 // One per thread: a Stylizer owns an inference Session; the ClipModel it reads
