@@ -11,12 +11,12 @@
 //      (nmd::contacts::label: the one definition of "planted")
 //   -> per foot joint and contact run: a pin, the output's position at the
 //      run's first frame (horizontally; the content's slide beyond a 3 mm
-//      leash followed), at the height the content keeps above its floor;
+//      leash followed), at the content's own height (its ground is the output's);
 //      smoothstep ramps of `blend` frames either side of the run, along the
 //      content's own landing and lift-off (make_pins)
 //   -> per frame: two-bone IK of hip and knee so the ankle reaches its
 //      blended target, the ankle's world orientation kept, then the ankle
-//      turned so the toe reaches its target and stays at or above its floor
+//      turned so the toe reaches its target and stays at or above the ground
 //   -> the modified local quaternions of hip, knee and ankle.
 //
 // Header-only like the rest of nmd::infer: init() allocates every buffer for
@@ -251,7 +251,6 @@ class FootLockT {
     weight_.assign(tracks, std::vector<S>(F));
     pin_.assign(tracks, std::vector<Vec3>(F));
     content_floor_.assign(tracks, S(0));
-    output_floor_.assign(tracks, S(0));
     ready_ = true;
     return Status::success();
   }
@@ -285,7 +284,6 @@ class FootLockT {
     const std::size_t tracks = content_.size();
     for (std::size_t k = 0; k < tracks; ++k) {
       content_floor_[k] = static_cast<S>(contacts::floor_height(content_[k].data(), frames, rig_.up));
-      output_floor_[k] = static_cast<S>(contacts::floor_height(output_[k].data(), frames, rig_.up));
       contacts::label(content_[k].data(), frames, rig_.up, frame_time, options_.thresholds,
                       contact_[k].data());
       make_pins(k, frames);
@@ -358,8 +356,8 @@ class FootLockT {
   //   L(f) = L(f-1) + g (1 - r / |g|)  when |g| > r, else L(f-1):
   // the planted mocap's jitter (under r) is removed, its slow roll over the
   // stance (about 1 cm in set 2) kept, and a clip locked against itself moves
-  // by at most r. Vertically pin(f) = floor_out + (c_up(f) - floor_c)
-  // everywhere, so the mocap's own planted height is kept.
+  // by at most r. Vertically pin(f) = c_up(f) everywhere: the content's own
+  // planted height on the content's ground.
   // Off the run w = smoothstep((n + 1 - distance) / (n + 1)); where ramps of
   // two runs overlap the heavier wins.
   void make_pins(std::size_t k, Index frames) noexcept {
@@ -437,10 +435,12 @@ class FootLockT {
     for (Index f = 0; f < frames; ++f) pin[static_cast<std::size_t>(f)][up] = height(k, f);
   }
 
-  // The pinned height of track k at frame f: floor_out + (c_up(f) - floor_c).
+  // The pinned height of track k at frame f: the content's own, c_up(f). The
+  // output walks the content's root path, so the content's ground is its
+  // ground (pinning above the output's own lowest point left locked feet 2 to
+  // 7 cm under the content's ground, where the decoded legs reach lower).
   S height(std::size_t k, Index f) const noexcept {
-    return output_floor_[k] +
-           (content_[k][static_cast<std::size_t>(3 * f + rig_.up)] - content_floor_[k]);
+    return content_[k][static_cast<std::size_t>(3 * f + rig_.up)];
   }
 
   // The target of track k at frame f, (1 - w) y(f) + w pin(f), never below
@@ -450,7 +450,7 @@ class FootLockT {
     const std::size_t i = static_cast<std::size_t>(f);
     const S w = weight_[k][i];
     Vec3 t = w > 0 ? Vec3((S(1) - w) * at(output_[k], f) + w * pin_[k][i]) : now;
-    t[rig_.up] = std::max(t[rig_.up], output_floor_[k]);
+    t[rig_.up] = std::max(t[rig_.up], content_floor_[k]);
     return t;
   }
 
@@ -508,7 +508,7 @@ class FootLockT {
         }
       }
       u = gc * toe_offset;
-      const S floor = output_floor_[kt];
+      const S floor = content_floor_[kt];
       if (ankle[up] + u[up] < floor) {
         Vec3 v = u;
         v[up] = std::min(foot_length, floor - ankle[up]);
@@ -562,7 +562,7 @@ class FootLockT {
   std::vector<std::vector<unsigned char>> contact_;  // tracks x F: content contacts
   std::vector<std::vector<S>> weight_;               // tracks x F: lock weight
   std::vector<std::vector<Vec3>> pin_;               // tracks x F: lock target
-  std::vector<S> content_floor_, output_floor_;      // tracks
+  std::vector<S> content_floor_;                     // tracks: the ground under each
 };
 using FootLock = FootLockT<float>;
 
