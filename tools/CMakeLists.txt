@@ -11,8 +11,9 @@ add_executable(nmd
   src/cmd_train_classifiers.cpp
   src/cmd_eval.cpp
   src/cmd_view.cpp
+  src/cmd_feet.cpp
 )
-target_link_libraries(nmd PRIVATE nmd::eval nmd::train nmd::transfer nmd::view nmd::io spdlog::spdlog cxxopts::cxxopts nmd::options)
+target_link_libraries(nmd PRIVATE nmd::eval nmd::plot nmd::train nmd::transfer nmd::view nmd::io spdlog::spdlog cxxopts::cxxopts nmd::options)
 set_target_properties(nmd PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 # The viewer bundle `nmd view` inlines into its pages (built with the program).

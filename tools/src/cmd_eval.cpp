@@ -87,6 +87,7 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
       "trials", "trials", cxxopts::value<int>()->default_value("5"))(
       "seed", "seed of the pair sampler", cxxopts::value<std::uint64_t>()->default_value("0"))(
       "hop", "window hop of the transfers in frames", cxxopts::value<long>()->default_value("8"))(
+      "no-foot-lock", "transfer without the foot lock (docs/grounding.md), for comparison")(
       "filmstrip-pairs", "pairs shown in each model's filmstrip (0: none)",
       cxxopts::value<long>()->default_value("4"))("no-figures", "skip the PNG figures")(
       "no-progress", "plain log lines even on a terminal");
@@ -119,6 +120,7 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   c.seed = a["seed"].as<std::uint64_t>();
   c.threads = thread_count(a);
   c.transfer.hop = a["hop"].as<long>();
+  c.transfer.foot_lock = a.count("no-foot-lock") == 0;
   c.figures = a.count("no-figures") == 0;
   c.filmstrip_pairs = a["filmstrip-pairs"].as<long>();
   if (c.pairs < 1) throw UsageError(cat("--pairs must be at least 1, got ", c.pairs));

@@ -19,6 +19,7 @@ int cmd_export(int argc, char** argv);
 int cmd_train_classifiers(int argc, char** argv);
 int cmd_eval(int argc, char** argv);
 int cmd_view(int argc, char** argv);
+int cmd_feet(int argc, char** argv);
 }  // namespace nmd::tools
 
 namespace {
@@ -40,6 +41,8 @@ const Command kCommands[] = {
      nmd::tools::cmd_eval},
     {"view", "an HTML page playing clips side by side in 3-D (content, style, result)",
      nmd::tools::cmd_view},
+    {"feet", "a PNG of a foot's height over time for clips of one action, planted frames shaded",
+     nmd::tools::cmd_feet},
     {"version", "print the version",
      [](int, char**) {
        std::printf("nmd 0.1.0\n");

@@ -7,7 +7,9 @@
 #include <cstdlib>
 
 #include "nmd/core/error.hpp"
+#include "nmd/eval/foot_figure.hpp"
 #include "nmd/eval/grounding.hpp"
+#include "nmd/plot/image.hpp"
 #include "nmd/eval/protocol.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/data_path.hpp"
@@ -258,4 +260,30 @@ TEST_CASE("grounding summary: means over pairs, walk/run subset, turn max, NaN l
   REQUIRE(s.turn_error_mean == Approx(40));
   REQUIRE(s.mean[5] == Approx(0.25));  // signed lean
   REQUIRE(s.lean_side_abs == Approx(1.75));
+}
+
+TEST_CASE("the foot-height figure draws every clip and refuses bad arguments",
+          "[eval][grounding][data]") {
+  const char* env = std::getenv("NMD_TEST_DATA");
+  const std::string dir =
+      io::find_set_dir(env && *env ? env : NMD_DEFAULT_DATA_DIR, io::data_set_by_key("bandai2"));
+  const io::Motion walk = io::read_bvh(dir + "/dataset-2_walk_normal_001.bvh");
+  io::Motion raised = walk;  // the same walk 3 cm higher: its own curve
+  const int hips = walk.skeleton.find("Hips");
+  REQUIRE(hips >= 0);
+  const int y = walk.skeleton.joint(hips).position_column[1];
+  raised.values.col(y).array() += 3.0;
+  const plot::Image img =
+      foot_height_figure({{"content", &walk}, {"raised", &raised}}, 1, "left toe");
+  CHECK(img.width > 0);
+  int first = 0, second = 0;
+  for (int py = 0; py < img.height; ++py)
+    for (int px = 0; px < img.width; ++px) {
+      first += img.at(px, py) == plot::palette(0);
+      second += img.at(px, py) == plot::palette(1);
+    }
+  CHECK(first > 200);
+  CHECK(second > 200);
+  CHECK_THROWS_AS(foot_height_figure({}, 1, "x"), ValueError);
+  CHECK_THROWS_AS(foot_height_figure({{"content", &walk}}, 4, "x"), ValueError);
 }

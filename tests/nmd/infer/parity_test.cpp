@@ -182,6 +182,10 @@ void check_parity(const std::string& path) {
 
 TEST_CASE("the inference path equals the training-side forward on the shipped model",
           "[infer][parity]") {
+  // The shipped model predates the canonical features: it loads with the legacy ones.
+  const nmd::infer::Model legacy = load(shipped_model());
+  CHECK(legacy.heading_joint() == -1);
+  CHECK(legacy.sign_reference() == nullptr);
   check_parity(shipped_model());
 }
 
