@@ -147,12 +147,7 @@ void Dataset::canonicalize() {
   // skeleton at its rest values (the constant channels).
   for (std::size_t k = 0; k < layout_.rotating.size(); ++k)
     if (layout_.rotating[k] == layout_.root) layout_.heading_joint = static_cast<int>(k);
-  if (layout_.heading_joint >= 0) {
-    Eigen::VectorXd row = Eigen::VectorXd::Zero(layout_.skeleton.num_channels());
-    for (std::size_t i = 0; i < layout_.constant_columns.size(); ++i)
-      row[layout_.constant_columns[i]] = layout_.constant_values[i];
-    layout_.side_axis = root_side_axis(layout_.skeleton, layout_.root, row.data());
-  }
+  if (layout_.heading_joint >= 0) layout_.side_axis = root_side_axis(layout_);
   FeatureLayout heading_only = layout_;
   heading_only.sign_reference.clear();
   for (const DatasetTake& t : takes_)

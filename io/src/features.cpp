@@ -119,6 +119,13 @@ Eigen::Vector3d root_side_axis(const Skeleton& skeleton, int root, const double*
                        "to define its facing"));
 }
 
+Eigen::Vector3d root_side_axis(const FeatureLayout& layout) {
+  Eigen::VectorXd row = Eigen::VectorXd::Zero(layout.skeleton.num_channels());
+  for (std::size_t i = 0; i < layout.constant_columns.size(); ++i)
+    row[layout.constant_columns[i]] = layout.constant_values[i];
+  return root_side_axis(layout.skeleton, layout.root, row.data());
+}
+
 std::vector<double> sign_references(const MatrixT<float>& frames) {
   const Index J = frames.rows() / 4;
   std::vector<double> out(static_cast<std::size_t>(4 * J));

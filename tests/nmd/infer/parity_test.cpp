@@ -5,6 +5,7 @@
 // against whole-clip transfer; one session per thread gives what one alone does.
 #include <catch2/catch.hpp>
 
+#include <cstdint>
 #include <filesystem>
 #include <thread>
 
@@ -83,23 +84,28 @@ nmd::infer::Model load(const std::string& path) {
 }
 
 // A small random model with 4 content segments per window on the shipped
-// model's skeleton and statistics, saved by the trainer's save_checkpoint (once).
+// model's skeleton and statistics (with `layout` changed by `adjust`), saved
+// by the trainer's save_checkpoint once per name.
+template <class Adjust>
+std::string small_model(const std::string& name, std::uint64_t seed, Adjust adjust) {
+  nmd::LoadedModel shipped = nmd::load_checkpoint(shipped_model());
+  nmd::NmdConfig config;
+  config.features = shipped.model->config().features;
+  config.hidden = 16;
+  config.content_dim = 12;
+  config.style_dim = 10;
+  config.content_segments = 4;
+  nmd::Nmd model(config, seed);
+  adjust(shipped.data.layout);
+  const fs::path dir = fs::temp_directory_path() / "nmd_infer_test";
+  fs::create_directories(dir);
+  const std::string p = (dir / (name + ".safetensors")).string();
+  nmd::save_checkpoint(p, model, shipped.data);
+  return p;
+}
+
 const std::string& segments4_model() {
-  static const std::string path = [] {
-    const nmd::LoadedModel shipped = nmd::load_checkpoint(shipped_model());
-    nmd::NmdConfig config;
-    config.features = shipped.model->config().features;
-    config.hidden = 16;
-    config.content_dim = 12;
-    config.style_dim = 10;
-    config.content_segments = 4;
-    nmd::Nmd model(config, 7);
-    const fs::path dir = fs::temp_directory_path() / "nmd_infer_test";
-    fs::create_directories(dir);
-    const std::string p = (dir / "segments4.safetensors").string();
-    nmd::save_checkpoint(p, model, shipped.data);
-    return p;
-  }();
+  static const std::string path = small_model("segments4", 7, [](nmd::io::FeatureLayout&) {});
   return path;
 }
 
@@ -107,29 +113,12 @@ const std::string& segments4_model() {
 // sign reference per joint, io/feature_convention.hpp), whose references come
 // from a walk: the data set's conventions against the inference library's.
 const std::string& canonical_model() {
-  static const std::string path = [] {
-    nmd::LoadedModel shipped = nmd::load_checkpoint(shipped_model());
-    nmd::NmdConfig config;
-    config.features = shipped.model->config().features;
-    config.hidden = 16;
-    config.content_dim = 12;
-    config.style_dim = 10;
-    config.content_segments = 4;
-    nmd::Nmd model(config, 11);
-    nmd::io::FeatureLayout& l = shipped.data.layout;
+  static const std::string path = small_model("canonical", 11, [](nmd::io::FeatureLayout& l) {
     l.heading_joint = 0;  // Hips
-    Eigen::VectorXd row = Eigen::VectorXd::Zero(l.skeleton.num_channels());
-    for (std::size_t i = 0; i < l.constant_columns.size(); ++i)
-      row[l.constant_columns[i]] = l.constant_values[i];
-    l.side_axis = nmd::io::root_side_axis(l.skeleton, l.root, row.data());
+    l.side_axis = nmd::io::root_side_axis(l);
     l.sign_reference =
         nmd::io::sign_references(nmd::io::motion_to_features(walk(), l).cast<float>());
-    const fs::path dir = fs::temp_directory_path() / "nmd_infer_test";
-    fs::create_directories(dir);
-    const std::string p = (dir / "canonical.safetensors").string();
-    nmd::save_checkpoint(p, model, shipped.data);
-    return p;
-  }();
+  });
   return path;
 }
 

@@ -48,6 +48,8 @@ MatrixD motion_to_features(const Motion& motion, const FeatureLayout& layout);
 // second in file order, at the rest values of `row` (a frame row holding the
 // constant position channels). Throws ValueError when the root has no such pair.
 Eigen::Vector3d root_side_axis(const Skeleton& skeleton, int root, const double* row);
+// The same for a layout's skeleton and root, at its constant channels' values.
+Eigen::Vector3d root_side_axis(const FeatureLayout& layout);
 
 // The per-joint reference rotations (4 J, w >= 0 each) of D x N features: the
 // principal eigenvector of sum_f q_f q_f^T over the frames, which is the same
