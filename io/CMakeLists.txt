@@ -14,6 +14,7 @@ add_library(nmd_io
   src/dataset_labels.cpp
   src/dataset_read.cpp
   src/model_data.cpp
+  src/rig.cpp
 )
 add_library(nmd::io ALIAS nmd_io)
 target_include_directories(nmd_io PUBLIC

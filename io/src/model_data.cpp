@@ -12,6 +12,7 @@
 #include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/io/bvh.hpp"
+#include "nmd/io/rig.hpp"
 
 namespace nmd::io {
 namespace {
@@ -42,6 +43,40 @@ std::string skeleton_bvh(const FeatureLayout& layout) {
   for (std::size_t i = 0; i < layout.constant_columns.size(); ++i)
     m.values(0, layout.constant_columns[i]) = layout.constant_values[i];
   return format_bvh(m);
+}
+
+// The rig at rest of the rotating joints (io::derive_rig(layout), the one
+// derivation), for embedders who lock feet without a BVH skeleton at hand.
+// A skeleton without recognised legs has no foot lock, so no rig: the
+// checkpoint is written as before.
+void write_rig(SafetensorsWriter& w, const FeatureLayout& layout) {
+  namespace s = nmd::schema;
+  RigData rig;
+  try {
+    rig = derive_rig(layout);
+  } catch (const ValueError&) {
+    return;
+  }
+  const std::size_t J = rig.parents.size();
+  MatrixD offsets(static_cast<Index>(J), 3), pre(static_cast<Index>(J), 4);
+  for (std::size_t k = 0; k < J; ++k) {
+    const Index r = static_cast<Index>(k);
+    offsets.row(r) = rig.offsets[k].transpose();
+    const Eigen::Quaterniond& q = rig.pre[k];
+    pre.row(r) << q.w(), q.x(), q.y(), q.z();
+  }
+  VectorT<double> root(7);
+  const Eigen::Quaterniond& q = rig.above_rotation;
+  root << rig.above_translation.x(), rig.above_translation.y(), rig.above_translation.z(), q.w(),
+      q.x(), q.y(), q.z();
+  std::vector<std::int64_t> legs;
+  for (const auto& l : rig.legs) legs.insert(legs.end(), l.begin(), l.end());
+  w.add_i64(s::kRigParents, to_i64(rig.parents), {J});
+  w.add(s::kRigOffsets, offsets);
+  w.add(s::kRigPre, pre);
+  w.add_vector(s::kRigRootTransform, root);
+  w.add_i64(s::kRigLegs, legs, {rig.legs.size(), 4});
+  w.set_metadata(s::kRigUp, std::to_string(rig.up));
 }
 
 }  // namespace
@@ -89,6 +124,7 @@ void write_model_data(SafetensorsWriter& w, const ModelData& data, Index feature
     w.add_vector(s::kSideAxis, VectorT<double>(l.side_axis));
     w.set_metadata(s::kHeadingJoint, std::to_string(l.heading_joint));
   }
+  write_rig(w, l);
 }
 
 FeatureOptions read_feature_options(const Checkpoint& c) {

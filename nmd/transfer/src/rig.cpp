@@ -1,105 +1,37 @@
-// The foot lock's rig from a BVH skeleton (rig.hpp).
+// The foot lock's rig from a BVH skeleton (rig.hpp): io::derive_rig, the one
+// derivation (the checkpoint's rig comes from it too), converted to infer::RigT.
 #include "nmd/transfer/rig.hpp"
-
-#include <algorithm>
-#include <array>
-#include <string>
 
 #include "nmd/core/error.hpp"
 #include "nmd/io/kinematics.hpp"
+#include "nmd/io/rig.hpp"
 
 namespace nmd {
 namespace {
 
-// Leg chains by name, hip to toe, in the naming schemes of the data sets.
-constexpr std::array<std::array<const char*, 4>, 4> kLegNames = {{
-    {"UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L"},  // Bandai-Namco
-    {"UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R"},
-    {"LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"},  // CMU, Xia
-    {"RightUpLeg", "RightLeg", "RightFoot", "RightToeBase"},
-}};
-
-// A rigid transform x -> R x + t.
-struct Rigid {
-  Eigen::Quaterniond r = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();
-};
-
-}  // namespace
-
-RigD make_rig(const io::FeatureLayout& layout, const io::Skeleton& skeleton, const double* row) {
-  const int J = static_cast<int>(layout.rotating.size());
-  if (J < 1) throw ValueError("make_rig: the layout has no rotating joints");
-  std::vector<int> index(static_cast<std::size_t>(skeleton.num_joints()), -1);  // skeleton -> rig
-  for (int k = 0; k < J; ++k) {
-    const int j = layout.rotating[static_cast<std::size_t>(k)];
-    if (j < 0 || j >= skeleton.num_joints())
-      throw ValueError(cat("make_rig: rotating joint ", j, " is not in the skeleton"));
-    index[static_cast<std::size_t>(j)] = k;
-  }
+// io's rig (the one derivation) as the foot lock's.
+RigD to_rig(const io::RigData& d) {
   RigD rig;
-  rig.up = 1;
-  rig.parents.resize(static_cast<std::size_t>(J));
-  rig.offsets.resize(static_cast<std::size_t>(J));
-  rig.pre.resize(static_cast<std::size_t>(J));
-  for (int k = 0; k < J; ++k) {
-    const int j = layout.rotating[static_cast<std::size_t>(k)];
-    const io::Joint& joint = skeleton.joint(j);
-    // The static joints between the nearest rotating ancestor p and j compose
-    // to one rigid transform M = T_s1 ... T_sm (s1 nearest p), T_s(x) =
-    // R_s x + t_s with R_s, t_s the static joint's local rotation and
-    // translation: j's offset in p's frame is M(t_j) and pre_j = R_s1 ... R_sm.
-    Rigid m;
-    int p = joint.parent;
-    while (p >= 0 && index[static_cast<std::size_t>(p)] < 0) {
-      const io::Joint& s = skeleton.joint(p);
-      const Eigen::Quaterniond r = io::local_rotation(s, row);
-      const Eigen::Vector3d t = io::local_translation(s, row);
-      m.t = r * m.t + t;  // T_s o M
-      m.r = r * m.r;
-      p = s.parent;
-    }
-    const std::size_t kk = static_cast<std::size_t>(k);
-    if (p < 0) {
-      if (k != 0)
-        throw ValueError(cat("make_rig: rotating joint '", joint.name,
-                             "' has no rotating ancestor but is not the first"));
-      rig.parents[kk] = -1;
-      rig.above_rotation = m.r;
-      rig.above_translation = m.t;
-      rig.pre[kk] = Eigen::Quaterniond::Identity();
-      rig.offsets[kk] = Eigen::Vector3d::Zero();
-    } else {
-      rig.parents[kk] = index[static_cast<std::size_t>(p)];
-      rig.pre[kk] = m.r;
-      rig.offsets[kk] = m.r * io::local_translation(joint, row) + m.t;
-    }
-  }
-  for (const auto& names : kLegNames) {
-    std::array<int, 4> chain{};
-    bool found = true;
-    for (int i = 0; i < 4; ++i) {
-      const int j = skeleton.find(names[static_cast<std::size_t>(i)]);
-      chain[static_cast<std::size_t>(i)] = j >= 0 ? index[static_cast<std::size_t>(j)] : -1;
-      if (j < 0) found = false;
-      if (j >= 0 && chain[static_cast<std::size_t>(i)] < 0)
-        throw ValueError(cat("make_rig: leg joint '", names[static_cast<std::size_t>(i)],
-                             "' does not rotate"));
-    }
-    if (found) rig.legs.push_back({chain[0], chain[1], chain[2], chain[3]});
-  }
-  if (rig.legs.empty())
-    throw ValueError("make_rig: no legs found (UpperLeg_L.. Toes_L or LeftUpLeg.. LeftToeBase)");
+  rig.parents = d.parents;
+  rig.offsets = d.offsets;
+  rig.pre = d.pre;
+  rig.above_rotation = d.above_rotation;
+  rig.above_translation = d.above_translation;
+  rig.up = d.up;
+  for (const auto& l : d.legs) rig.legs.push_back({l[0], l[1], l[2], l[3]});
   const Status s = rig.check();
   if (!s) throw ValueError(cat("make_rig: ", s.message));
   return rig;
 }
 
+}  // namespace
+
+RigD make_rig(const io::FeatureLayout& layout, const io::Skeleton& skeleton, const double* row) {
+  return to_rig(io::derive_rig(layout, skeleton, row));
+}
+
 RigD make_rig(const io::FeatureLayout& layout) {
-  std::vector<double> row(static_cast<std::size_t>(layout.skeleton.num_channels()), 0.0);
-  for (std::size_t i = 0; i < layout.constant_columns.size(); ++i)
-    row[static_cast<std::size_t>(layout.constant_columns[i])] = layout.constant_values[i];
-  return make_rig(layout, layout.skeleton, row.data());
+  return to_rig(io::derive_rig(layout));
 }
 
 MatrixD root_translations(const io::FeatureLayout& layout, const io::Motion& motion) {

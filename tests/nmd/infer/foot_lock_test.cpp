@@ -289,3 +289,35 @@ TEST_CASE("contact labels of a real walk at hand-checked frames", "[infer][foot_
     for (Index f : {37, 71, 105}) CHECK(contact[static_cast<std::size_t>(f)] == 0);
   }
 }
+
+TEST_CASE("the shipped checkpoint's rig is the rig of a set-2 clip's skeleton",
+          "[infer][foot_lock][checkpoint]") {
+  // The rig stored at rest (io::derive_rig(layout)) against make_rig on a
+  // clip's own BVH skeleton and frame 0, the rig nmd transfer locks with:
+  // set 2's position channels equal the OFFSETs to 1e-5 cm.
+  infer::Model m;
+  const std::string path = test::repo_dir() + "/docs/models/nmd-bandai2.safetensors";
+  REQUIRE(m.load_file(path.c_str()));
+  REQUIRE(m.has_rig());
+  const infer::Rig& r = m.rig();
+  const Walk w = walk("walk_normal_001");
+  REQUIRE(r.joints() == w.rig.joints());
+  CHECK(r.parents == w.rig.parents);
+  CHECK(r.up == w.rig.up);
+  REQUIRE(r.legs.size() == w.rig.legs.size());
+  for (std::size_t l = 0; l < r.legs.size(); ++l) {
+    CHECK(r.legs[l].upper == w.rig.legs[l].upper);
+    CHECK(r.legs[l].toe == w.rig.legs[l].toe);
+  }
+  double worst = 0;
+  for (std::size_t k = 1; k < r.offsets.size(); ++k) {
+    worst = std::max(worst, (r.offsets[k].cast<double>() - w.rig.offsets[k]).norm());
+    worst = std::max(worst, r.pre[k].cast<double>().angularDistance(w.rig.pre[k]));
+  }
+  CHECK(worst < 1e-3);
+  CHECK((r.above_translation.cast<double>() - w.rig.above_translation).norm() < 1e-4);
+  // make_rig(layout) is the same derivation at rest.
+  const RigD rest = make_rig(w.layout);
+  for (std::size_t k = 1; k < r.offsets.size(); ++k)
+    CHECK((r.offsets[k].cast<double>() - rest.offsets[k]).norm() < 1e-4);
+}

@@ -18,6 +18,7 @@
 #include "nmd/core/kernels/gru.hpp"
 #include "nmd/core/kernels/lstm.hpp"
 #include "nmd/core/read_file.hpp"
+#include "nmd/infer/foot_lock.hpp"
 #include "nmd/infer/status.hpp"
 #include "nmd/io/safetensors_reader.hpp"
 
@@ -125,6 +126,13 @@ class Model {
   }
   Index heading_joint() const noexcept { return heading_joint_; }
   const float* side_axis() const noexcept { return side_axis_.data(); }
+
+  // The rig of the rotating joints at rest (rig.* in checkpoint_schema.hpp),
+  // what FootLock runs on without a BVH skeleton. Checkpoints written before
+  // it (or of a skeleton without recognised legs) have none: has_rig() is
+  // false and they load as before; `nmd export IN OUT` re-saves one with it.
+  bool has_rig() const noexcept { return has_rig_; }
+  const Rig& rig() const noexcept { return rig_; }
 
  private:
   std::vector<const Mat*> all_matrices() const {
@@ -276,6 +284,7 @@ class Model {
     if (!(stddev_.array() > 0.0f).all())
       return fail(Code::kFormatError, "checkpoint: normalization.std has a non-positive entry");
     if (!(s = read_conventions(v))) return s;
+    if (!(s = read_rig(v))) return s;
     return read_joint_names(v);
   }
 
@@ -298,6 +307,85 @@ class Model {
     if (!(s = tensor(v, kSideAxis, 3, 1, &side_axis_))) return s;
     if (!(side_axis_.norm() > 0.0f))
       return fail(Code::kFormatError, std::string("checkpoint: ") + kSideAxis + " is zero");
+    return Status::success();
+  }
+
+  // An integer tensor of exactly `shape` into out, every entry in [lo, hi].
+  Status int_tensor(const io::SafetensorsView& v, const char* name,
+                    const std::vector<std::uint64_t>& shape, std::int64_t lo, std::int64_t hi,
+                    std::vector<std::int64_t>& out) {
+    const io::TensorInfo* t = v.find(name);
+    if (t == nullptr) return fail(Code::kFormatError, std::string("checkpoint: missing tensor '") + name + "'");
+    if (t->shape != shape)
+      return fail(Code::kFormatError, std::string("checkpoint: tensor '") + name + "' has shape " +
+                                          io::shape_string(t->shape) + ", expected " +
+                                          io::shape_string(shape));
+    out.assign(static_cast<std::size_t>(t->numel()), 0);
+    const Status s = v.copy_int(*t, out.data(), out.size());
+    if (!s) return fail(Code::kFormatError, std::string("checkpoint: ") + s.message);
+    for (std::int64_t x : out)
+      if (x < lo || x > hi)
+        return fail(Code::kFormatError, std::string("checkpoint: tensor '") + name + "' has entry " +
+                                            std::to_string(x) + " outside [" + std::to_string(lo) +
+                                            ", " + std::to_string(hi) + "]");
+    return Status::success();
+  }
+
+  // The optional rig (checkpoint_schema.hpp, rig.*): all of it or none, its
+  // indices in range, its numbers finite, its quaternions non-zero (stored
+  // normalised), and a rig FootLock can run (RigT::check).
+  Status read_rig(const io::SafetensorsView& v) {
+    using namespace schema;
+    if (v.find(kRigParents) == nullptr) {
+      if (v.find(kRigOffsets) != nullptr || v.find(kRigPre) != nullptr ||
+          v.find(kRigRootTransform) != nullptr || v.find(kRigLegs) != nullptr ||
+          v.find_metadata(kRigUp) != nullptr)
+        return fail(Code::kFormatError, std::string("checkpoint: rig entries without '") +
+                                            kRigParents + "'");
+      return Status::success();
+    }
+    const Index J = config_.joints();
+    const auto j = static_cast<std::uint64_t>(J);
+    Status s;
+    std::vector<std::int64_t> parents, legs;
+    if (!(s = int_tensor(v, kRigParents, {j}, -1, J - 1, parents))) return s;
+    const io::TensorInfo* lt = v.find(kRigLegs);
+    if (lt == nullptr || lt->shape.size() != 2 || lt->shape[1] != 4 || lt->shape[0] < 1 ||
+        lt->shape[0] > j)
+      return fail(Code::kFormatError, std::string("checkpoint: tensor '") + kRigLegs +
+                                          "' is missing or not [L,4] with 1 <= L <= J");
+    if (!(s = int_tensor(v, kRigLegs, lt->shape, 1, J - 1, legs))) return s;
+    Mat offsets, pre, root;
+    if (!(s = tensor(v, kRigOffsets, J, 3, &offsets))) return s;
+    if (!(s = tensor(v, kRigPre, J, 4, &pre))) return s;
+    if (!(s = tensor(v, kRigRootTransform, 7, 1, &root))) return s;
+    const std::string* up = v.find_metadata(kRigUp);
+    if (up == nullptr || up->size() != 1 || (*up)[0] < '0' || (*up)[0] > '2')
+      return fail(Code::kFormatError, std::string("checkpoint: metadata '") + kRigUp +
+                                          "' is missing or not 0, 1 or 2");
+    Rig r;
+    r.up = (*up)[0] - '0';
+    for (Index k = 0; k < J; ++k) {
+      r.parents.push_back(static_cast<int>(parents[static_cast<std::size_t>(k)]));
+      r.offsets.emplace_back(offsets(k, 0), offsets(k, 1), offsets(k, 2));
+      const Rig::Quat q(pre(k, 0), pre(k, 1), pre(k, 2), pre(k, 3));
+      if (!(q.norm() > 1e-3f))
+        return fail(Code::kFormatError, std::string("checkpoint: ") + kRigPre + " has a zero quaternion");
+      r.pre.push_back(q.normalized());
+    }
+    r.above_translation = Rig::Vec3(root(0), root(1), root(2));
+    const Rig::Quat above(root(3), root(4), root(5), root(6));
+    if (!(above.norm() > 1e-3f))
+      return fail(Code::kFormatError, std::string("checkpoint: ") + kRigRootTransform +
+                                          " has a zero rotation");
+    r.above_rotation = above.normalized();
+    for (std::size_t l = 0; l + 3 < legs.size(); l += 4)
+      r.legs.push_back({static_cast<int>(legs[l]), static_cast<int>(legs[l + 1]),
+                        static_cast<int>(legs[l + 2]), static_cast<int>(legs[l + 3])});
+    const Status c = r.check();
+    if (!c) return fail(Code::kFormatError, std::string("checkpoint: ") + c.message);
+    rig_ = std::move(r);
+    has_rig_ = true;
     return Status::success();
   }
 
@@ -338,6 +426,8 @@ class Model {
   Mat sign_reference_;      // D x 1, or empty (legacy features)
   Mat side_axis_;           // 3 x 1, when heading_joint_ >= 0
   Index heading_joint_ = -1;
+  Rig rig_;  // valid when has_rig_
+  bool has_rig_ = false;
 };
 
 }  // namespace nmd::infer

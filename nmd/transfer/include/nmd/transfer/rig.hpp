@@ -23,7 +23,8 @@ using RigD = infer::RigT<double>;
 // the layout's constant columns) but are constant within a clip. Throws
 // ValueError when no leg is found or a leg joint does not rotate.
 RigD make_rig(const io::FeatureLayout& layout, const io::Skeleton& skeleton, const double* row);
-// The same on the layout's own skeleton, with its constant channel values.
+// The same at rest on the layout's own skeleton (io::derive_rig(layout): the
+// OFFSETs, the constant channel values): the rig a checkpoint stores.
 RigD make_rig(const io::FeatureLayout& layout);
 
 // 3 x F (frame f in column f, i.e. at 3 f: FootLock's layout): the local translation of the rig's root
