@@ -6,7 +6,8 @@
  * nmd_last_error() returns a message for the calling thread. A model is
  * immutable once created and may be shared by sessions and streams on any
  * threads; a session or stream belongs to one thread at a time. After a
- * session or stream is created, no call allocates.
+ * session or stream is created, no call allocates (nmd_foot_lock does: it is
+ * a whole-clip call with no handle).
  *
  * Frames: D = 4 J floats, the unit quaternions (w, x, y, z) of the model's J
  * rotating joints (nmd_model_joint_name) in order; a clip of F frames is F * D
@@ -77,6 +78,20 @@ NMD_C_API int nmd_transfer(nmd_session* session, const float* content, int64_t f
 /* out = normalize((1 - a) x + a y), S floats; out may alias x or y. */
 NMD_C_API int nmd_blend_styles(const float* x, const float* y, float a, int32_t style_dim,
                                float* out);
+
+/* Foot lock (nmd/infer/foot_lock.hpp), after nmd_transfer: out (frames * D
+ * floats, in and out) is the transferred clip, changed in place so the feet
+ * stand where `content` (the clip it was transferred from, frames * D) plants
+ * them. root_positions (frames * 3 floats, x y z per frame) is the root
+ * joint's world position per frame: the path both clips walk (the output
+ * keeps the content's root). 30 fps, the model's rate. Needs a checkpoint
+ * with a rig (re-save an older one with `nmd export IN OUT`; else
+ * NMD_ERROR_NOT_READY). Allocates its buffers per call (unlike sessions);
+ * out is unchanged on error. */
+NMD_C_API int nmd_foot_lock(const nmd_model* model, const float* content,
+                            const float* root_positions, int64_t frames, float* out);
+/* 1 when the model carries a rig (nmd_foot_lock can run), else 0. */
+NMD_C_API int nmd_model_has_rig(const nmd_model* model);
 
 /* Streams: live frames. hop 0 = 8; delay -1 = 2 hop - 1 frames (see
  * nmd/infer/stream.hpp: hop - 1 <= delay <= T - 1). */

@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <new>
+#include <vector>
 
 #include "nmd/infer.hpp"
 
@@ -122,6 +123,61 @@ int nmd_transfer(nmd_session* session, const float* content, int64_t frames, con
 
 int nmd_blend_styles(const float* x, const float* y, float a, int32_t style_dim, float* out) {
   return report(nmd::infer::blend_styles(x, y, a, style_dim, out));
+}
+
+int nmd_model_has_rig(const nmd_model* model) {
+  return model != nullptr && model->model.has_rig() ? 1 : 0;
+}
+
+int nmd_foot_lock(const nmd_model* model, const float* content, const float* root_positions,
+                  int64_t frames, float* out) {
+  using nmd::infer::Code;
+  using nmd::infer::Status;
+  if (model == nullptr || content == nullptr || root_positions == nullptr || out == nullptr)
+    return invalid("nmd_foot_lock: null argument");
+  // 2^22 frames (39 hours at 30 fps): the buffers below are sized by it.
+  if (frames < 1 || frames > (int64_t(1) << 22))
+    return invalid("nmd_foot_lock: frames must be in [1, 2^22]");
+  const nmd::infer::Model& m = model->model;
+  if (!m.has_rig())
+    return report(Status::failure(Code::kNotReady,
+                                  "nmd_foot_lock: this checkpoint has no rig; re-save it with nmd export"));
+  // In double, as nmd transfer locks (nmd::Stylizer): the contact labels
+  // threshold speeds and heights, and the same arithmetic gives the same
+  // labels, so the two agree to float rounding of the inputs.
+  using RigD = nmd::infer::RigT<double>;
+  const nmd::infer::Rig& rf = m.rig();
+  RigD rig;
+  rig.parents = rf.parents;
+  for (const auto& o : rf.offsets) rig.offsets.push_back(o.cast<double>());
+  for (const auto& q : rf.pre) rig.pre.push_back(q.cast<double>());
+  rig.above_rotation = rf.above_rotation.cast<double>();
+  rig.above_translation = rf.above_translation.cast<double>();
+  rig.up = rf.up;
+  for (const auto& l : rf.legs) rig.legs.push_back({l.upper, l.lower, l.foot, l.toe});
+  const std::size_t F = static_cast<std::size_t>(frames);
+  const std::size_t D = static_cast<std::size_t>(m.config().features);
+  std::vector<double> x, y, root;
+  nmd::infer::FootLockT<double> lock;
+  Status s = Status::success();
+  // Without exceptions a failed allocation ends the process; sizes are bounded above.
+  x.assign(content, content + F * D);
+  y.assign(out, out + F * D);
+  root.resize(3 * F);
+  // FootLock takes the root's local translation (its BVH position channels);
+  // the caller gives world positions: t = R_above^-1 (p - t_above).
+  const Eigen::Quaterniond inverse = rig.above_rotation.conjugate();
+  for (std::size_t f = 0; f < F; ++f) {
+    const Eigen::Vector3d p(root_positions[3 * f], root_positions[3 * f + 1],
+                            root_positions[3 * f + 2]);
+    const Eigen::Vector3d t = inverse * (p - rig.above_translation);
+    for (int a = 0; a < 3; ++a) root[3 * f + static_cast<std::size_t>(a)] = t[a];
+  }
+  if (!(s = lock.init(rig, frames))) return report(s);
+  if (!(s = lock.apply(root.data(), x.data(), y.data(), frames, 1.0 / 30.0, y.data())))
+    return report(s);
+  for (std::size_t i = 0; i < F * D; ++i) out[i] = static_cast<float>(y[i]);
+  return NMD_OK;
 }
 
 int nmd_stream_create(const nmd_model* model, int32_t hop, int32_t delay, nmd_stream** out) {

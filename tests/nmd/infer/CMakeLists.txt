@@ -43,3 +43,8 @@ endif()
 nmd_add_test(test_foot_lock
   SOURCES foot_lock_test.cpp
   LIBS nmd::transfer)
+
+# nmd_foot_lock through the C ABI (libnmd_c) against nmd transfer's lock.
+nmd_add_test(test_capi_foot_lock
+  SOURCES capi_foot_lock_test.cpp
+  LIBS nmd::c nmd::transfer)

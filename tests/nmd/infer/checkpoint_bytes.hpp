@@ -3,6 +3,7 @@
 // Catch2 side includes no Eigen).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -40,6 +41,25 @@ inline std::vector<unsigned char> with_metadata(const std::vector<unsigned char>
     out[static_cast<std::size_t>(i)] = static_cast<unsigned char>(header.size() >> (8 * i));
   out.insert(out.end(), header.begin(), header.end());
   out.insert(out.end(), data, bytes.end());
+  return out;
+}
+
+// The checkpoint with every occurrence of `from` in its header replaced by
+// `to` of the same length (e.g. "\"rig." -> "\"xrg.", which hides the rig
+// from the reader, as in a checkpoint written before it); {} on a length
+// mismatch. Same header length, so the data and its offsets are unchanged.
+inline std::vector<unsigned char> with_header_renamed(const std::vector<unsigned char>& bytes,
+                                                      const std::string& from,
+                                                      const std::string& to) {
+  if (bytes.size() < 8 || from.size() != to.size() || from.empty()) return {};
+  std::uint64_t len = 0;
+  for (int i = 7; i >= 0; --i) len = (len << 8) | bytes[static_cast<std::size_t>(i)];
+  if (len > bytes.size() - 8) return {};
+  std::vector<unsigned char> out = bytes;
+  std::string header(bytes.begin() + 8, bytes.begin() + 8 + static_cast<std::ptrdiff_t>(len));
+  for (std::size_t at = header.find(from); at != std::string::npos; at = header.find(from, at))
+    header.replace(at, from.size(), to);
+  std::copy(header.begin(), header.end(), out.begin() + 8);
   return out;
 }
 

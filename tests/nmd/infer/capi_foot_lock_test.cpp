@@ -1,0 +1,178 @@
+// nmd_foot_lock (the C ABI, nmd_c.h) on the shipped model and a real set-2
+// walk pair: through the C calls alone (transfer, then the lock on the rig the
+// checkpoint carries) the planted feet stop skating, and the result is what
+// nmd transfer (nmd::Stylizer, the rig from the clip's own BVH skeleton) gives
+// for the same clip; and its errors.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+#include "checkpoint_bytes.hpp"
+#include "io/motion_data.hpp"
+#include "nmd/core/foot_contacts.hpp"
+#include "nmd/io/bvh.hpp"
+#include "nmd/io/features.hpp"
+#include "nmd/io/kinematics.hpp"
+#include "nmd/transfer/rig.hpp"
+#include "nmd/transfer/stylizer.hpp"
+#include "nmd_c.h"
+
+namespace {
+
+using namespace nmd;
+
+std::string shipped_model() {
+  return test::repo_dir() + "/docs/models/nmd-bandai2.safetensors";
+}
+
+struct CModel {
+  nmd_model* m = nullptr;
+  ~CModel() { nmd_model_destroy(m); }
+};
+
+// Mean horizontal speed (cm/s, central differences) of every leg's ankle and
+// toe over the frames the content clip plants it, the rig FK of `q` (D x F).
+double planted_speed(const RigD& rig, const MatrixD& root, const MatrixD& content,
+                     const MatrixD& q, double dt) {
+  const Index F = q.cols(), J = rig.joints();
+  std::vector<Eigen::Quaterniond> G(static_cast<std::size_t>(J));
+  std::vector<Eigen::Vector3d> P(static_cast<std::size_t>(J));
+  auto track = [&](const MatrixD& x, int j) {
+    MatrixD out(3, F);
+    for (Index f = 0; f < F; ++f) {
+      infer::detail::forward_kinematics(rig, root.col(f).data(), x.col(f).data(), G.data(),
+                                        P.data());
+      out.col(f) = P[static_cast<std::size_t>(j)];
+    }
+    return out;
+  };
+  double sum = 0;
+  int n = 0;
+  for (const auto& leg : rig.legs)
+    for (int j : {leg.foot, leg.toe}) {
+      const MatrixD c = track(content, j), p = track(q, j);
+      std::vector<unsigned char> contact(static_cast<std::size_t>(F));
+      contacts::label(c.data(), F, rig.up, dt, contacts::Thresholds{}, contact.data());
+      for (Index f = 1; f + 1 < F; ++f) {
+        if (!contact[static_cast<std::size_t>(f)]) continue;
+        Eigen::Vector3d d = p.col(f + 1) - p.col(f - 1);
+        d[rig.up] = 0;
+        sum += d.norm() / (2 * dt);
+        ++n;
+      }
+    }
+  return n > 0 ? sum / n : 0;
+}
+
+// The largest difference of two D x F quaternion clips, each quaternion up to sign.
+double max_quat_diff(const MatrixD& a, const MatrixD& b) {
+  double worst = 0;
+  for (Index f = 0; f < a.cols(); ++f)
+    for (Index j = 0; j < a.rows(); j += 4) {
+      const Eigen::Vector4d x = a.col(f).segment<4>(j), y = b.col(f).segment<4>(j);
+      worst = std::max(worst, std::min((x - y).cwiseAbs().maxCoeff(), (x + y).cwiseAbs().maxCoeff()));
+    }
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("nmd_foot_lock plants the feet and agrees with nmd transfer", "[infer][capi][foot_lock]") {
+  const std::unique_ptr<ClipModel> model = load_clip_model(shipped_model());
+  const io::FeatureLayout& layout = model->data.layout;
+  const io::Motion content = at_model_rate(io::read_bvh(test::bandai_file(2, "walk_normal_001")));
+  const io::Motion style = at_model_rate(io::read_bvh(test::bandai_file(2, "walk_elderly_001")));
+  const Index F = content.num_frames(), D = layout.dim();
+  // 30 fps (set 2 says 0.0333333 s; the C call assumes 1 / 30, a 1e-6 difference of speeds).
+  REQUIRE(std::abs(content.frame_time - 1.0 / 30.0) < 1e-6);
+
+  // nmd transfer's path, unlocked and locked.
+  Stylizer stylizer(*model);
+  TransferOptions off;
+  off.foot_lock = false;
+  const MatrixD unlocked = io::motion_to_features(stylizer.transfer(content, style, off), layout);
+  const MatrixD locked = io::motion_to_features(stylizer.transfer(content, style, TransferOptions{}), layout);
+
+  // The C calls alone.
+  CModel c;
+  REQUIRE(nmd_model_create_from_file(shipped_model().c_str(), &c.m) == NMD_OK);
+  REQUIRE(nmd_model_has_rig(c.m) == 1);
+  nmd_session* session = nullptr;
+  REQUIRE(nmd_session_create(c.m, 0, &session) == NMD_OK);
+  const MatrixT<float> x = io::motion_to_features(content, layout).cast<float>();
+  const MatrixT<float> s = io::motion_to_features(style, layout).cast<float>();
+  std::vector<float> code(static_cast<std::size_t>(model->weights.config().style_dim));
+  REQUIRE(nmd_encode_style(session, s.data(), s.cols(), code.data()) == NMD_OK);
+  MatrixT<float> y(D, F);
+  REQUIRE(nmd_transfer(session, x.data(), F, code.data(), y.data()) == NMD_OK);
+  nmd_session_destroy(session);
+  // The root's world positions, as an engine has them.
+  const io::Pose pose = io::forward_kinematics(content);
+  MatrixT<float> root(3, F);
+  for (Index f = 0; f < F; ++f) root.col(f) = pose.position(f, layout.rotating[0]).cast<float>();
+  MatrixT<float> out = y;
+  const int rc = nmd_foot_lock(c.m, x.data(), root.data(), F, out.data());
+  INFO(nmd_last_error());
+  REQUIRE(rc == NMD_OK);
+
+  const double to_unlocked = max_quat_diff(y.cast<double>(), unlocked);
+  const double to_locked = max_quat_diff(out.cast<double>(), locked);
+  const RigD rig = make_rig(layout, content.skeleton, content.frame(0));
+  const MatrixD root_local = root_translations(layout, content);
+  const MatrixD xd = x.cast<double>();
+  const double before = planted_speed(rig, root_local, xd, y.cast<double>(), content.frame_time);
+  const double after = planted_speed(rig, root_local, xd, out.cast<double>(), content.frame_time);
+  std::printf(
+      "nmd_foot_lock, walk_normal_001 as walk_elderly_001: planted speed %.2f -> %.2f cm/s; "
+      "largest quaternion difference to nmd transfer %.2e (unlocked %.2e)\n",
+      before, after, to_locked, to_unlocked);
+  CHECK(to_unlocked < 1e-4);
+  CHECK(to_locked < 1e-4);
+  CHECK(after < 0.25 * before);
+}
+
+TEST_CASE("nmd_foot_lock's errors", "[infer][capi][foot_lock]") {
+  std::ifstream in(shipped_model(), std::ios::binary);
+  REQUIRE(in.good());
+  const std::vector<unsigned char> bytes{std::istreambuf_iterator<char>(in),
+                                         std::istreambuf_iterator<char>()};
+  CModel c;
+  REQUIRE(nmd_model_create_from_memory(bytes.data(), bytes.size(), &c.m) == NMD_OK);
+  nmd_model_info info{};
+  REQUIRE(nmd_model_get_info(c.m, &info) == NMD_OK);
+  const std::vector<float> clip(static_cast<std::size_t>(info.features) * 4, 0.5f);
+  const std::vector<float> root(12, 0.0f);
+  std::vector<float> out = clip;
+  CHECK(nmd_foot_lock(nullptr, clip.data(), root.data(), 4, out.data()) == NMD_ERROR_INVALID_ARGUMENT);
+  CHECK(std::string(nmd_last_error()) == "nmd_foot_lock: null argument");
+  CHECK(nmd_foot_lock(c.m, nullptr, root.data(), 4, out.data()) == NMD_ERROR_INVALID_ARGUMENT);
+  CHECK(nmd_foot_lock(c.m, clip.data(), nullptr, 4, out.data()) == NMD_ERROR_INVALID_ARGUMENT);
+  CHECK(nmd_foot_lock(c.m, clip.data(), root.data(), 4, nullptr) == NMD_ERROR_INVALID_ARGUMENT);
+  CHECK(nmd_foot_lock(c.m, clip.data(), root.data(), 0, out.data()) == NMD_ERROR_INVALID_ARGUMENT);
+  CHECK(std::string(nmd_last_error()) == "nmd_foot_lock: frames must be in [1, 2^22]");
+  std::vector<float> bad = clip;
+  bad[3] = NAN;
+  CHECK(nmd_foot_lock(c.m, bad.data(), root.data(), 4, out.data()) == NMD_ERROR_NUMERIC);
+  CHECK(nmd_foot_lock(c.m, clip.data(), root.data(), 4, out.data()) == NMD_OK);
+
+  // A checkpoint written before the rig (its rig entries hidden): it loads
+  // and transfers as before, and the lock says what to do.
+  const std::vector<unsigned char> old = test::with_header_renamed(bytes, "\"rig.", "\"xrg.");
+  REQUIRE(!old.empty());
+  CModel o;
+  REQUIRE(nmd_model_create_from_memory(old.data(), old.size(), &o.m) == NMD_OK);
+  CHECK(nmd_model_has_rig(o.m) == 0);
+  CHECK(nmd_foot_lock(o.m, clip.data(), root.data(), 4, out.data()) == NMD_ERROR_NOT_READY);
+  CHECK(std::string(nmd_last_error()) ==
+        "nmd_foot_lock: this checkpoint has no rig; re-save it with nmd export");
+
+  // A rig that is present but wrong is a format error at load.
+  const std::vector<unsigned char> bad_up = test::with_metadata(bytes, "rig.up", "7");
+  nmd_model* m = nullptr;
+  CHECK(nmd_model_create_from_memory(bad_up.data(), bad_up.size(), &m) == NMD_ERROR_FORMAT);
+  CHECK(std::string(nmd_last_error()).find("rig.up") != std::string::npos);
+}
