@@ -45,6 +45,7 @@ void check_no_allocation(const std::vector<unsigned char>& bytes) {
   CHECK(r.calls > 200);
   CHECK(r.failed_calls == 0);
   CHECK(r.guard_violations == 0);
+  CHECK(r.foot_lock);  // the shipped model carries the rig (nmd export)
 #ifdef NMD_COUNT_ALLOCS
   CHECK(nmd::test::g_allocs.load() == 0);
 #endif

@@ -59,6 +59,12 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
     r.error = "init failed";
     return r;
   }
+  // The foot lock on the checkpoint's rig, sized for the longest clip below.
+  nmd::infer::FootLock lock;
+  if (model.has_rig() && !lock.init(model.rig(), 200)) {
+    r.error = "foot lock init failed";
+    return r;
+  }
   const Index J = model.config().joints(), D = model.config().features;
   const Index S = model.config().style_dim, C = model.config().content_dim;
   const Index n = model.config().content_segments;
@@ -67,7 +73,15 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
   std::vector<float> code(static_cast<std::size_t>(S)), blended(code.size());
   std::vector<float> codes(static_cast<std::size_t>(C * n));
   std::vector<float> out(content.size()), frame(static_cast<std::size_t>(D));
+  r.transfer.assign(content.size(), 0.0f);
   std::vector<float> bad(static_cast<std::size_t>(D), std::numeric_limits<float>::quiet_NaN());
+  // A root walking forward at 1.2 m/s at hip height (cm), 30 fps.
+  std::vector<float> root(3 * 200);
+  for (std::size_t f = 0; f < 200; ++f) {
+    root[3 * f] = 0.0f;
+    root[3 * f + 1] = 90.0f;
+    root[3 * f + 2] = 4.0f * static_cast<float>(f);
+  }
 
   auto expect = [&](const nmd::infer::Status& st, Code want) {
     ++r.calls;
@@ -89,6 +103,21 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
   }
   stream.reset();
   expect(stream.push_frame(content.data(), frame.data()), Code::kOk);
+  if (model.has_rig()) {
+    // After the transfer of 200 frames above: the lock in place, and on a
+    // shorter clip into another buffer.
+    for (const Index frames : {Index(200), Index(37)})
+      expect(lock.apply(root.data(), content.data(), out.data(), frames, 1.0 / 30.0, out.data()),
+             Code::kOk);
+    std::vector<float>& other = r.transfer;  // sized before the guard
+    expect(lock.apply(root.data(), content.data(), out.data(), 5, 1.0 / 30.0, other.data()),
+           Code::kOk);
+    expect(lock.apply(root.data(), bad.data(), out.data(), 1, 1.0 / 30.0, out.data()),
+           Code::kNumericError);
+    expect(lock.apply(root.data(), content.data(), out.data(), 201, 1.0 / 30.0, out.data()),
+           Code::kInvalidArgument);
+    r.foot_lock = true;
+  }
   // Failures cost no allocation either.
   expect(session.transfer(nullptr, 10, code.data(), out.data()), Code::kInvalidArgument);
   expect(session.transfer(content.data(), 0, code.data(), out.data()), Code::kInvalidArgument);
@@ -99,6 +128,7 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
   Eigen::internal::set_is_malloc_allowed(true);
   r.guard_violations = g_eigen_violations;
   session.transfer(content.data(), 200, blended.data(), out.data());
+  if (model.has_rig()) lock.apply(root.data(), content.data(), out.data(), 200, 1.0 / 30.0, out.data());
   r.transfer = out;
 
   // The guard is live: a fresh matrix while forbidden is counted.

@@ -17,13 +17,15 @@ struct NoAllocReport {
   long failed_calls = 0;        // of those, how many did not return the expected status
   long guard_violations = 0;    // allocations Eigen's guard saw while forbidden
   bool guard_detects = false;   // the guard counts a deliberate allocation
-  std::vector<float> transfer;  // the last transfer's output (for a sanity check)
+  bool foot_lock = false;       // the checkpoint has a rig and FootLock ran under the guard
+  std::vector<float> transfer;  // the last transfer's output, foot-locked (for a sanity check)
 };
 
 // Loads `checkpoint_bytes` (from memory), sizes a Session and a Stream, then with
 // allocation forbidden (and `begin` / `end` called around it, for an outside
 // counter) encodes styles, transfers clips of several lengths, streams frames and
-// makes calls that must fail (null pointers, non-finite frames).
+// makes calls that must fail (null pointers, non-finite frames); with a rig in
+// the checkpoint, sizes a FootLock too and locks transferred clips.
 NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoint_bytes,
                                      void (*begin)(), void (*end)());
 

@@ -509,9 +509,12 @@ class FootLockT {
       }
       u = gc * toe_offset;
       const S floor = content_floor_[kt];
-      if (ankle[up] + u[up] < floor) {
+      // ankle's up component through a dot product: ankle[up] here trips a
+      // false -Warray-bounds of gcc 12 in the float, malloc-guarded build.
+      const S ankle_up = ankle.dot(Vec3::Unit(up));
+      if (ankle_up + u[up] < floor) {
         Vec3 v = u;
-        v[up] = std::min(foot_length, floor - ankle[up]);
+        v[up] = std::min(foot_length, floor - ankle_up);
         Vec3 h = u;
         h[up] = 0;
         const S hn = h.norm();
