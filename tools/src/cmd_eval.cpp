@@ -88,6 +88,11 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
       "seed", "seed of the pair sampler", cxxopts::value<std::uint64_t>()->default_value("0"))(
       "hop", "window hop of the transfers in frames", cxxopts::value<long>()->default_value("8"))(
       "no-foot-lock", "transfer without the foot lock (docs/grounding.md), for comparison")(
+      "foot-lock-planar", "lock the feet horizontally only (docs/grounding.md)")(
+      "strength",
+      "style strength of the transfers: 1 the style clip's, 0 each content clip's own (the "
+      "self-reconstruction the sway ratio is read on)",
+      cxxopts::value<double>()->default_value("1"))(
       "filmstrip-pairs", "pairs shown in each model's filmstrip (0: none)",
       cxxopts::value<long>()->default_value("4"))("no-figures", "skip the PNG figures")(
       "no-progress", "plain log lines even on a terminal");
@@ -121,6 +126,12 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   c.threads = thread_count(a);
   c.transfer.hop = a["hop"].as<long>();
   c.transfer.foot_lock = a.count("no-foot-lock") == 0;
+  c.transfer.foot_lock_height = a.count("foot-lock-planar") == 0;
+  if (a.count("no-foot-lock") && a.count("foot-lock-planar"))
+    throw UsageError("--no-foot-lock and --foot-lock-planar exclude each other");
+  c.transfer.strength = a["strength"].as<double>();
+  if (!(c.transfer.strength >= 0.0 && c.transfer.strength <= 1.0))
+    throw UsageError(cat("--strength must be in [0, 1], got ", c.transfer.strength));
   c.figures = a.count("no-figures") == 0;
   c.filmstrip_pairs = a["filmstrip-pairs"].as<long>();
   if (c.pairs < 1) throw UsageError(cat("--pairs must be at least 1, got ", c.pairs));

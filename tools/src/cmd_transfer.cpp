@@ -54,7 +54,10 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       cxxopts::value<double>()->default_value("1"))("hop", "window hop in frames",
                                                     cxxopts::value<long>()->default_value("8"))(
       "no-foot-lock", "keep the decoded legs as they are (the feet are pinned where the content "
-                      "clip plants them by default)");
+                      "clip plants them by default)")(
+      "foot-lock-planar",
+      "pin the feet horizontally only, keeping their decoded height above the ground (more of "
+      "the style's leg posture, feet less exactly on the ground; docs/grounding.md)");
   cxxopts::ParseResult a;
   if (!parse_or_help(o, argc, argv, a)) return false;
   apply_log_level(a);
@@ -64,6 +67,9 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   c.options.strength = a["strength"].as<double>();
   c.options.hop = a["hop"].as<long>();
   c.options.foot_lock = a.count("no-foot-lock") == 0;
+  c.options.foot_lock_height = a.count("foot-lock-planar") == 0;
+  if (a.count("no-foot-lock") && a.count("foot-lock-planar"))
+    throw UsageError("--no-foot-lock and --foot-lock-planar exclude each other");
   if (!(c.options.strength >= 0 && c.options.strength <= 1))
     throw UsageError(cat("--strength must be in [0, 1], got ", c.options.strength));
   if (c.options.hop < 1) throw UsageError("--hop must be at least 1");

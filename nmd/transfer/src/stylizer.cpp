@@ -172,7 +172,9 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
     const MatrixD root = root_translations(layout, content30);
     const MatrixD xd = x.cast<double>();
     infer::FootLockT<double> lock;
-    check(lock.init(rig, xd.cols()), what);
+    infer::FootLockOptions lock_options;
+    lock_options.pin_height = options.foot_lock_height;
+    check(lock.init(rig, xd.cols(), lock_options), what);
     check(lock.apply(root.data(), xd.data(), yd.data(), xd.cols(), content30.frame_time, yd.data()),
           what);
   }

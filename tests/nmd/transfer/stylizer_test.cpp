@@ -226,6 +226,14 @@ TEST_CASE("the foot lock plants the shipped model's outputs on the content clip'
     // remain (pins the decoded leg cannot reach, toe-only frames); the lock
     // removes most of the skate.
     CHECK(b.speed < 0.25 * a.speed);
+    // On the ground: the content's own planted height (within 1 cm).
+    CHECK(std::abs(b.height - m.height) < 1.0);
+    // Planar: the sliding goes as well, the decoded height stays (off the ground only).
+    TransferOptions planar;
+    planar.foot_lock_height = false;
+    const PlantedFigures p = planted_figures(content, s.transfer(content, style, planar));
+    CHECK(p.speed < 0.25 * a.speed);
+    CHECK(p.height >= std::max(0.0, std::min(a.height, 0.0)) - 1e-6);
     // The root and every channel but the legs' rotations are the unlocked output's.
     REQUIRE(locked.values.rows() == free.values.rows());
   }

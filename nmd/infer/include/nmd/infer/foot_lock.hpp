@@ -203,6 +203,11 @@ struct FootLockOptions {
   // The leash on the content's own planted slide (length units; make_pins):
   // below it the pin stands still, beyond it it follows the content.
   double slack = 0.3;
+  // Pin the height too (the content's own planted height). Off, the decoded
+  // height is kept, held off the ground: with the content's root height, a
+  // pinned height makes the legs take the content's geometry (on set 2's
+  // validation pairs SRA 94.9 pinned against 99.4 planar, docs/grounding.md).
+  bool pin_height = true;
 };
 
 // Locks the feet of decoded clips to the content clip's contacts. One per
@@ -440,6 +445,8 @@ class FootLockT {
   // ground (pinning above the output's own lowest point left locked feet 2 to
   // 7 cm under the content's ground, where the decoded legs reach lower).
   S height(std::size_t k, Index f) const noexcept {
+    if (!options_.pin_height)
+      return std::max(output_[k][static_cast<std::size_t>(3 * f + rig_.up)], content_floor_[k]);
     return content_[k][static_cast<std::size_t>(3 * f + rig_.up)];
   }
 

@@ -49,6 +49,10 @@ struct TransferOptions {
   // Pin the feet where the content clip plants them (infer/foot_lock.hpp),
   // on the content clip's own skeleton (make_rig) at 30 fps.
   bool foot_lock = true;
+  // Pin their height too (the content's planted height). Off ("planar"): the
+  // decoded height is kept above the ground and only the sliding is removed,
+  // which keeps more of the style's leg posture (docs/grounding.md).
+  bool foot_lock_height = true;
 };
 
 // One per thread: a Stylizer owns an inference Session; the ClipModel it reads
