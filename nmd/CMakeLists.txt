@@ -36,6 +36,7 @@ install(TARGETS nmd_core nmd_infer nmd_c EXPORT nmdTargets
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/core/include/nmd/core DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/nmd)
 install(FILES ${PROJECT_SOURCE_DIR}/io/include/nmd/io/safetensors_reader.hpp
+  ${PROJECT_SOURCE_DIR}/io/include/nmd/io/feature_convention.hpp
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/nmd/io)
 install(DIRECTORY infer/include/nmd DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES capi/include/nmd_c.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -7,7 +7,7 @@ add_library(nmd_infer INTERFACE)
 add_library(nmd::infer ALIAS nmd_infer)
 target_include_directories(nmd_infer INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/io/include>  # safetensors_reader.hpp only
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/io/include>  # safetensors_reader.hpp and feature_convention.hpp only (header-only)
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(nmd_infer INTERFACE nmd::core)
 set_target_properties(nmd_infer PROPERTIES EXPORT_NAME infer)

@@ -29,6 +29,9 @@ constexpr float kTol = 1e-5f;
 std::string shipped_model() {
   return nmd::test::repo_dir() + "/docs/models/nmd-bandai2.safetensors";
 }
+std::string legacy_model() {
+  return nmd::test::repo_dir() + "/docs/models/legacy/nmd-bandai2.safetensors";
+}
 
 // The training side's model and its view of one clip: z-scored features (the
 // tape's input) and raw quaternion features (the inference library's).
@@ -171,11 +174,20 @@ void check_parity(const std::string& path) {
 
 TEST_CASE("the inference path equals the training-side forward on the shipped model",
           "[infer][parity]") {
-  // The shipped model predates the canonical features: it loads with the legacy ones.
-  const nmd::infer::Model legacy = load(shipped_model());
+  // The shipped model is trained on the canonical features (docs/grounding.md).
+  const nmd::infer::Model shipped = load(shipped_model());
+  CHECK(shipped.heading_joint() == 0);
+  CHECK(shipped.sign_reference() != nullptr);
+  check_parity(shipped_model());
+}
+
+TEST_CASE("a model of the legacy features loads with them and equals the training side",
+          "[infer][parity]") {
+  // The models shipped before the canonical features (docs/models/legacy).
+  const nmd::infer::Model legacy = load(legacy_model());
   CHECK(legacy.heading_joint() == -1);
   CHECK(legacy.sign_reference() == nullptr);
-  check_parity(shipped_model());
+  check_parity(legacy_model());
 }
 
 TEST_CASE("the inference path equals the training side with 4 content segments per window",
