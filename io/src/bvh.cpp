@@ -174,9 +174,9 @@ class Parser {
         // earlier joints made 100,000 siblings take seconds).
         const auto seen = name_lines_.emplace(r.name, r.line);
         if (!seen.second)
-          fail(t.line, cat("joint name ", quote(r.name), " already used on line ", seen.first->second));
-        if (raw_.size() >= kMaxBvhJoints)
-          fail(t.line, cat("more than ", kMaxBvhJoints, " joints"));
+          fail(t.line,
+               cat("joint name ", quote(r.name), " already used on line ", seen.first->second));
+        if (raw_.size() >= kMaxBvhJoints) fail(t.line, cat("more than ", kMaxBvhJoints, " joints"));
         if (open.size() >= kMaxBvhDepth)
           fail(t.line, cat("joints nested more than ", kMaxBvhDepth, " deep"));
         expect_open(t);
@@ -253,8 +253,8 @@ class Parser {
     const Token tt = next();
     m.frame_time = number(tt, "the frame time");
     if (!(m.frame_time > 0.0) || m.frame_time > kMaxBvhFrameTime)
-      fail(tt.line, cat("the frame time must be in (0, ", kMaxBvhFrameTime,
-                        "] seconds, found ", quote(tt.text)));
+      fail(tt.line, cat("the frame time must be in (0, ", kMaxBvhFrameTime, "] seconds, found ",
+                        quote(tt.text)));
     // The rest of the Frame Time line must be empty; frames start on the next line.
     while (pos_ < text_.size() && is_space(text_[pos_])) ++pos_;
     if (pos_ < text_.size() && text_[pos_] != '\n')

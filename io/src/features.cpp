@@ -132,8 +132,8 @@ std::vector<double> sign_references(const MatrixT<float>& frames) {
   for (Index k = 0; k < J; ++k) {
     // M = sum_f q_f q_f^T is unchanged by q -> -q; its top eigenvector
     // maximises sum_f (q_f . r)^2 over unit r, the rotation nearest to all.
-    const Eigen::Matrix4d m =
-        (frames.middleRows(4 * k, 4).cast<double>() * frames.middleRows(4 * k, 4).cast<double>().transpose());
+    const Eigen::Matrix4d m = (frames.middleRows(4 * k, 4).cast<double>() *
+                               frames.middleRows(4 * k, 4).cast<double>().transpose());
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(m);
     Eigen::Vector4d r = eig.eigenvectors().col(3);  // eigenvalues ascending
     if (r[0] < 0) r = -r;
@@ -161,7 +161,8 @@ void canonicalize_take(Eigen::Ref<MatrixT<float>> take, const FeatureLayout& lay
                          " reference entries for ", D, " features"));
   for (Index j = 0; j + 3 < D; j += 4) {
     float ref[4];
-    for (int i = 0; i < 4; ++i) ref[i] = static_cast<float>(layout.sign_reference[static_cast<std::size_t>(j + i)]);
+    for (int i = 0; i < 4; ++i)
+      ref[i] = static_cast<float>(layout.sign_reference[static_cast<std::size_t>(j + i)]);
     if (convention::reference_sign(&take(j, 0), ref) < 0) take.middleRows(j, 4) *= -1.0f;
   }
 }

@@ -4,10 +4,10 @@
 #include "nmd/io/model_data.hpp"
 
 #include <charconv>
-#include <cstdlib>
-#include <sstream>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <sstream>
 
 #include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/error.hpp"
@@ -117,8 +117,8 @@ void write_model_data(SafetensorsWriter& w, const ModelData& data, Index feature
     if (static_cast<Index>(l.sign_reference.size()) != features)
       throw ShapeError(cat("save_checkpoint: ", l.sign_reference.size(),
                            " sign reference entries for a model of ", features, " features"));
-    w.add_vector(s::kSignReference, Eigen::Map<const VectorT<double>>(l.sign_reference.data(),
-                                                                      features));
+    w.add_vector(s::kSignReference,
+                 Eigen::Map<const VectorT<double>>(l.sign_reference.data(), features));
   }
   if (l.heading_joint >= 0) {
     w.add_vector(s::kSideAxis, VectorT<double>(l.side_axis));
@@ -191,8 +191,8 @@ ModelData read_model_data(const Checkpoint& c, Index features) {
     const auto r = std::from_chars(text.data(), text.data() + text.size(), k);
     if (r.ec != std::errc() || r.ptr != text.data() + text.size() || k < 0 ||
         k >= static_cast<int>(features / 4))
-      throw fail(cat("layout.heading_joint is '", text, "', expected a joint in [0, ",
-                     features / 4, ")"));
+      throw fail(
+          cat("layout.heading_joint is '", text, "', expected a joint in [0, ", features / 4, ")"));
     l.heading_joint = k;
     const Vector side = c.vector(s::kSideAxis, 3);
     if (!side.allFinite() || !(side.norm() > 0))

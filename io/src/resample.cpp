@@ -59,8 +59,9 @@ Motion resample(const Motion& motion, double fps) {
   const double duration = F == 0 ? -1.0 : static_cast<double>(F - 1) * motion.frame_time;
   const double count = F == 0 ? 0.0 : std::floor(duration * fps + 1e-9) + 1.0;
   if (count > static_cast<double>(kMaxResampledFrames))
-    throw ValueError(cat("resample: ", F, " frames at ", motion.fps(), " fps would give ", static_cast<long long>(count),
-                         " frames at ", fps, " fps, more than ", kMaxResampledFrames));
+    throw ValueError(cat("resample: ", F, " frames at ", motion.fps(), " fps would give ",
+                         static_cast<long long>(count), " frames at ", fps, " fps, more than ",
+                         kMaxResampledFrames));
   const Index n = static_cast<Index>(count);
   out.values.resize(n, C);
   for (Index i = 0; i < n; ++i) {

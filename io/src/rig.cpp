@@ -98,7 +98,8 @@ RigData derive_rig(const FeatureLayout& layout) {
     const Joint& joint = sk.joint(j);
     for (std::size_t a = 0; a < 3; ++a)
       if (joint.position_column[a] >= 0)
-        row[static_cast<std::size_t>(joint.position_column[a])] = joint.offset[static_cast<Index>(a)];
+        row[static_cast<std::size_t>(joint.position_column[a])] =
+            joint.offset[static_cast<Index>(a)];
   }
   for (std::size_t i = 0; i < layout.constant_columns.size(); ++i)
     row[static_cast<std::size_t>(layout.constant_columns[i])] = layout.constant_values[i];

@@ -231,12 +231,12 @@ TEST_CASE("hierarchies past the limits are refused: joints, nesting; many siblin
                       Catch::Matchers::Contains("joints nested more than 256 deep"));
   // 100,000 siblings: refused at the joint limit, after one hash lookup each.
   std::string wide = "HIERARCHY\nROOT R\n{\nOFFSET 0 0 0\n";
-  for (int i = 0; i < 100000; ++i)
-    wide += "JOINT S" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n}\n";
+  for (int i = 0; i < 100000; ++i) wide += "JOINT S" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n}\n";
   REQUIRE_THROWS_WITH(parse_bvh(wide, "wide.bvh"),
                       Catch::Matchers::Contains("more than 4096 joints"));
   // At the limits a file reads: 4,096 joints, 256 deep.
-  std::string ok = "HIERARCHY\nROOT J0\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n";
+  std::string ok =
+      "HIERARCHY\nROOT J0\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n";
   for (int i = 256; i < 4096; ++i) ok += "JOINT S" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n}\n";
   for (int i = 1; i < 256; ++i) ok += "JOINT J" + std::to_string(i) + "\n{\nOFFSET 0 1 0\n";
   for (int i = 1; i < 256; ++i) ok += "}\n";

@@ -87,8 +87,8 @@ TEST_CASE("heading removal: the hip line faces +Z, restore is its inverse", "[io
   const double side[3] = {0.0, -1.0, 0.0};  // Bandai-Namco's root-local hip line
   for (const double yaw : {-170.0, -60.0, 0.0, 45.0, 179.0}) {
     // A root bent forward 15 degrees and leaning 5, then turned by `yaw`.
-    const Eigen::Quaterniond body = axis_rotation(2, 90.0) * axis_rotation(0, -15.0) *
-                                    axis_rotation(1, 5.0);
+    const Eigen::Quaterniond body =
+        axis_rotation(2, 90.0) * axis_rotation(0, -15.0) * axis_rotation(1, 5.0);
     double q[4], original[4];
     to_array(axis_rotation(1, yaw) * body, q);
     std::copy(q, q + 4, original);
@@ -133,7 +133,8 @@ TEST_CASE("sign references are the principal rotation, blind to each frame's sig
   CHECK(std::abs(d) > 0.99);
   nmd::MatrixT<float> flipped = -frames;
   const std::vector<double> r2 = sign_references(flipped);
-  for (int i = 0; i < 4; ++i) CHECK(r2[static_cast<std::size_t>(i)] == Approx(r[static_cast<std::size_t>(i)]).margin(1e-9));
+  for (int i = 0; i < 4; ++i)
+    CHECK(r2[static_cast<std::size_t>(i)] == Approx(r[static_cast<std::size_t>(i)]).margin(1e-9));
 }
 
 TEST_CASE("canonical features of Bandai-Namco set 1: one sign per joint, heading-free root",
@@ -146,7 +147,8 @@ TEST_CASE("canonical features of Bandai-Namco set 1: one sign per joint, heading
   check_conventions(legacy, canonical);
   // The root no longer holds the heading: its channels spread far less.
   const Index r = 4 * canonical.layout().heading_joint;
-  CHECK(canonical.stddev().segment<4>(r).maxCoeff() < 0.5f * legacy.stddev().segment<4>(r).maxCoeff());
+  CHECK(canonical.stddev().segment<4>(r).maxCoeff() <
+        0.5f * legacy.stddev().segment<4>(r).maxCoeff());
 }
 
 TEST_CASE("canonical features of Bandai-Namco set 2", "[io][convention][real][slow]") {

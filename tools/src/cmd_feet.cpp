@@ -43,7 +43,9 @@ int cmd_feet(int argc, char** argv) {
   int foot = -1;
   for (int i = 0; i < 4; ++i)
     if (foot_name == feet[i]) foot = i;
-  if (foot < 0) throw UsageError(cat("--foot '", foot_name, "': expected left-ankle, left-toe, right-ankle or right-toe"));
+  if (foot < 0)
+    throw UsageError(
+        cat("--foot '", foot_name, "': expected left-ankle, left-toe, right-ankle or right-toe"));
   std::vector<std::string> names;
   {
     const std::string list = a["names"].as<std::string>();
@@ -56,7 +58,8 @@ int cmd_feet(int argc, char** argv) {
     }
   }
   if (!names.empty() && names.size() != files.size() - 1)
-    throw UsageError(cat("--names gives ", names.size(), " names for ", files.size() - 1, " clips"));
+    throw UsageError(
+        cat("--names gives ", names.size(), " names for ", files.size() - 1, " clips"));
   for (std::size_t i = 1; i < files.size(); ++i)
     if (files[i] == files[0]) throw UsageError(cat("the output ", files[0], " is also an input"));
   std::vector<io::Motion> motions;
@@ -64,8 +67,9 @@ int cmd_feet(int argc, char** argv) {
   std::vector<eval::NamedMotion> clips;
   for (std::size_t i = 0; i < motions.size(); ++i)
     clips.push_back({names.empty() ? files[i + 1] : names[i], &motions[i]});
-  const std::string title =
-      a["title"].as<std::string>().empty() ? std::string(feet[foot]) + " height" : a["title"].as<std::string>();
+  const std::string title = a["title"].as<std::string>().empty()
+                                ? std::string(feet[foot]) + " height"
+                                : a["title"].as<std::string>();
   plot::write_png(files[0], eval::foot_height_figure(clips, foot, title));
   std::printf("wrote %s\n", files[0].c_str());
   return 0;

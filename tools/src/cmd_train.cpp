@@ -100,8 +100,8 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       cxxopts::value<double>()->default_value(kDefaultStdFloor))(
       "legacy-features",
       "the features of models before the canonical conventions: the root's world heading "
-      "kept, first-frame quaternion signs (docs/grounding.md)")("no-progress",
-                                                           "plain log lines even on a terminal");
+      "kept, first-frame quaternion signs (docs/grounding.md)")(
+      "no-progress", "plain log lines even on a terminal");
   cxxopts::ParseResult a;
   if (!parse_or_help(o, argc, argv, a)) return false;
   apply_log_level(a);
@@ -185,10 +185,11 @@ int train(Distributed& dist, int argc, char** argv) {
   }
   spdlog::info("reading {} from {}", set.key, dir);
   const io::Dataset ds = io::Dataset::build(dir, set, dopt);
-  spdlog::info("{} takes ({} skipped), {} windows, D = {}, {} features, std floor {:g}, {} in {:.2f} s",
-               ds.takes().size(), ds.skipped().size(), ds.windows().size(), ds.dim(),
-               dopt.canonical ? "canonical" : "legacy", dopt.std_floor,
-               ds.loaded_from_cache() ? "loaded from the cache" : "built", ds.build_seconds());
+  spdlog::info(
+      "{} takes ({} skipped), {} windows, D = {}, {} features, std floor {:g}, {} in {:.2f} s",
+      ds.takes().size(), ds.skipped().size(), ds.windows().size(), ds.dim(),
+      dopt.canonical ? "canonical" : "legacy", dopt.std_floor,
+      ds.loaded_from_cache() ? "loaded from the cache" : "built", ds.build_seconds());
   c.model.features = ds.dim();
   TrainingData data = training_data_from(ds, set.key);
   if (!dist.root()) data.validation.clear();  // process 0 alone validates

@@ -53,8 +53,9 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "strength", "0 = the content clip's own style ... 1 = the style clip's",
       cxxopts::value<double>()->default_value("1"))("hop", "window hop in frames",
                                                     cxxopts::value<long>()->default_value("8"))(
-      "no-foot-lock", "keep the decoded legs as they are (the feet are pinned where the content "
-                      "clip plants them by default)")(
+      "no-foot-lock",
+      "keep the decoded legs as they are (the feet are pinned where the content "
+      "clip plants them by default)")(
       "foot-lock-planar",
       "pin the feet horizontally only, keeping their decoded height above the ground (more of "
       "the style's leg posture, feet less exactly on the ground; docs/grounding.md)");

@@ -140,8 +140,8 @@ int nmd_foot_lock(const nmd_model* model, const float* content, const float* roo
     return invalid("nmd_foot_lock: frames must be in [1, 2^22]");
   const nmd::infer::Model& m = model->model;
   if (!m.has_rig())
-    return report(Status::failure(Code::kNotReady,
-                                  "nmd_foot_lock: this checkpoint has no rig; re-save it with nmd export"));
+    return report(Status::failure(
+        Code::kNotReady, "nmd_foot_lock: this checkpoint has no rig; re-save it with nmd export"));
   // In double, as nmd transfer locks (nmd::Stylizer): the contact labels
   // threshold speeds and heights, and the same arithmetic gives the same
   // labels, so the two agree to float rounding of the inputs.

@@ -11,7 +11,8 @@ namespace nmd::eval {
 plot::Image foot_height_figure(const std::vector<NamedMotion>& clips, int foot,
                                const std::string& title) {
   if (clips.empty()) throw ValueError("foot_height_figure: no clips");
-  if (foot < 0 || foot >= 4) throw ValueError(cat("foot_height_figure: foot ", foot, " not in [0, 4)"));
+  if (foot < 0 || foot >= 4)
+    throw ValueError(cat("foot_height_figure: foot ", foot, " not in [0, 4)"));
   std::vector<GroundingTrack> tracks;
   for (const NamedMotion& c : clips) tracks.push_back(grounding_track(*c.motion));
   const Eigen::Matrix3Xd& first = tracks[0].feet[static_cast<std::size_t>(foot)];

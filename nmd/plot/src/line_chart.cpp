@@ -28,8 +28,8 @@ Image line_chart(const std::vector<LineSeries>& series, const LineChartOptions& 
   std::vector<double> xs, ys;
   for (const LineSeries& s : series) {
     if (s.x.size() != s.y.size() || (!s.band.empty() && s.band.size() != s.x.size()))
-      throw ShapeError(cat("line_chart: series '", s.name, "' has ", s.x.size(), " x, ",
-                           s.y.size(), " y and ", s.band.size(), " band entries"));
+      throw ShapeError(cat("line_chart: series '", s.name, "' has ", s.x.size(), " x, ", s.y.size(),
+                           " y and ", s.band.size(), " band entries"));
     if (s.x.empty()) throw ValueError(cat("line_chart: series '", s.name, "' is empty"));
     for (std::size_t i = 0; i < s.x.size(); ++i) {
       if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i]))
@@ -43,7 +43,8 @@ Image line_chart(const std::vector<LineSeries>& series, const LineChartOptions& 
   if (!(x_max > x_min)) x_max = x_min + 1;
   {
     RowVector y(static_cast<Index>(ys.size()));
-    for (std::size_t i = 0; i < ys.size(); ++i) y[static_cast<Index>(i)] = static_cast<Scalar>(ys[i]);
+    for (std::size_t i = 0; i < ys.size(); ++i)
+      y[static_cast<Index>(i)] = static_cast<Scalar>(ys[i]);
     padded_range(y, y_min, y_max);
   }
 
@@ -63,7 +64,9 @@ Image line_chart(const std::vector<LineSeries>& series, const LineChartOptions& 
     throw ValueError(cat("line_chart: a ", opt.width, "x", opt.height,
                          " figure leaves no room for the plot area"));
   auto px = [&](double x) { return left + (x - x_min) / (x_max - x_min) * (right - 1 - left); };
-  auto py = [&](double y) { return bottom - 1 - (y - y_min) / (y_max - y_min) * (bottom - 1 - top); };
+  auto py = [&](double y) {
+    return bottom - 1 - (y - y_min) / (y_max - y_min) * (bottom - 1 - top);
+  };
 
   Image img(opt.width, opt.height);
   if (!opt.title.empty())
@@ -74,7 +77,8 @@ Image line_chart(const std::vector<LineSeries>& series, const LineChartOptions& 
   for (int k = 0; k < stripes; ++k) {
     const LineSeries& s = series[static_cast<std::size_t>(k)];
     if (s.band.empty()) continue;
-    const int y0 = top + (bottom - top) * k / stripes, y1 = top + (bottom - top) * (k + 1) / stripes;
+    const int y0 = top + (bottom - top) * k / stripes,
+              y1 = top + (bottom - top) * (k + 1) / stripes;
     for (std::size_t i = 0; i < s.x.size(); ++i) {
       if (!s.band[i]) continue;
       // Half the mean sample spacing on either side of the sample.

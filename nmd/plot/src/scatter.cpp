@@ -5,9 +5,9 @@
 #include <cstdio>
 #include <numeric>
 
+#include "axes.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/plot/scatter.hpp"
-#include "axes.hpp"
 
 namespace nmd::plot {
 

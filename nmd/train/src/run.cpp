@@ -54,13 +54,13 @@ TrainingRun::TrainingRun(TrainingData data, const NmdConfig& config, const Train
     // The data must be the features the checkpoint was trained on.
     const ModelData& had = loaded.data;
     const ModelData& now = data_.model_data;
-    if (had.mean.size() != now.mean.size() ||
-        (had.mean - now.mean).cwiseAbs().maxCoeff() > 1e-6f ||
+    if (had.mean.size() != now.mean.size() || (had.mean - now.mean).cwiseAbs().maxCoeff() > 1e-6f ||
         (had.stddev - now.stddev).cwiseAbs().maxCoeff() > 1e-6f ||
         had.layout.canonical() != now.layout.canonical())
-      throw ValueError(cat("checkpoint ", resume_from,
-                           ": its normalisation statistics differ from the data set's (another "
-                           "data set, split or feature option): it cannot be resumed on this data"));
+      throw ValueError(
+          cat("checkpoint ", resume_from,
+              ": its normalisation statistics differ from the data set's (another "
+              "data set, split or feature option): it cannot be resumed on this data"));
     cfg = loaded.model->config();
     cfg.epochs = config.epochs;
     model_ = std::make_unique<Nmd>(cfg, 0);

@@ -40,7 +40,8 @@ MatrixD root_translations(const io::FeatureLayout& layout, const io::Motion& mot
   MatrixD out(3, motion.num_frames());
   for (Index f = 0; f < motion.num_frames(); ++f) {
     const Eigen::Vector3d t = io::local_translation(root, motion.frame(f));
-    for (int a = 0; a < 3; ++a) out(a, f) = t[a];  // (a column assignment trips gcc 12's -Warray-bounds)
+    for (int a = 0; a < 3; ++a)
+      out(a, f) = t[a];  // (a column assignment trips gcc 12's -Warray-bounds)
   }
   return out;
 }

@@ -9,10 +9,10 @@
 #include "nmd/core/error.hpp"
 #include "nmd/eval/foot_figure.hpp"
 #include "nmd/eval/grounding.hpp"
-#include "nmd/plot/image.hpp"
 #include "nmd/eval/protocol.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/data_path.hpp"
+#include "nmd/plot/image.hpp"
 
 using namespace nmd;
 using namespace nmd::eval;

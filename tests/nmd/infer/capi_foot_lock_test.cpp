@@ -36,8 +36,8 @@ struct CModel {
 
 // Mean horizontal speed (cm/s, central differences) of every leg's ankle and
 // toe over the frames the content clip plants it, the rig FK of `q` (D x F).
-double planted_speed(const RigD& rig, const MatrixD& root, const MatrixD& content,
-                     const MatrixD& q, double dt) {
+double planted_speed(const RigD& rig, const MatrixD& root, const MatrixD& content, const MatrixD& q,
+                     double dt) {
   const Index F = q.cols(), J = rig.joints();
   std::vector<Eigen::Quaterniond> G(static_cast<std::size_t>(J));
   std::vector<Eigen::Vector3d> P(static_cast<std::size_t>(J));
@@ -74,14 +74,16 @@ double max_quat_diff(const MatrixD& a, const MatrixD& b) {
   for (Index f = 0; f < a.cols(); ++f)
     for (Index j = 0; j < a.rows(); j += 4) {
       const Eigen::Vector4d x = a.col(f).segment<4>(j), y = b.col(f).segment<4>(j);
-      worst = std::max(worst, std::min((x - y).cwiseAbs().maxCoeff(), (x + y).cwiseAbs().maxCoeff()));
+      worst =
+          std::max(worst, std::min((x - y).cwiseAbs().maxCoeff(), (x + y).cwiseAbs().maxCoeff()));
     }
   return worst;
 }
 
 }  // namespace
 
-TEST_CASE("nmd_foot_lock plants the feet and agrees with nmd transfer", "[infer][capi][foot_lock]") {
+TEST_CASE("nmd_foot_lock plants the feet and agrees with nmd transfer",
+          "[infer][capi][foot_lock]") {
   const std::unique_ptr<ClipModel> model = load_clip_model(shipped_model());
   const io::FeatureLayout& layout = model->data.layout;
   const io::Motion content = at_model_rate(io::read_bvh(test::bandai_file(2, "walk_normal_001")));
@@ -95,7 +97,8 @@ TEST_CASE("nmd_foot_lock plants the feet and agrees with nmd transfer", "[infer]
   TransferOptions off;
   off.foot_lock = false;
   const MatrixD unlocked = io::motion_to_features(stylizer.transfer(content, style, off), layout);
-  const MatrixD locked = io::motion_to_features(stylizer.transfer(content, style, TransferOptions{}), layout);
+  const MatrixD locked =
+      io::motion_to_features(stylizer.transfer(content, style, TransferOptions{}), layout);
 
   // The C calls alone.
   CModel c;
@@ -147,7 +150,8 @@ TEST_CASE("nmd_foot_lock's errors", "[infer][capi][foot_lock]") {
   const std::vector<float> clip(static_cast<std::size_t>(info.features) * 4, 0.5f);
   const std::vector<float> root(12, 0.0f);
   std::vector<float> out = clip;
-  CHECK(nmd_foot_lock(nullptr, clip.data(), root.data(), 4, out.data()) == NMD_ERROR_INVALID_ARGUMENT);
+  CHECK(nmd_foot_lock(nullptr, clip.data(), root.data(), 4, out.data()) ==
+        NMD_ERROR_INVALID_ARGUMENT);
   CHECK(std::string(nmd_last_error()) == "nmd_foot_lock: null argument");
   CHECK(nmd_foot_lock(c.m, nullptr, root.data(), 4, out.data()) == NMD_ERROR_INVALID_ARGUMENT);
   CHECK(nmd_foot_lock(c.m, clip.data(), nullptr, 4, out.data()) == NMD_ERROR_INVALID_ARGUMENT);

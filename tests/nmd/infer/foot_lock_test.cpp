@@ -89,8 +89,8 @@ TEST_CASE("two-bone IK on an over-reach gives a straight leg pointing at the tar
 
 TEST_CASE("two-bone IK bends a straight leg toward the hint", "[infer][foot_lock]") {
   Leg leg(0.0);
-  infer::two_bone_ik<double>(Vec3::Zero(), leg.knee(), leg.ankle(), Vec3(0, -60, 0),
-                             Vec3(0, 0, 1), 1e-3, leg.ga, leg.gb);
+  infer::two_bone_ik<double>(Vec3::Zero(), leg.knee(), leg.ankle(), Vec3(0, -60, 0), Vec3(0, 0, 1),
+                             1e-3, leg.ga, leg.gb);
   CHECK((leg.ankle() - Vec3(0, -60, 0)).norm() < 1e-4);
   CHECK(leg.knee().z() > 20);  // forward
 }
@@ -128,8 +128,8 @@ MatrixD joint_track(const Walk& w, const MatrixD& features, int j) {
   std::vector<Vec3> P(static_cast<std::size_t>(J));
   MatrixD out(3, F);
   for (Index f = 0; f < F; ++f) {
-    infer::detail::forward_kinematics(w.rig, w.root.col(f).data(), features.col(f).data(),
-                                      G.data(), P.data());
+    infer::detail::forward_kinematics(w.rig, w.root.col(f).data(), features.col(f).data(), G.data(),
+                                      P.data());
     out.col(f) = P[static_cast<std::size_t>(j)];
   }
   return out;
@@ -210,7 +210,8 @@ TEST_CASE("the lock changes nothing on real walks whose feet are already planted
       worst = std::max(worst, (a - b).colwise().norm().maxCoeff());
     }
     INFO(stem << ": the largest joint move " << worst << " cm");
-    std::printf("foot lock, %s through its own contacts: largest joint move %.3f cm\n", stem, worst);
+    std::printf("foot lock, %s through its own contacts: largest joint move %.3f cm\n", stem,
+                worst);
     CHECK(worst < 0.5);
   }
 }
@@ -231,7 +232,8 @@ MatrixD perturb_legs(const Walk& w) {
     for (const auto& leg : w.rig.legs) {
       const Index j = leg.upper;
       Quat q(out(4 * j, f), out(4 * j + 1, f), out(4 * j + 2, f), out(4 * j + 3, f));
-      q = q * Eigen::AngleAxisd(0.12 * std::sin(2 * kPi * 0.7 * t) + 0.02 * noise(), Vec3::UnitX()) *
+      q = q *
+          Eigen::AngleAxisd(0.12 * std::sin(2 * kPi * 0.7 * t) + 0.02 * noise(), Vec3::UnitX()) *
           Eigen::AngleAxisd(0.08 * std::sin(2 * kPi * 0.4 * t + 1) + 0.02 * noise(), Vec3::UnitZ());
       out(4 * j, f) = q.w();
       out(4 * j + 1, f) = q.x();

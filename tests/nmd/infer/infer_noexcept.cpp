@@ -128,7 +128,8 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
   Eigen::internal::set_is_malloc_allowed(true);
   r.guard_violations = g_eigen_violations;
   session.transfer(content.data(), 200, blended.data(), out.data());
-  if (model.has_rig()) lock.apply(root.data(), content.data(), out.data(), 200, 1.0 / 30.0, out.data());
+  if (model.has_rig())
+    lock.apply(root.data(), content.data(), out.data(), 200, 1.0 / 30.0, out.data());
   r.transfer = out;
 
   // The guard is live: a fresh matrix while forbidden is counted.

@@ -52,9 +52,9 @@ struct TrainingSide {
     nmd::test::TapeOptions options;
     options.hop = hop;
     const Matrix out = stylizer->transfer_features(z.leftCols(frames), style, options);
-    Matrix y = ((out.array().colwise() * loaded.data.stddev.array()).colwise() +
-                loaded.data.mean.array())
-                   .matrix();
+    Matrix y =
+        ((out.array().colwise() * loaded.data.stddev.array()).colwise() + loaded.data.mean.array())
+            .matrix();
     const nmd::io::FeatureLayout& l = loaded.data.layout;
     if (l.heading_joint >= 0) {
       const float side[3] = {float(l.side_axis[0]), float(l.side_axis[1]), float(l.side_axis[2])};

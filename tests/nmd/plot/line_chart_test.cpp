@@ -45,7 +45,8 @@ TEST_CASE("a line chart draws each series in its colour, bands where flagged", "
     int n = 0;
     for (int y = 0; y < img.height; ++y) {
       const Rgb p = img.at(x, y);
-      n += p != Rgb{255, 255, 255} && p.r > 200 && p.g > 200 && p.b > 200 && p != Rgb{232, 232, 232};
+      n +=
+          p != Rgb{255, 255, 255} && p.r > 200 && p.g > 200 && p.b > 200 && p != Rgb{232, 232, 232};
     }
     return n;
   };

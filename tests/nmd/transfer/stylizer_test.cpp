@@ -11,9 +11,9 @@
 #include "io/motion_data.hpp"
 #include "io/xia_model_data.hpp"
 #include "nmd/core/foot_contacts.hpp"
-#include "nmd/io/kinematics.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/features.hpp"
+#include "nmd/io/kinematics.hpp"
 #include "nmd/io/resample.hpp"
 #include "nmd/train/checkpoint.hpp"
 #include "nmd/transfer/stylizer.hpp"
@@ -218,7 +218,8 @@ TEST_CASE("the foot lock plants the shipped model's outputs on the content clip'
     std::printf(
         "%s as %s: content-planted frames %d; speed %.2f cm/s unlocked, %.2f locked (mocap %.2f); "
         "height %.2f cm unlocked, %.2f locked (mocap %.2f)\n",
-        content_stem, style_stem, b.frames, a.speed, b.speed, m.speed, a.height, b.height, m.height);
+        content_stem, style_stem, b.frames, a.speed, b.speed, m.speed, a.height, b.height,
+        m.height);
     INFO(content_stem << " as " << style_stem);
     CHECK(a.speed > 10);
     // Not yet the < 2 cm/s of a clip locked against its own contacts

@@ -57,12 +57,15 @@ inline constexpr const char* kHeadingJoint = "layout.heading_joint";    // metad
 // The foot lock's rig of the rotating joints (io/rig.hpp, infer/foot_lock.hpp),
 // absent in checkpoints written before it and for skeletons without
 // recognised legs (which load and run as before, without a foot lock):
-inline constexpr const char* kRigParents = "rig.parents";  // I64 [J]: -1 for joint 0, else < own index
-inline constexpr const char* kRigOffsets = "rig.offsets";  // F32 [J,3]: translation in the parent's frame
-inline constexpr const char* kRigPre = "rig.pre";          // F32 [J,4]: fixed rotation (w,x,y,z) above each
-inline constexpr const char* kRigRootTransform = "rig.root_transform";  // F32 [7]: t (3), q (w,x,y,z)
-inline constexpr const char* kRigLegs = "rig.legs";        // I64 [L,4]: upper, lower, foot, toe
-inline constexpr const char* kRigUp = "rig.up";            // metadata: the up axis, 0, 1 or 2
+inline constexpr const char* kRigParents =
+    "rig.parents";  // I64 [J]: -1 for joint 0, else < own index
+inline constexpr const char* kRigOffsets =
+    "rig.offsets";                                 // F32 [J,3]: translation in the parent's frame
+inline constexpr const char* kRigPre = "rig.pre";  // F32 [J,4]: fixed rotation (w,x,y,z) above each
+inline constexpr const char* kRigRootTransform =
+    "rig.root_transform";                            // F32 [7]: t (3), q (w,x,y,z)
+inline constexpr const char* kRigLegs = "rig.legs";  // I64 [L,4]: upper, lower, foot, toe
+inline constexpr const char* kRigUp = "rig.up";      // metadata: the up axis, 0, 1 or 2
 // Metadata: the skeleton as a one-frame BVH text, the root joint, the labels.
 inline constexpr const char* kSkeletonBvh = "skeleton.bvh";
 inline constexpr const char* kRotatingNames = "layout.rotating_names";  // comma-separated

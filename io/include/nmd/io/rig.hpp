@@ -17,13 +17,15 @@
 namespace nmd::io {
 
 struct RigData {
-  std::vector<int> parents;               // J: parent within the rotating joints, -1 for joint 0
-  std::vector<Eigen::Vector3d> offsets;   // J: translation in the parent's frame (root's: zero)
-  std::vector<Eigen::Quaterniond> pre;    // J: fixed rotation of static joints between parent and joint
-  Eigen::Quaterniond above_rotation = Eigen::Quaterniond::Identity();  // static ancestors of the root
+  std::vector<int> parents;              // J: parent within the rotating joints, -1 for joint 0
+  std::vector<Eigen::Vector3d> offsets;  // J: translation in the parent's frame (root's: zero)
+  std::vector<Eigen::Quaterniond>
+      pre;  // J: fixed rotation of static joints between parent and joint
+  Eigen::Quaterniond above_rotation =
+      Eigen::Quaterniond::Identity();  // static ancestors of the root
   Eigen::Vector3d above_translation = Eigen::Vector3d::Zero();
-  int up = 1;                             // 0 X, 1 Y, 2 Z
-  std::vector<std::array<int, 4>> legs;   // L: upper, lower, foot, toe (rotating-joint indices)
+  int up = 1;                            // 0 X, 1 Y, 2 Z
+  std::vector<std::array<int, 4>> legs;  // L: upper, lower, foot, toe (rotating-joint indices)
 };
 
 // The rig of layout.rotating on `skeleton` (the layout's joints, hierarchy and

@@ -72,11 +72,13 @@ struct RigT {
     if (J < 1) return Status::failure(Code::kInvalidArgument, "the rig has no joints");
     if (static_cast<Index>(offsets.size()) != J || static_cast<Index>(pre.size()) != J)
       return Status::failure(Code::kInvalidArgument, "the rig's arrays differ in length");
-    if (parents[0] != -1) return Status::failure(Code::kInvalidArgument, "rig joint 0 is not the root");
+    if (parents[0] != -1)
+      return Status::failure(Code::kInvalidArgument, "rig joint 0 is not the root");
     for (Index j = 1; j < J; ++j)
       if (parents[static_cast<std::size_t>(j)] < 0 || parents[static_cast<std::size_t>(j)] >= j)
         return Status::failure(Code::kInvalidArgument, "a rig parent does not precede its child");
-    if (up < 0 || up > 2) return Status::failure(Code::kInvalidArgument, "the rig's up axis is not 0, 1 or 2");
+    if (up < 0 || up > 2)
+      return Status::failure(Code::kInvalidArgument, "the rig's up axis is not 0, 1 or 2");
     if (legs.empty()) return Status::failure(Code::kInvalidArgument, "the rig has no legs");
     for (const Leg& l : legs) {
       const int c[4] = {l.upper, l.lower, l.foot, l.toe};
@@ -111,9 +113,9 @@ void forward_kinematics(const RigT<S>& rig, const S* root_translation, const S* 
     const int p = rig.parents[k];
     if (p < 0) {
       G[j] = rig.above_rotation * rig.pre[k] * local;
-      P[j] = rig.above_rotation * Vec3(root_translation[0], root_translation[1],
-                                       root_translation[2]) +
-             rig.above_translation;
+      P[j] =
+          rig.above_rotation * Vec3(root_translation[0], root_translation[1], root_translation[2]) +
+          rig.above_translation;
     } else {
       G[j] = G[p] * rig.pre[k] * local;
       P[j] = P[p] + G[p] * rig.offsets[k];
@@ -199,7 +201,7 @@ void two_bone_ik(const typename RigT<S>::Vec3& a, const typename RigT<S>::Vec3& 
 struct FootLockOptions {
   nmd::contacts::Thresholds thresholds;  // "planted" (core/foot_contacts.hpp)
   Index blend = 5;                       // frames of smoothstep ramp either side of a contact run
-  double reach_epsilon = 1e-3;           // over-reach stops this fraction of the leg short of straight
+  double reach_epsilon = 1e-3;  // over-reach stops this fraction of the leg short of straight
   // The leash on the content's own planted slide (length units; make_pins):
   // below it the pin stands still, beyond it it follows the content.
   double slack = 0.3;
@@ -227,8 +229,7 @@ class FootLockT {
     if (options.blend < 0) return Status::failure(Code::kInvalidArgument, "blend must be >= 0");
     if (!(options.reach_epsilon > 0 && options.reach_epsilon < 0.5))
       return Status::failure(Code::kInvalidArgument, "reach_epsilon must be in (0, 0.5)");
-    if (!(options.slack >= 0))
-      return Status::failure(Code::kInvalidArgument, "slack must be >= 0");
+    if (!(options.slack >= 0)) return Status::failure(Code::kInvalidArgument, "slack must be >= 0");
     if (!(options.thresholds.height >= 0) || !(options.thresholds.speed > 0))
       return Status::failure(Code::kInvalidArgument, "the contact thresholds must be positive");
     rig_ = rig;
@@ -272,7 +273,8 @@ class FootLockT {
     if (root_translation == nullptr || content == nullptr || output == nullptr || out == nullptr)
       return Status::failure(Code::kInvalidArgument, "a clip or output pointer is null");
     if (frames < 1 || frames > max_frames_)
-      return Status::failure(Code::kInvalidArgument, "the clip's frame count is not in [1, max_frames]");
+      return Status::failure(Code::kInvalidArgument,
+                             "the clip's frame count is not in [1, max_frames]");
     if (!(frame_time > 0) || !std::isfinite(frame_time))
       return Status::failure(Code::kInvalidArgument, "the frame time must be positive");
     const Index D = 4 * rig_.joints();
@@ -288,7 +290,8 @@ class FootLockT {
     record(root_translation, output, frames, output_);
     const std::size_t tracks = content_.size();
     for (std::size_t k = 0; k < tracks; ++k) {
-      content_floor_[k] = static_cast<S>(contacts::floor_height(content_[k].data(), frames, rig_.up));
+      content_floor_[k] =
+          static_cast<S>(contacts::floor_height(content_[k].data(), frames, rig_.up));
       contacts::label(content_[k].data(), frames, rig_.up, frame_time, options_.thresholds,
                       contact_[k].data());
       make_pins(k, frames);
@@ -330,7 +333,8 @@ class FootLockT {
         const int js[2] = {rig_.legs[l].foot, rig_.legs[l].toe};
         for (int k = 0; k < 2; ++k)
           for (int a = 0; a < 3; ++a) {
-            dst[2 * l + static_cast<std::size_t>(k)][static_cast<std::size_t>(3 * f + a)] = P_[js[k]][a];
+            dst[2 * l + static_cast<std::size_t>(k)][static_cast<std::size_t>(3 * f + a)] =
+                P_[js[k]][a];
             hip_[2 * l + static_cast<std::size_t>(k)][static_cast<std::size_t>(3 * f + a)] =
                 P_[rig_.legs[l].upper][a];
           }
@@ -387,8 +391,8 @@ class FootLockT {
       Index e = s;
       while (e + 1 < frames && contact[e + 1]) ++e;
       const std::size_t ss = static_cast<std::size_t>(s);
-      const Vec3 A0 = horizontal(w[ss] > 0 ? Vec3((S(1) - w[ss]) * at(y, s) + w[ss] * pin[ss])
-                                           : at(y, s));
+      const Vec3 A0 =
+          horizontal(w[ss] > 0 ? Vec3((S(1) - w[ss]) * at(y, s) + w[ss] * pin[ss]) : at(y, s));
       Vec3 L = Vec3::Zero();
       for (Index f = s; f <= e; ++f) {
         const Vec3 g = horizontal(at(c, f) - at(c, s)) - L;
@@ -430,9 +434,8 @@ class FootLockT {
         const S wf = detail::smoothstep(static_cast<S>(n + 1 - dist) / static_cast<S>(n + 1));
         if (wf > w[static_cast<std::size_t>(f)]) {
           w[static_cast<std::size_t>(f)] = wf;
-          pin[static_cast<std::size_t>(f)] =
-              f < s ? Vec3(A + horizontal(at(c, f) - at(c, s)))
-                    : Vec3(A + L + horizontal(at(c, f) - at(c, e)));
+          pin[static_cast<std::size_t>(f)] = f < s ? Vec3(A + horizontal(at(c, f) - at(c, s)))
+                                                   : Vec3(A + L + horizontal(at(c, f) - at(c, e)));
         }
       }
       s = e + 1;
@@ -567,8 +570,8 @@ class FootLockT {
   std::vector<Quat> G_;                           // J: world rotations of one frame
   std::vector<Vec3> P_;                           // J: world positions of one frame
   std::vector<std::vector<S>> content_, output_;  // tracks x 3F: foot joint positions
-  std::vector<std::vector<S>> hip_;               // tracks x 3F: the output's hip of the track's leg
-  std::vector<S> reach_;                          // tracks: the farthest from the hip
+  std::vector<std::vector<S>> hip_;  // tracks x 3F: the output's hip of the track's leg
+  std::vector<S> reach_;             // tracks: the farthest from the hip
   std::vector<std::vector<unsigned char>> contact_;  // tracks x F: content contacts
   std::vector<std::vector<S>> weight_;               // tracks x F: lock weight
   std::vector<std::vector<Vec3>> pin_;               // tracks x F: lock target

@@ -315,7 +315,8 @@ class Model {
                     const std::vector<std::uint64_t>& shape, std::int64_t lo, std::int64_t hi,
                     std::vector<std::int64_t>& out) {
     const io::TensorInfo* t = v.find(name);
-    if (t == nullptr) return fail(Code::kFormatError, std::string("checkpoint: missing tensor '") + name + "'");
+    if (t == nullptr)
+      return fail(Code::kFormatError, std::string("checkpoint: missing tensor '") + name + "'");
     if (t->shape != shape)
       return fail(Code::kFormatError, std::string("checkpoint: tensor '") + name + "' has shape " +
                                           io::shape_string(t->shape) + ", expected " +
@@ -325,9 +326,9 @@ class Model {
     if (!s) return fail(Code::kFormatError, std::string("checkpoint: ") + s.message);
     for (std::int64_t x : out)
       if (x < lo || x > hi)
-        return fail(Code::kFormatError, std::string("checkpoint: tensor '") + name + "' has entry " +
-                                            std::to_string(x) + " outside [" + std::to_string(lo) +
-                                            ", " + std::to_string(hi) + "]");
+        return fail(Code::kFormatError, std::string("checkpoint: tensor '") + name +
+                                            "' has entry " + std::to_string(x) + " outside [" +
+                                            std::to_string(lo) + ", " + std::to_string(hi) + "]");
     return Status::success();
   }
 
@@ -340,8 +341,8 @@ class Model {
       if (v.find(kRigOffsets) != nullptr || v.find(kRigPre) != nullptr ||
           v.find(kRigRootTransform) != nullptr || v.find(kRigLegs) != nullptr ||
           v.find_metadata(kRigUp) != nullptr)
-        return fail(Code::kFormatError, std::string("checkpoint: rig entries without '") +
-                                            kRigParents + "'");
+        return fail(Code::kFormatError,
+                    std::string("checkpoint: rig entries without '") + kRigParents + "'");
       return Status::success();
     }
     const Index J = config_.joints();
@@ -361,8 +362,8 @@ class Model {
     if (!(s = tensor(v, kRigRootTransform, 7, 1, &root))) return s;
     const std::string* up = v.find_metadata(kRigUp);
     if (up == nullptr || up->size() != 1 || (*up)[0] < '0' || (*up)[0] > '2')
-      return fail(Code::kFormatError, std::string("checkpoint: metadata '") + kRigUp +
-                                          "' is missing or not 0, 1 or 2");
+      return fail(Code::kFormatError,
+                  std::string("checkpoint: metadata '") + kRigUp + "' is missing or not 0, 1 or 2");
     Rig r;
     r.up = (*up)[0] - '0';
     for (Index k = 0; k < J; ++k) {
@@ -370,14 +371,15 @@ class Model {
       r.offsets.emplace_back(offsets(k, 0), offsets(k, 1), offsets(k, 2));
       const Rig::Quat q(pre(k, 0), pre(k, 1), pre(k, 2), pre(k, 3));
       if (!(q.norm() > 1e-3f))
-        return fail(Code::kFormatError, std::string("checkpoint: ") + kRigPre + " has a zero quaternion");
+        return fail(Code::kFormatError,
+                    std::string("checkpoint: ") + kRigPre + " has a zero quaternion");
       r.pre.push_back(q.normalized());
     }
     r.above_translation = Rig::Vec3(root(0), root(1), root(2));
     const Rig::Quat above(root(3), root(4), root(5), root(6));
     if (!(above.norm() > 1e-3f))
-      return fail(Code::kFormatError, std::string("checkpoint: ") + kRigRootTransform +
-                                          " has a zero rotation");
+      return fail(Code::kFormatError,
+                  std::string("checkpoint: ") + kRigRootTransform + " has a zero rotation");
     r.above_rotation = above.normalized();
     for (std::size_t l = 0; l + 3 < legs.size(); l += 4)
       r.legs.push_back({static_cast<int>(legs[l]), static_cast<int>(legs[l + 1]),
@@ -423,8 +425,8 @@ class Model {
   LinearWeights content_mu_, style_out_, decoder_init_, decoder_out_;
   GruWeights decoder_gru_;
   Mat mean_, stddev_;
-  Mat sign_reference_;      // D x 1, or empty (legacy features)
-  Mat side_axis_;           // 3 x 1, when heading_joint_ >= 0
+  Mat sign_reference_;  // D x 1, or empty (legacy features)
+  Mat side_axis_;       // 3 x 1, when heading_joint_ >= 0
   Index heading_joint_ = -1;
   Rig rig_;  // valid when has_rig_
   bool has_rig_ = false;

@@ -93,8 +93,8 @@ class Session {
       if (model_->heading_joint() >= 0) {
         // The path's heading at frame f is the content frame's (validated above).
         float* root = out + f * D_ + 4 * model_->heading_joint();
-        const float psi = io::convention::facing_yaw(
-            content + f * D_ + 4 * model_->heading_joint(), model_->side_axis());
+        const float psi = io::convention::facing_yaw(content + f * D_ + 4 * model_->heading_joint(),
+                                                     model_->side_axis());
         io::convention::restore_heading(root, psi);
       }
     }

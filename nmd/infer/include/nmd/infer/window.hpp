@@ -26,8 +26,8 @@ using MMap = Eigen::Map<Mat>;
 // sign_reference, (1, 0, 0, 0) when null, i.e. w < 0): the rule the training
 // features follow. False (out unspecified) when `in` has a non-finite entry.
 // out may alias in.
-inline bool sign_continuous(const float* in, const float* prev, const float* reference,
-                            float* out, Index D) noexcept {
+inline bool sign_continuous(const float* in, const float* prev, const float* reference, float* out,
+                            Index D) noexcept {
   for (Index j = 0; j + 3 < D; j += 4) {
     float dot = 0;
     for (Index i = 0; i < 4; ++i) {

@@ -27,8 +27,8 @@ RigD make_rig(const io::FeatureLayout& layout, const io::Skeleton& skeleton, con
 // OFFSETs, the constant channel values): the rig a checkpoint stores.
 RigD make_rig(const io::FeatureLayout& layout);
 
-// 3 x F (frame f in column f, i.e. at 3 f: FootLock's layout): the local translation of the rig's root
-// (layout.rotating[0]) per frame of `motion`, io::local_translation.
+// 3 x F (frame f in column f, i.e. at 3 f: FootLock's layout): the local translation of the rig's
+// root (layout.rotating[0]) per frame of `motion`, io::local_translation.
 MatrixD root_translations(const io::FeatureLayout& layout, const io::Motion& motion);
 
 }  // namespace nmd
