@@ -131,6 +131,39 @@ int main(int argc, char** argv) {
                      static_cast<double>(hop));
   const Stats amortised = stats(cycles);
 
+  // The stream's foot lock (infer/foot_lock_stream.hpp), timed per frame
+  // behind the same stream. Its content is a standing pose (frame 0 held,
+  // the root still): every foot joint is planted on every frame, so both
+  // legs run their IK every frame, the lock's worst case.
+  Stats lock_frame, locked_stream;
+  Index lock_locked = 0, lock_timed = 0;
+  const bool has_lock = model.has_rig();
+  if (has_lock) {
+    nmd::infer::FootLockStream lock;
+    if (!lock.init(model.rig(), stream.delay(), 1.0 / 30.0)) {
+      std::fprintf(stderr, "nmd_bench_infer: foot lock init failed\n");
+      return 1;
+    }
+    const float root[3] = {0.0f, 90.0f, 0.0f};
+    std::vector<float> styled(static_cast<std::size_t>(D));
+    stream.reset();
+    std::vector<double> lock_us, both_us;
+    for (Index t = 0; t < stream_frames; ++t) {
+      const auto t0 = Clock::now();
+      stream.push_frame(content.data() + t * D, styled.data());
+      const auto t1 = Clock::now();
+      lock.push(root, content.data(), styled.data(), styled.data());
+      const auto t2 = Clock::now();
+      if (t < T) continue;
+      lock_us.push_back(micros(t1, t2));
+      both_us.push_back(micros(t0, t2));
+    }
+    lock_frame = stats(lock_us);
+    locked_stream = stats(both_us);
+    lock_locked = lock.locked_frames();
+    lock_timed = stream_frames - stream.delay();  // the frames the lock emitted
+  }
+
   if (args.count("json")) {
     std::printf(
         "{\"transfer_clip_us\": %.3f, \"transfer_clip_min_us\": %.3f, \"style_clip_us\": %.3f, "
@@ -140,12 +173,15 @@ int main(int argc, char** argv) {
         "\"stream_other_frame_us\": %.3f, \"stream_frame_p99_us\": %.3f, \"stream_frame_max_us\": "
         "%.3f, "
         "\"frames\": %lld, \"hop\": %lld, \"delay\": %lld, \"weight_bytes\": %zu, "
-        "\"session_bytes\": %zu, \"stream_bytes\": %zu}\n",
+        "\"session_bytes\": %zu, \"stream_bytes\": %zu, \"lock_frame_median_us\": %.3f, "
+        "\"lock_frame_p99_us\": %.3f, \"lock_frame_max_us\": %.3f, "
+        "\"locked_stream_frame_median_us\": %.3f, \"locked_stream_frame_p99_us\": %.3f}\n",
         transfer.median, transfer.min, style.median, style.min, long_clip.median, frame.median,
         frame.mean, amortised.median, win.median, plain.median, frame.p99, frame.max,
         static_cast<long long>(T), static_cast<long long>(stream.hop()),
         static_cast<long long>(stream.delay()), model.weight_bytes(), session.memory_bytes(),
-        stream.memory_bytes());
+        stream.memory_bytes(), lock_frame.median, lock_frame.p99, lock_frame.max,
+        locked_stream.median, locked_stream.p99);
     return 0;
   }
   std::printf("NMD inference, one thread, %s (T=%lld, D=%lld), %d reps\n",
@@ -161,6 +197,13 @@ int main(int argc, char** argv) {
       "frames running a window %.1f us, the others %.2f us; p99 %.1f us, max %.1f us\n",
       static_cast<long long>(stream.hop()), static_cast<long long>(stream.delay()), frame.median,
       frame.mean, win.median, plain.median, frame.p99, frame.max);
+  if (has_lock)
+    std::printf(
+        "  stream foot lock (both legs locked on every frame, %lld of %lld ankle-frames fully): "
+        "per frame median %.2f us, p99 %.2f us, max %.1f us; stream + lock median %.2f us, p99 "
+        "%.1f us\n",
+        static_cast<long long>(lock_locked), static_cast<long long>(2 * lock_timed),
+        lock_frame.median, lock_frame.p99, lock_frame.max, locked_stream.median, locked_stream.p99);
   std::printf("  memory: model %zu bytes, a session %zu bytes, a stream %zu bytes\n",
               model.weight_bytes(), session.memory_bytes(), stream.memory_bytes());
   return 0;

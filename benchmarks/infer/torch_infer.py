@@ -172,6 +172,12 @@ def main():
           f"frames that decode a window {ours['stream_window_frame_us']:.1f} us, "
           f"p99 {ours['stream_frame_p99_us']:.1f} us, max {ours['stream_frame_max_us']:.1f} us; "
           f"300-frame clip {ours['transfer_300_us'] / 1e3:.2f} ms")
+    if ours.get("lock_frame_median_us", 0) > 0:
+        # The stream's foot lock, both legs locked on every frame (its worst case).
+        print(f"NMD stream foot lock: per frame median {ours['lock_frame_median_us']:.2f} us, "
+              f"p99 {ours['lock_frame_p99_us']:.2f} us, max {ours['lock_frame_max_us']:.1f} us; "
+              f"stream + lock per frame median {ours['locked_stream_frame_median_us']:.2f} us, "
+              f"p99 {ours['locked_stream_frame_p99_us']:.1f} us")
     print(f"NMD memory: model {ours['weight_bytes'] / 1e6:.2f} MB, a session {ours['session_bytes'] / 1e3:.0f} kB, "
           f"a stream {ours['stream_bytes'] / 1e3:.0f} kB")
 

@@ -104,6 +104,16 @@ NMD_C_API int nmd_stream_set_style(nmd_stream* stream, const float* code);
  * stylised may be NULL. */
 NMD_C_API int nmd_stream_push(nmd_stream* stream, const float* frame, float* out,
                               int32_t* stylised);
+/* nmd_stream_push with the feet locked (nmd/infer/foot_lock_stream.hpp):
+ * root_position (3 floats) is the root joint's world position at frame t, and
+ * out = frame t - delay with its legs moved so the feet stand where the
+ * pushed frames plant them, the lock nmd_foot_lock applies to whole clips,
+ * made causal (the stream's delay is its lookahead; no latency is added).
+ * The output's root is the caller's, delay frames back. Needs a rig (else
+ * NMD_ERROR_NOT_READY). Push every frame of a stream this way or none (after
+ * plain pushes, nmd_stream_reset first). */
+NMD_C_API int nmd_stream_push_locked(nmd_stream* stream, const float* frame,
+                                     const float* root_position, float* out, int32_t* stylised);
 /* Forgets the frames pushed so far (a cut); keeps the style. */
 NMD_C_API int nmd_stream_reset(nmd_stream* stream);
 /* The stream's delay in frames, or -1 for a null stream. */

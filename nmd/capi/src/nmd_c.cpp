@@ -18,6 +18,7 @@ struct nmd_session {
 };
 struct nmd_stream {
   nmd::infer::Stream stream;
+  nmd::infer::FootLockStream lock;  // ready when the model has a rig
 };
 
 namespace {
@@ -188,7 +189,12 @@ int nmd_stream_create(const nmd_model* model, int32_t hop, int32_t delay, nmd_st
   nmd::infer::StreamOptions options;
   if (hop != 0) options.hop = hop;
   options.delay = delay;
-  const nmd::infer::Status st = s->stream.init(model->model, options);
+  nmd::infer::Status st = s->stream.init(model->model, options);
+  // The lock's lookahead is the stream's delay: it adds no latency. 30 fps,
+  // the model's rate.
+  if (st && model->model.has_rig()) {
+    st = s->lock.init(model->model.rig(), s->stream.delay(), 1.0 / 30.0);
+  }
   if (!st) {
     delete s;
     return report(st);
@@ -214,9 +220,43 @@ int nmd_stream_push(nmd_stream* stream, const float* frame, float* out, int32_t*
   return code;
 }
 
+int nmd_stream_push_locked(nmd_stream* stream, const float* frame, const float* root_position,
+                           float* out, int32_t* stylised) {
+  using nmd::infer::Code;
+  using nmd::infer::Status;
+  if (stylised != nullptr) *stylised = 0;
+  if (stream == nullptr) return invalid("nmd_stream_push_locked: stream is null");
+  if (frame == nullptr || root_position == nullptr || out == nullptr)
+    return invalid("nmd_stream_push_locked: null argument");
+  nmd::infer::FootLockStream& lock = stream->lock;
+  if (!lock.ready())
+    return report(Status::failure(Code::kNotReady,
+                                  "nmd_stream_push_locked: this checkpoint has no rig; re-save "
+                                  "it with nmd export"));
+  if (lock.frames() != stream->stream.frames())
+    return report(Status::failure(Code::kNotReady,
+                                  "nmd_stream_push_locked: frames were pushed without the lock "
+                                  "since the last reset (nmd_stream_reset first)"));
+  // The lock takes the root's local translation (its BVH position channels);
+  // the caller gives the world position: t = R_above^-1 (p - t_above).
+  const nmd::infer::Rig& rig = lock.rig();
+  const Eigen::Vector3f p(root_position[0], root_position[1], root_position[2]);
+  const Eigen::Vector3f t = rig.above_rotation.conjugate() * (p - rig.above_translation);
+  bool done = false;
+  int code = report(stream->stream.push_frame(frame, out, &done));
+  if (code != NMD_OK) return code;
+  bool locked = false;
+  // The stream's output is frame t - delay; before the lock's lookahead fills
+  // it is the warm-up pass-through, left as it is.
+  code = report(lock.push(t.data(), frame, out, out, &locked));
+  if (stylised != nullptr) *stylised = done ? 1 : 0;
+  return code;
+}
+
 int nmd_stream_reset(nmd_stream* stream) {
   if (stream == nullptr) return invalid("nmd_stream_reset: stream is null");
   stream->stream.reset();
+  stream->lock.reset();
   return NMD_OK;
 }
 

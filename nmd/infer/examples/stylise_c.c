@@ -1,6 +1,7 @@
 /* Example host in C: loads the shipped model through the C ABI (from a file and
  * from memory), encodes the style of one synthetic clip, transfers another to
- * it, blends two styles and streams frames. Exits 1 if any call fails or an
+ * it, blends two styles, locks the feet of the transfer (when the checkpoint
+ * carries a rig) and streams frames, plain and foot-locked. Exits 1 if any call fails or an
  * output is not a unit quaternion, so CI catches a broken ABI.
  * Usage: nmd_example_c MODEL.safetensors */
 #include <math.h>
@@ -81,6 +82,11 @@ int main(int argc, char** argv) {
   float* out = (float*)malloc(sizeof(float) * (size_t)(stream_frames * D));
   float* code = (float*)malloc(sizeof(float) * (size_t)S);
   float* own = (float*)malloc(sizeof(float) * (size_t)S);
+  /* The root joint's world position per frame, as the engine has it: here
+   * walking forward at 1.2 m/s, hip height 90 cm, 30 fps. */
+  float* root = (float*)malloc(sizeof(float) * (size_t)(stream_frames * 3));
+  for (int f = 0; f < stream_frames; ++f)
+    root[3 * f] = 0.0f, root[3 * f + 1] = 90.0f, root[3 * f + 2] = 4.0f * (float)f;
   make_clip(style_clip, style_frames, J, 0.35f, 0.6f); /* quick and wide */
   make_clip(content, stream_frames, J, 0.08f, 0.2f);   /* slow and small */
 
@@ -96,6 +102,14 @@ int main(int argc, char** argv) {
   ok = ok && check(nmd_encode_style(session, content, content_frames, own), "encode own style");
   ok = ok && check(nmd_blend_styles(own, code, 0.5f, S, own), "nmd_blend_styles");
   ok = ok && check(nmd_transfer(session, content, content_frames, own, out), "blended transfer");
+  /* The feet pinned where the content clip plants them (needs the rig that
+   * nmd export writes into a checkpoint). */
+  const int has_rig = nmd_model_has_rig(model);
+  if (ok && has_rig) {
+    ok = check(nmd_foot_lock(model, content, root, content_frames, out), "nmd_foot_lock") &&
+         all_unit(out, content_frames, J);
+    if (!ok) fprintf(stderr, "nmd_example_c: the foot lock failed\n");
+  }
   /* A null clip is refused with a message, not a crash. */
   if (ok && (nmd_transfer(session, NULL, 10, code, out) != NMD_ERROR_INVALID_ARGUMENT ||
              nmd_last_error()[0] == '\0')) {
@@ -119,12 +133,26 @@ int main(int argc, char** argv) {
     ok = 0;
   }
   if (ok)
-    printf("transfer of %d frames ok; stream: delay %d frames, %d of %d frames stylised\n",
-           content_frames, nmd_stream_delay(stream), stylised_frames, stream_frames);
+    printf("transfer of %d frames ok%s; stream: delay %d frames, %d of %d frames stylised\n",
+           content_frames, has_rig ? ", feet locked" : "", nmd_stream_delay(stream),
+           stylised_frames, stream_frames);
+  /* The same stream again, its feet locked frame by frame: the root's world
+   * position goes in with each frame (the output's root is the input's,
+   * delay frames back). */
+  ok = ok && check(nmd_stream_reset(stream), "nmd_stream_reset");
+  for (int f = 0; ok && has_rig && f < stream_frames; ++f)
+    ok = check(nmd_stream_push_locked(stream, content + (size_t)f * (size_t)D, root + 3 * f,
+                                      out + (size_t)f * (size_t)D, NULL),
+               "nmd_stream_push_locked");
+  if (ok && has_rig && !all_unit(out, stream_frames, J)) {
+    fprintf(stderr, "nmd_example_c: the locked stream's output is wrong\n");
+    ok = 0;
+  }
+  if (ok && has_rig) printf("stream with the feet locked: %d frames ok\n", stream_frames);
 
   nmd_stream_destroy(stream);
   nmd_session_destroy(session);
   nmd_model_destroy(model);
-  free(style_clip), free(content), free(out), free(code), free(own);
+  free(style_clip), free(content), free(out), free(code), free(own), free(root);
   return ok ? 0 : 1;
 }

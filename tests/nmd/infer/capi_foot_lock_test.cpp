@@ -180,3 +180,77 @@ TEST_CASE("nmd_foot_lock's errors", "[infer][capi][foot_lock]") {
   CHECK(nmd_model_create_from_memory(bad_up.data(), bad_up.size(), &m) == NMD_ERROR_FORMAT);
   CHECK(std::string(nmd_last_error()).find("rig.up") != std::string::npos);
 }
+
+TEST_CASE("nmd_stream_push_locked plants a stream's feet, as nmd_foot_lock does a clip's",
+          "[infer][capi][foot_lock][stream]") {
+  const std::unique_ptr<ClipModel> model = load_clip_model(shipped_model());
+  const io::FeatureLayout& layout = model->data.layout;
+  const io::Motion content = at_model_rate(io::read_bvh(test::bandai_file(2, "walk_normal_001")));
+  const io::Motion style = at_model_rate(io::read_bvh(test::bandai_file(2, "walk_elderly_001")));
+  const Index F = content.num_frames(), D = layout.dim();
+  CModel c;
+  REQUIRE(nmd_model_create_from_file(shipped_model().c_str(), &c.m) == NMD_OK);
+  nmd_session* session = nullptr;
+  REQUIRE(nmd_session_create(c.m, 0, &session) == NMD_OK);
+  const MatrixT<float> x = io::motion_to_features(content, layout).cast<float>();
+  const MatrixT<float> s = io::motion_to_features(style, layout).cast<float>();
+  std::vector<float> code(static_cast<std::size_t>(model->weights.config().style_dim));
+  REQUIRE(nmd_encode_style(session, s.data(), s.cols(), code.data()) == NMD_OK);
+  nmd_session_destroy(session);
+  const io::Pose pose = io::forward_kinematics(content);
+  MatrixT<float> root(3, F);
+  for (Index f = 0; f < F; ++f) root.col(f) = pose.position(f, layout.rotating[0]).cast<float>();
+
+  // The same stream pushed plainly and locked.
+  nmd_stream *plain = nullptr, *locked = nullptr;
+  REQUIRE(nmd_stream_create(c.m, 0, -1, &plain) == NMD_OK);
+  REQUIRE(nmd_stream_create(c.m, 0, -1, &locked) == NMD_OK);
+  REQUIRE(nmd_stream_set_style(plain, code.data()) == NMD_OK);
+  REQUIRE(nmd_stream_set_style(locked, code.data()) == NMD_OK);
+  const Index delay = nmd_stream_delay(locked);
+  MatrixT<float> a(D, F - delay), b(D, F - delay);
+  Index first = -1;  // the first stylised output frame
+  for (Index t = 0; t < F; ++t) {
+    int32_t sa = 0, sb = 0;
+    std::vector<float> fa(static_cast<std::size_t>(D)), fb(fa.size());
+    REQUIRE(nmd_stream_push(plain, x.col(t).data(), fa.data(), &sa) == NMD_OK);
+    const int rc =
+        nmd_stream_push_locked(locked, x.col(t).data(), root.col(t).data(), fb.data(), &sb);
+    INFO(nmd_last_error());
+    REQUIRE(rc == NMD_OK);
+    REQUIRE(sa == sb);
+    if (t < delay) continue;
+    if (sa && first < 0) first = t - delay;
+    a.col(t - delay) = Eigen::Map<const Eigen::VectorXf>(fa.data(), D);
+    b.col(t - delay) = Eigen::Map<const Eigen::VectorXf>(fb.data(), D);
+  }
+  REQUIRE(first >= 0);
+  const Index n = F - delay - first;
+  const RigD rig = make_rig(layout, content.skeleton, content.frame(0));
+  const MatrixD root_local = root_translations(layout, content).middleCols(first, n);
+  const MatrixD xd = x.cast<double>().middleCols(first, n);
+  const double before =
+      planted_speed(rig, root_local, xd, a.cast<double>().middleCols(first, n), content.frame_time);
+  const double after =
+      planted_speed(rig, root_local, xd, b.cast<double>().middleCols(first, n), content.frame_time);
+  std::printf(
+      "nmd_stream_push_locked, walk_normal_001 as walk_elderly_001 (delay %lld, %lld "
+      "stylised frames): planted speed %.2f -> %.2f cm/s\n",
+      static_cast<long long>(delay), static_cast<long long>(n), before, after);
+  CHECK(after < 0.25 * before);
+
+  // Plain pushes and locked ones do not mix until a reset.
+  int32_t st = 0;
+  std::vector<float> f(static_cast<std::size_t>(D));
+  REQUIRE(nmd_stream_push(locked, x.col(0).data(), f.data(), &st) == NMD_OK);
+  CHECK(nmd_stream_push_locked(locked, x.col(1).data(), root.col(1).data(), f.data(), &st) ==
+        NMD_ERROR_NOT_READY);
+  CHECK(std::string(nmd_last_error()).find("nmd_stream_reset first") != std::string::npos);
+  REQUIRE(nmd_stream_reset(locked) == NMD_OK);
+  CHECK(nmd_stream_push_locked(locked, x.col(0).data(), root.col(0).data(), f.data(), &st) ==
+        NMD_OK);
+  CHECK(nmd_stream_push_locked(locked, x.col(1).data(), nullptr, f.data(), &st) ==
+        NMD_ERROR_INVALID_ARGUMENT);
+  nmd_stream_destroy(plain);
+  nmd_stream_destroy(locked);
+}

@@ -11,6 +11,7 @@
 #include "io/motion_data.hpp"
 #include "nmd/core/foot_contacts.hpp"
 #include "nmd/infer/foot_lock.hpp"
+#include "nmd/infer/foot_lock_stream.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/features.hpp"
 #include "nmd/io/kinematics.hpp"
@@ -322,4 +323,81 @@ TEST_CASE("the shipped checkpoint's rig is the rig of a set-2 clip's skeleton",
   const RigD rest = make_rig(w.layout);
   for (std::size_t k = 1; k < r.offsets.size(); ++k)
     CHECK((r.offsets[k].cast<double>() - rest.offsets[k]).norm() < 1e-4);
+}
+
+namespace {
+
+// The stream's lock (infer/foot_lock_stream.hpp) over a clip: content frame t
+// pushed with the output frame t - lookahead, as behind a Stream of that
+// delay. Returns the locked frames 0 .. F - 1 - lookahead (a stream has not
+// emitted the rest).
+MatrixD stream_lock(const Walk& w, const MatrixD& content, const MatrixD& output, Index lookahead) {
+  infer::FootLockStreamT<double> fl;
+  REQUIRE(fl.init(w.rig, lookahead, w.motion.frame_time));
+  const Index F = output.cols();
+  MatrixD out(output.rows(), F - lookahead);
+  Eigen::VectorXd frame(output.rows());
+  for (Index t = 0; t < F; ++t) {
+    const Index e = t - lookahead;
+    bool locked = false;
+    const Status s = fl.push(w.root.col(t).data(), content.col(t).data(),
+                             e >= 0 ? output.col(e).data() : nullptr, frame.data(), &locked);
+    INFO(s.message);
+    REQUIRE(s);
+    REQUIRE(locked == (e >= 0));
+    if (e >= 0) out.col(e) = frame;
+  }
+  return out;
+}
+
+// The first `frames` frames of a walk (the stream's emitted part).
+Walk head(const Walk& w, Index frames) {
+  Walk h = w;
+  h.features = w.features.leftCols(frames);
+  h.root = w.root.leftCols(frames);
+  return h;
+}
+
+}  // namespace
+
+TEST_CASE("the stream's lock changes nothing on real walks whose feet are already planted",
+          "[infer][foot_lock][stream]") {
+  for (const char* stem : {"walk_normal_001", "walk_elderly_001"})
+    for (Index lookahead : {Index(15), Index(3)}) {
+      const Walk w = walk(stem);
+      const MatrixD out = stream_lock(w, w.features, w.features, lookahead);
+      const Walk h = head(w, out.cols());
+      double worst = 0;
+      for (Index k = 0; k < w.rig.joints(); ++k) {
+        const MatrixD a = joint_track(h, h.features, static_cast<int>(k));
+        const MatrixD b = joint_track(h, out, static_cast<int>(k));
+        worst = std::max(worst, (a - b).colwise().norm().maxCoeff());
+      }
+      std::printf(
+          "stream foot lock (lookahead %lld), %s through its own contacts: largest joint "
+          "move %.3f cm\n",
+          static_cast<long long>(lookahead), stem, worst);
+      CHECK(worst < 0.5);
+    }
+}
+
+TEST_CASE("the stream's lock plants the feet of a walk whose legs are perturbed",
+          "[infer][foot_lock][stream]") {
+  for (const char* stem : {"walk_normal_001", "walk_normal_003", "walk_elderly_001"}) {
+    const Walk w = walk(stem);
+    const MatrixD perturbed = perturb_legs(w);
+    const MatrixD streamed = stream_lock(w, w.features, perturbed, 15);
+    const Walk h = head(w, streamed.cols());
+    const MatrixD whole = lock(h, h.features, perturbed.leftCols(streamed.cols()));
+    const Planted before = planted(h, h.features, perturbed.leftCols(streamed.cols()));
+    const Planted clip = planted(h, h.features, whole);
+    const Planted after = planted(h, h.features, streamed);
+    std::printf(
+        "stream foot lock, %s perturbed: planted speed %.2f -> %.2f cm/s (whole-clip lock "
+        "%.2f), height error %.2f -> %.2f cm (whole-clip %.2f)\n",
+        stem, before.speed, after.speed, clip.speed, before.height, after.height, clip.height);
+    CHECK(before.speed > 10);
+    CHECK(after.speed < 4);
+    CHECK(after.height < 0.5);
+  }
 }

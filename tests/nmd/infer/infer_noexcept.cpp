@@ -61,7 +61,9 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
   }
   // The foot lock on the checkpoint's rig, sized for the longest clip below.
   nmd::infer::FootLock lock;
-  if (model.has_rig() && !lock.init(model.rig(), 200)) {
+  nmd::infer::FootLockStream stream_lock;
+  if (model.has_rig() && (!lock.init(model.rig(), 200) ||
+                          !stream_lock.init(model.rig(), stream.delay(), 1.0 / 30.0))) {
     r.error = "foot lock init failed";
     return r;
   }
@@ -116,6 +118,16 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
            Code::kNumericError);
     expect(lock.apply(root.data(), content.data(), out.data(), 201, 1.0 / 30.0, out.data()),
            Code::kInvalidArgument);
+    // The stream's lock, frame by frame behind the stream, and after a reset.
+    for (Index t = 0; t < 200; ++t) {
+      expect(stream.push_frame(content.data() + t * D, frame.data()), Code::kOk);
+      expect(
+          stream_lock.push(root.data() + 3 * t, content.data() + t * D, frame.data(), frame.data()),
+          Code::kOk);
+    }
+    stream_lock.reset();
+    expect(stream_lock.push(root.data(), bad.data(), frame.data(), frame.data()),
+           Code::kNumericError);
     r.foot_lock = true;
   }
   // Failures cost no allocation either.

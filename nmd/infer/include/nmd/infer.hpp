@@ -12,6 +12,7 @@
 //   session.transfer(content_clip, content_frames, code, out);   // frames x D floats
 #pragma once
 
+#include "nmd/infer/foot_lock_stream.hpp"
 #include "nmd/infer/model.hpp"
 #include "nmd/infer/session.hpp"
 #include "nmd/infer/status.hpp"

@@ -198,6 +198,135 @@ void two_bone_ik(const typename RigT<S>::Vec3& a, const typename RigT<S>::Vec3& 
   gb = (r2 * r1 * r0 * gb).normalized();
 }
 
+namespace detail {
+
+// Where one foot joint goes on one frame: the pin's weight w in [0, 1], the
+// blended point (1 - w) y + w pin (y the unlocked position; read only where
+// w > 0), and the floor it is held above.
+template <class S>
+struct FootTarget {
+  S weight = 0;
+  typename RigT<S>::Vec3 point = RigT<S>::Vec3::Zero();
+  S floor = 0;
+};
+
+// The target of a foot joint that is now at `now`: the blended point where
+// the weight is positive, else where the frame's earlier steps put it; never
+// below the floor.
+template <class S>
+typename RigT<S>::Vec3 foot_target(const FootTarget<S>& t, const typename RigT<S>::Vec3& now,
+                                   int up) noexcept {
+  typename RigT<S>::Vec3 p = t.weight > 0 ? t.point : now;
+  p[up] = std::max(p[up], t.floor);
+  return p;
+}
+
+// Writes a local rotation, in the hemisphere of the joint's old one (the
+// output stays sign-continuous).
+template <class S>
+void store_rotation(S* q, int j, typename RigT<S>::Quat r) noexcept {
+  r.normalize();
+  S* d = q + 4 * j;
+  const S dot = d[0] * r.w() + d[1] * r.x() + d[2] * r.y() + d[3] * r.z();
+  const S sign = dot < 0 ? S(-1) : S(1);
+  d[0] = sign * r.w();
+  d[1] = sign * r.x();
+  d[2] = sign * r.y();
+  d[3] = sign * r.z();
+}
+
+// One leg of one frame, shared by the whole-clip and the stream lock. G, P
+// hold the frame's FK of q (J entries); hip and knee go by two-bone IK to the
+// ankle's target with the ankle's world orientation kept, then the ankle
+// turns so the toe reaches its target and stays off its floor. Writes q's
+// leg entries and G, P of the joints it moved. Returns the distance between a
+// fully weighted ankle and its target (an unreachable pin: the leg is too
+// short at that frame), or -1 where the ankle was not fully locked.
+template <class S>
+S lock_leg(const RigT<S>& rig, const typename RigT<S>::Leg& leg, double reach_epsilon,
+           const FootTarget<S>& ankle_pin, const FootTarget<S>& toe_pin, typename RigT<S>::Quat* G,
+           typename RigT<S>::Vec3* P, S* q) noexcept {
+  using Quat = typename RigT<S>::Quat;
+  using Vec3 = typename RigT<S>::Vec3;
+  const int a = leg.upper, b = leg.lower, c = leg.foot, t = leg.toe;
+  const int up = rig.up;
+  S miss = -1;
+  Quat ga = G[a], gb = G[b], gc = G[c];
+  Vec3 ankle = P[c];
+  bool changed = false;
+  // Where only the toe is planted (heel off), the ankle goes where the toe's
+  // target puts it with the foot's world orientation kept, a = t_toe - G_c o_toe:
+  // T_ankle = (1 - v) T_a + v (t_toe - G_c o_toe), v = w_toe (1 - w_ankle).
+  Vec3 ankle_target = foot_target(ankle_pin, P[c], up);
+  {
+    const S v = toe_pin.weight * (S(1) - ankle_pin.weight);
+    if (v > 0) {
+      const Vec3 from_toe =
+          foot_target(toe_pin, P[t], up) - gc * rig.offsets[static_cast<std::size_t>(t)];
+      ankle_target = (S(1) - v) * ankle_target + v * from_toe;
+    }
+  }
+  if ((ankle_target - P[c]).norm() > S(0)) {
+    const S leg_length = (P[b] - P[a]).norm() + (P[c] - P[b]).norm();
+    two_bone_ik<S>(P[a], P[b], P[c], ankle_target, P[t] - P[c],
+                   static_cast<S>(reach_epsilon) * leg_length, ga, gb);
+    ankle = P[a] + ga * rig.offsets[static_cast<std::size_t>(b)] +
+            gb * rig.offsets[static_cast<std::size_t>(c)];
+    if (ankle_pin.weight >= S(1)) miss = (ankle - ankle_target).norm();
+    changed = true;
+  }
+  // The toe: the ankle turns by the shortest arc from its toe direction u to
+  // the direction of the toe's target, v; then, if the toe is still below
+  // its floor, down-tilt is taken out keeping the heading:
+  // v_up = (floor - ankle_up), v_horizontal scaled to keep |v| = |u|.
+  const Vec3& toe_offset = rig.offsets[static_cast<std::size_t>(t)];
+  Vec3 u = gc * toe_offset;
+  const S foot_length = u.norm();
+  if (foot_length > S(0)) {
+    const Vec3 toe_now = ankle + u;
+    const Vec3 toe_target = foot_target(toe_pin, toe_now, up);
+    if ((toe_target - toe_now).norm() > S(0)) {
+      const Vec3 v = toe_target - ankle;
+      if (v.norm() > S(0)) {
+        gc = (Quat::FromTwoVectors(u, v) * gc).normalized();
+        changed = true;
+      }
+    }
+    u = gc * toe_offset;
+    // ankle's up component through a dot product: ankle[up] here trips a
+    // false -Warray-bounds of gcc 12 in the float, malloc-guarded build.
+    const S ankle_up = ankle.dot(Vec3::Unit(up));
+    if (ankle_up + u[up] < toe_pin.floor) {
+      Vec3 v = u;
+      v[up] = std::min(foot_length, toe_pin.floor - ankle_up);
+      Vec3 h = u;
+      h[up] = 0;
+      const S hn = h.norm();
+      const S keep = std::sqrt(std::max(S(0), foot_length * foot_length - v[up] * v[up]));
+      if (hn > S(0))
+        for (int i = 0; i < 3; ++i)
+          if (i != up) v[i] = h[i] * keep / hn;
+      gc = (Quat::FromTwoVectors(u, v) * gc).normalized();
+      changed = true;
+    }
+  }
+  if (!changed) return miss;
+  // Back to local rotations: q_j = (G_parent pre_j)^-1 G_j.
+  const int pa = rig.parents[static_cast<std::size_t>(a)];
+  store_rotation<S>(q, a, (G[pa] * rig.pre[static_cast<std::size_t>(a)]).conjugate() * ga);
+  store_rotation<S>(q, b, (ga * rig.pre[static_cast<std::size_t>(b)]).conjugate() * gb);
+  store_rotation<S>(q, c, (gb * rig.pre[static_cast<std::size_t>(c)]).conjugate() * gc);
+  G[a] = ga;
+  G[b] = gb;
+  G[c] = gc;
+  P[b] = P[a] + ga * rig.offsets[static_cast<std::size_t>(b)];
+  P[c] = ankle;
+  P[t] = ankle + gc * toe_offset;
+  return miss;
+}
+
+}  // namespace detail
+
 struct FootLockOptions {
   nmd::contacts::Thresholds thresholds;  // "planted" (core/foot_contacts.hpp)
   Index blend = 5;                       // frames of smoothstep ramp either side of a contact run
@@ -453,112 +582,25 @@ class FootLockT {
     return content_[k][static_cast<std::size_t>(3 * f + rig_.up)];
   }
 
-  // The target of track k at frame f, (1 - w) y(f) + w pin(f), never below
-  // the track's floor; `now` (where the frame's earlier steps put the joint)
-  // where the weight is 0.
-  Vec3 target(std::size_t k, Index f, const Vec3& now) const noexcept {
+  // Leg l of frame f (G_, P_ hold the frame's FK of q), by the solver the
+  // stream's lock shares (detail::lock_leg).
+  void lock_leg(std::size_t l, Index f, S* q) noexcept {
+    const std::size_t ka = 2 * l + kAnkle, kt = 2 * l + kToe, i = static_cast<std::size_t>(f);
+    const detail::FootTarget<S> ankle{weight_[ka][i], blended(ka, f), content_floor_[ka]};
+    const detail::FootTarget<S> toe{weight_[kt][i], blended(kt, f), content_floor_[kt]};
+    const S miss = detail::lock_leg<S>(rig_, rig_.legs[l], options_.reach_epsilon, ankle, toe,
+                                       G_.data(), P_.data(), q);
+    if (miss >= 0) {
+      miss_ = std::max(miss_, static_cast<double>(miss));
+      ++locked_;
+    }
+  }
+
+  // (1 - w) y(f) + w pin(f) of track k (meaningful where w > 0).
+  Vec3 blended(std::size_t k, Index f) const noexcept {
     const std::size_t i = static_cast<std::size_t>(f);
     const S w = weight_[k][i];
-    Vec3 t = w > 0 ? Vec3((S(1) - w) * at(output_[k], f) + w * pin_[k][i]) : now;
-    t[rig_.up] = std::max(t[rig_.up], content_floor_[k]);
-    return t;
-  }
-
-  // Leg l of frame f (G_, P_ hold the frame's FK of q): hip and knee by IK to
-  // the ankle's target, the ankle's world orientation kept, then the ankle
-  // turned toward the toe's target and off the floor. Writes q's leg entries.
-  void lock_leg(std::size_t l, Index f, S* q) noexcept {
-    const typename RigT<S>::Leg& leg = rig_.legs[l];
-    const int a = leg.upper, b = leg.lower, c = leg.foot, t = leg.toe;
-    const int up = rig_.up;
-    const std::size_t ka = 2 * l + kAnkle, kt = 2 * l + kToe;
-    const Quat foot_world = G_[c];
-    Quat ga = G_[a], gb = G_[b], gc = foot_world;
-    Vec3 ankle = P_[c];
-    bool changed = false;
-    // Where only the toe is planted (heel off), the ankle goes where the toe's
-    // target puts it with the foot's world orientation kept, a = t_toe - G_c o_toe:
-    // T_ankle = (1 - v) T_a + v (t_toe - G_c o_toe), v = w_toe (1 - w_ankle).
-    Vec3 ankle_target = target(ka, f, P_[c]);
-    {
-      const S wa = weight_[ka][static_cast<std::size_t>(f)];
-      const S v = weight_[kt][static_cast<std::size_t>(f)] * (S(1) - wa);
-      if (v > 0) {
-        const Vec3 from_toe = target(kt, f, P_[t]) - gc * rig_.offsets[static_cast<std::size_t>(t)];
-        ankle_target = (S(1) - v) * ankle_target + v * from_toe;
-      }
-    }
-    if ((ankle_target - P_[c]).norm() > S(0)) {
-      const S leg_length = (P_[b] - P_[a]).norm() + (P_[c] - P_[b]).norm();
-      two_bone_ik<S>(P_[a], P_[b], P_[c], ankle_target, P_[t] - P_[c],
-                     static_cast<S>(options_.reach_epsilon) * leg_length, ga, gb);
-      ankle = P_[a] + ga * rig_.offsets[static_cast<std::size_t>(b)] +
-              gb * rig_.offsets[static_cast<std::size_t>(c)];
-      if (weight_[ka][static_cast<std::size_t>(f)] >= S(1)) {
-        miss_ = std::max(miss_, static_cast<double>((ankle - ankle_target).norm()));
-        ++locked_;
-      }
-      changed = true;
-    }
-    // The toe: the ankle turns by the shortest arc from its toe direction u to
-    // the direction of the toe's target, v; then, if the toe is still below
-    // its floor, down-tilt is taken out keeping the heading:
-    // v_up = (floor - ankle_up), v_horizontal scaled to keep |v| = |u|.
-    const Vec3& toe_offset = rig_.offsets[static_cast<std::size_t>(t)];
-    Vec3 u = gc * toe_offset;
-    const S foot_length = u.norm();
-    if (foot_length > S(0)) {
-      const Vec3 toe_now = ankle + u;
-      const Vec3 toe_target = target(kt, f, toe_now);
-      if ((toe_target - toe_now).norm() > S(0)) {
-        const Vec3 v = toe_target - ankle;
-        if (v.norm() > S(0)) {
-          gc = (Quat::FromTwoVectors(u, v) * gc).normalized();
-          changed = true;
-        }
-      }
-      u = gc * toe_offset;
-      const S floor = content_floor_[kt];
-      // ankle's up component through a dot product: ankle[up] here trips a
-      // false -Warray-bounds of gcc 12 in the float, malloc-guarded build.
-      const S ankle_up = ankle.dot(Vec3::Unit(up));
-      if (ankle_up + u[up] < floor) {
-        Vec3 v = u;
-        v[up] = std::min(foot_length, floor - ankle_up);
-        Vec3 h = u;
-        h[up] = 0;
-        const S hn = h.norm();
-        const S keep = std::sqrt(std::max(S(0), foot_length * foot_length - v[up] * v[up]));
-        if (hn > S(0))
-          for (int i = 0; i < 3; ++i)
-            if (i != up) v[i] = h[i] * keep / hn;
-        gc = (Quat::FromTwoVectors(u, v) * gc).normalized();
-        changed = true;
-      }
-    }
-    if (!changed) return;
-    // Back to local rotations: q_j = (G_parent pre_j)^-1 G_j.
-    const int pa = rig_.parents[static_cast<std::size_t>(a)];
-    store(q, a, (G_[pa] * rig_.pre[static_cast<std::size_t>(a)]).conjugate() * ga);
-    store(q, b, (ga * rig_.pre[static_cast<std::size_t>(b)]).conjugate() * gb);
-    store(q, c, (gb * rig_.pre[static_cast<std::size_t>(c)]).conjugate() * gc);
-    G_[a] = ga;
-    G_[b] = gb;
-    G_[c] = gc;
-    P_[c] = ankle;
-  }
-
-  // Writes a local rotation, in the hemisphere of the joint's old one (the
-  // output stays sign-continuous).
-  static void store(S* q, int j, Quat r) noexcept {
-    r.normalize();
-    S* d = q + 4 * j;
-    const S dot = d[0] * r.w() + d[1] * r.x() + d[2] * r.y() + d[3] * r.z();
-    const S sign = dot < 0 ? S(-1) : S(1);
-    d[0] = sign * r.w();
-    d[1] = sign * r.x();
-    d[2] = sign * r.y();
-    d[3] = sign * r.z();
+    return (S(1) - w) * at(output_[k], f) + w * pin_[k][i];
   }
 
   bool ready_ = false;
