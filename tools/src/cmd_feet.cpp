@@ -14,6 +14,7 @@
 #include "nmd/eval/foot_figure.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/resample.hpp"
+#include "nmd/io/safetensors.hpp"
 #include "nmd/plot/image.hpp"
 
 namespace nmd::tools {
@@ -46,17 +47,8 @@ int cmd_feet(int argc, char** argv) {
   if (foot < 0)
     throw UsageError(
         cat("--foot '", foot_name, "': expected left-ankle, left-toe, right-ankle or right-toe"));
-  std::vector<std::string> names;
-  {
-    const std::string list = a["names"].as<std::string>();
-    std::size_t start = 0;
-    while (!list.empty()) {
-      const std::size_t comma = list.find(',', start);
-      names.push_back(list.substr(start, comma - start));
-      if (comma == std::string::npos) break;
-      start = comma + 1;
-    }
-  }
+  // Comma-separated, as metadata lists are (io/safetensors.hpp).
+  const std::vector<std::string> names = io::split_metadata_list(a["names"].as<std::string>());
   if (!names.empty() && names.size() != files.size() - 1)
     throw UsageError(
         cat("--names gives ", names.size(), " names for ", files.size() - 1, " clips"));
