@@ -21,7 +21,9 @@ function(nmd_add_test name)
   if(NMD_SANITIZE)
     set(spec "~[slow]")
   endif()
-  catch_discover_tests(${name} TEST_SPEC ${spec} TEST_PREFIX "${name}:"
+  # --warn NoTests: a test whose name CTest cannot pass back to Catch (a ";"
+  # splits it) fails instead of matching nothing and passing.
+  catch_discover_tests(${name} TEST_SPEC ${spec} TEST_PREFIX "${name}:" EXTRA_ARGS --warn NoTests
     PROPERTIES ENVIRONMENT "NMD_TEST_DATA=${NMD_DEFAULT_DATA_DIR}")
 endfunction()
 

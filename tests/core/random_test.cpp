@@ -3,7 +3,7 @@
 
 #include "nmd/core/random.hpp"
 
-TEST_CASE("same seed, same numbers; other seed, other numbers", "[core][random]") {
+TEST_CASE("same seed, same numbers - other seed, other numbers", "[core][random]") {
   nmd::Rng a(42), b(42), c(43);
   for (int i = 0; i < 100; ++i) {
     const auto x = a.next_u64();

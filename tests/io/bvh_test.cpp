@@ -222,7 +222,7 @@ TEST_CASE("broken files give one error naming the file, the line and what was ex
   CHECK_NOTHROW(parse_bvh(good, "good.bvh"));
 }
 
-TEST_CASE("hierarchies past the limits are refused: joints, nesting; many siblings are fine",
+TEST_CASE("hierarchies past the limits are refused: joints, nesting - many siblings are fine",
           "[io][bvh]") {
   // 10,000 nested joints (the writer would indent each line by its depth).
   std::string deep = "HIERARCHY\nROOT J0\n{\nOFFSET 0 0 0\n";

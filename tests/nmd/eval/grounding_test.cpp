@@ -164,7 +164,7 @@ TEST_CASE("grounding: feet sliding on the content's planted frames give that spe
   CHECK(g.heading_error == Approx(0).margin(1e-9));
 }
 
-TEST_CASE("grounding: floors are per clip; a foot lifted on planted frames floats",
+TEST_CASE("grounding: floors are per clip - a foot lifted on planted frames floats",
           "[eval][grounding]") {
   const io::Motion m = walk(test_skeleton());
   const GroundingMetrics same = grounding_metrics(m, m, m);

@@ -261,7 +261,7 @@ TEST_CASE("a stream with delay T - 1 equals whole-clip transfer", "[infer][strea
   }
 }
 
-TEST_CASE("a stream warms up by passing frames through, then stylises; reset starts over",
+TEST_CASE("a stream warms up by passing frames through, then stylises - reset starts over",
           "[infer][stream]") {
   const nmd::infer::Model model = load(shipped_model());
   TrainingSide train(shipped_model(), walk());
@@ -282,9 +282,14 @@ TEST_CASE("a stream warms up by passing frames through, then stylises; reset sta
       bool stylised = false;
       REQUIRE(stream.push_frame(train.raw.col(t).data(), out->col(t).data(), &stylised).ok());
       CHECK(stylised == (t >= T - 1));
-      if (t < T - 1) {  // the input frame t - delay (frame 0 before that), unchanged
+      if (t < T - 1) {
+        // The input frame t - delay (frame 0 before that), as the model reads
+        // it and back: each rotation unchanged up to its sign (the shipped
+        // model's heading is taken off its root and put back).
         const Index e = std::max<Index>(t - stream.delay(), 0);
-        CHECK(out->col(t) == train.raw.col(e));
+        for (Index j = 0; j < D; j += 4)
+          CHECK(std::abs(out->col(t).segment<4>(j).dot(train.raw.col(e).segment<4>(j))) >
+                1 - 1e-6f);
       }
       for (Index j = 0; j < D; j += 4)
         CHECK(std::abs(out->col(t).segment<4>(j).norm() - 1) < 1e-5f);

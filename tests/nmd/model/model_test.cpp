@@ -178,7 +178,7 @@ TEST_CASE("content segments: one code per segment, read and used where the segme
   REQUIRE(std::isfinite(losses.total));
 }
 
-TEST_CASE("a seed builds the same model; configs out of range are refused", "[nmd][model]") {
+TEST_CASE("a seed builds the same model - configs out of range are refused", "[nmd][model]") {
   const nmd::NmdConfig c = tiny_config();
   nmd::Nmd a(c, 5), b(c, 5), other(c, 6);
   const auto pa = a.params(), pb = b.params(), po = other.params();

@@ -108,7 +108,7 @@ TEST_CASE("a clip at 30 fps and its 120 fps original give the same rotations", "
   REQUIRE((a - b).cwiseAbs().maxCoeff() < 1e-3);
 }
 
-TEST_CASE("transfer of short clips pads and crops; strength 0 keeps the own style", "[transfer]") {
+TEST_CASE("transfer of short clips pads and crops - strength 0 keeps the own style", "[transfer]") {
   const Xia& x = xia();
   Stylizer s(*x.model);
   const io::Motion walk30 = io::resample(x.walk, 30.0);
