@@ -107,29 +107,54 @@ int main(int argc, char** argv) {
     session.transfer(content.data(), std::min<Index>(300, stream_frames), code.data(), out.data());
   }));
 
-  // Every streamed frame timed; frames that run a window are every hop-th.
-  for (Index t = 0; t < 2 * T; ++t) stream.push_frame(content.data() + t * D, out.data());
-  stream.reset();
-  std::vector<double> all, window_frames, plain_frames;
-  for (Index t = 0; t < stream_frames; ++t) {
-    const auto t0 = Clock::now();
-    stream.push_frame(content.data() + t * D, out.data());
-    const double us = micros(t0, Clock::now());
-    if (t < T) continue;  // warm-up frames run no window
-    all.push_back(us);
-    ((t - (T - 1)) % stream.hop() == 0 ? window_frames : plain_frames).push_back(us);
+  // Every streamed frame timed, of the default stream (a window decoded a
+  // segment at a time, StreamOptions::spread) and, interleaved frame by frame
+  // so both see the same machine, of one decoding each window on its last
+  // frame; frames that end a window are every hop-th.
+  nmd::infer::Stream burst;
+  nmd::infer::StreamOptions burst_options;
+  burst_options.spread = false;
+  if (!burst.init(model, burst_options) || !burst.set_style(code.data())) {
+    std::fprintf(stderr, "nmd_bench_infer: init failed\n");
+    return 1;
   }
-  const Stats frame = stats(all), win = stats(window_frames), plain = stats(plain_frames);
+  for (Index t = 0; t < 2 * T; ++t) {
+    stream.push_frame(content.data() + t * D, out.data());
+    burst.push_frame(content.data() + t * D, out.data());
+  }
+  stream.reset();
+  burst.reset();
+  struct Timed {
+    std::vector<double> all, window_frames, plain_frames;
+  } spread_us, burst_us;
+  for (Index t = 0; t < stream_frames; ++t) {
+    for (auto [s, timed] :
+         {std::make_pair(&stream, &spread_us), std::make_pair(&burst, &burst_us)}) {
+      const auto t0 = Clock::now();
+      s->push_frame(content.data() + t * D, out.data());
+      const double us = micros(t0, Clock::now());
+      if (t < T) continue;  // warm-up frames run no window
+      timed->all.push_back(us);
+      ((t - (T - 1)) % stream.hop() == 0 ? timed->window_frames : timed->plain_frames)
+          .push_back(us);
+    }
+  }
   // The cost per frame amortised over a hop (one window decode per hop
   // frames): the median over hop-frame cycles of their mean, robust to the
   // shared machine's outliers where the plain mean is not.
-  std::vector<double> cycles;
   const std::size_t hop = static_cast<std::size_t>(stream.hop());
-  for (std::size_t i = 0; i + hop <= all.size(); i += hop)
-    cycles.push_back(std::accumulate(all.begin() + static_cast<std::ptrdiff_t>(i),
-                                     all.begin() + static_cast<std::ptrdiff_t>(i + hop), 0.0) /
-                     static_cast<double>(hop));
-  const Stats amortised = stats(cycles);
+  auto amortise = [hop](const std::vector<double>& all) {
+    std::vector<double> cycles;
+    for (std::size_t i = 0; i + hop <= all.size(); i += hop)
+      cycles.push_back(std::accumulate(all.begin() + static_cast<std::ptrdiff_t>(i),
+                                       all.begin() + static_cast<std::ptrdiff_t>(i + hop), 0.0) /
+                       static_cast<double>(hop));
+    return stats(cycles);
+  };
+  const Stats frame = stats(spread_us.all), win = stats(spread_us.window_frames),
+              plain = stats(spread_us.plain_frames), amortised = amortise(spread_us.all);
+  const Stats burst_frame = stats(burst_us.all), burst_win = stats(burst_us.window_frames),
+              burst_plain = stats(burst_us.plain_frames), burst_amortised = amortise(burst_us.all);
 
   // The stream's foot lock (infer/foot_lock_stream.hpp), timed per frame
   // behind the same stream. Its content is a standing pose (frame 0 held,
@@ -175,13 +200,17 @@ int main(int argc, char** argv) {
         "\"frames\": %lld, \"hop\": %lld, \"delay\": %lld, \"weight_bytes\": %zu, "
         "\"session_bytes\": %zu, \"stream_bytes\": %zu, \"lock_frame_median_us\": %.3f, "
         "\"lock_frame_p99_us\": %.3f, \"lock_frame_max_us\": %.3f, "
-        "\"locked_stream_frame_median_us\": %.3f, \"locked_stream_frame_p99_us\": %.3f}\n",
+        "\"locked_stream_frame_median_us\": %.3f, \"locked_stream_frame_p99_us\": %.3f, "
+        "\"burst_frame_median_us\": %.3f, \"burst_frame_amortised_us\": %.3f, "
+        "\"burst_window_frame_us\": %.3f, \"burst_other_frame_us\": %.3f, "
+        "\"burst_frame_p99_us\": %.3f, \"burst_frame_max_us\": %.3f}\n",
         transfer.median, transfer.min, style.median, style.min, long_clip.median, frame.median,
         frame.mean, amortised.median, win.median, plain.median, frame.p99, frame.max,
         static_cast<long long>(T), static_cast<long long>(stream.hop()),
         static_cast<long long>(stream.delay()), model.weight_bytes(), session.memory_bytes(),
         stream.memory_bytes(), lock_frame.median, lock_frame.p99, lock_frame.max,
-        locked_stream.median, locked_stream.p99);
+        locked_stream.median, locked_stream.p99, burst_frame.median, burst_amortised.median,
+        burst_win.median, burst_plain.median, burst_frame.p99, burst_frame.max);
     return 0;
   }
   std::printf("NMD inference, one thread, %s (T=%lld, D=%lld), %d reps\n",
@@ -197,6 +226,12 @@ int main(int argc, char** argv) {
       "frames running a window %.1f us, the others %.2f us; p99 %.1f us, max %.1f us\n",
       static_cast<long long>(stream.hop()), static_cast<long long>(stream.delay()), frame.median,
       frame.mean, win.median, plain.median, frame.p99, frame.max);
+  std::printf(
+      "  the same, each window decoded on its last frame (spread = false): per frame median "
+      "%.2f us, amortised %.2f us; frames running a window %.1f us, the others %.2f us; p99 "
+      "%.1f us, max %.1f us\n",
+      burst_frame.median, burst_amortised.median, burst_win.median, burst_plain.median,
+      burst_frame.p99, burst_frame.max);
   if (has_lock)
     std::printf(
         "  stream foot lock (both legs locked on every frame, %lld of %lld ankle-frames fully): "

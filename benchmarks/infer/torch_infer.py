@@ -172,6 +172,12 @@ def main():
           f"frames that decode a window {ours['stream_window_frame_us']:.1f} us, "
           f"p99 {ours['stream_frame_p99_us']:.1f} us, max {ours['stream_frame_max_us']:.1f} us; "
           f"300-frame clip {ours['transfer_300_us'] / 1e3:.2f} ms")
+    if "burst_frame_median_us" in ours:
+        # The same stream decoding each window on its last frame (StreamOptions::spread = false).
+        print(f"NMD stream, each window decoded on its last frame: median {ours['burst_frame_median_us']:.2f} us, "
+              f"amortised {ours['burst_frame_amortised_us']:.2f} us, "
+              f"frames that decode a window {ours['burst_window_frame_us']:.1f} us, "
+              f"p99 {ours['burst_frame_p99_us']:.1f} us, max {ours['burst_frame_max_us']:.1f} us")
     if ours.get("lock_frame_median_us", 0) > 0:
         # The stream's foot lock, both legs locked on every frame (its worst case).
         print(f"NMD stream foot lock: per frame median {ours['lock_frame_median_us']:.2f} us, "

@@ -245,19 +245,64 @@ TEST_CASE("a stream with delay T - 1 equals whole-clip transfer", "[infer][strea
   Matrix whole(D, F);
   REQUIRE(session.transfer(train.raw.data(), F, style.data(), whole.data()).ok());
 
-  nmd::infer::Stream stream;
-  REQUIRE(stream.init(model, {hop, T - 1}).ok());
-  REQUIRE(stream.set_style(style.data()).ok());
-  Vector out(D);
-  for (Index t = 0; t < F; ++t) {
-    bool stylised = false;
-    REQUIRE(stream.push_frame(train.raw.col(t).data(), out.data(), &stylised).ok());
-    REQUIRE(stylised == (t >= T - 1));
-    const Index e = t - (T - 1);
-    if (e >= 0) {
-      INFO("frame " << e);
-      CHECK((out - whole.col(e)).cwiseAbs().maxCoeff() < kTol);  // the stream batches its encoders
+  // Decoded a segment at a time as the frames come in, and on each window's last frame.
+  for (const bool spread : {true, false}) {
+    nmd::infer::Stream stream;
+    REQUIRE(stream.init(model, {hop, T - 1, spread}).ok());
+    REQUIRE(stream.set_style(style.data()).ok());
+    Vector out(D);
+    for (Index t = 0; t < F; ++t) {
+      bool stylised = false;
+      REQUIRE(stream.push_frame(train.raw.col(t).data(), out.data(), &stylised).ok());
+      REQUIRE(stylised == (t >= T - 1));
+      const Index e = t - (T - 1);
+      if (e >= 0) {
+        INFO("frame " << e << (spread ? ", spread" : ", on the window's last frame"));
+        CHECK((out - whole.col(e)).cwiseAbs().maxCoeff() <
+              kTol);  // the stream batches its encoders
+      }
     }
+  }
+}
+
+TEST_CASE("a stream decoded a segment at a time gives what decoding at the window's end gives",
+          "[infer][stream]") {
+  // The default delay (2 hop - 1) and a short one (hop - 1); hop 5 does not divide T.
+  const auto [path, hop] = GENERATE(std::make_pair(shipped_model(), Index(8)),
+                                    std::make_pair(segments4_model(), Index(5)),
+                                    std::make_pair(legacy_model(), Index(8)));
+  const nmd::infer::Model model = load(path);
+  TrainingSide train(path, walk());
+  const Index D = model.config().features, F = 200;
+  Vector style(model.config().style_dim);
+  nmd::infer::Session session;
+  REQUIRE(session.init(model).ok());
+  REQUIRE(session.encode_style(train.raw.data() + 200 * D, 64, style.data()).ok());
+  for (const Index delay : {Index(-1), hop - 1}) {
+    nmd::infer::Stream spread, burst;
+    REQUIRE(spread.init(model, {hop, delay, true}).ok());
+    REQUIRE(burst.init(model, {hop, delay, false}).ok());
+    REQUIRE(spread.set_style(style.data()).ok());
+    REQUIRE(burst.set_style(style.data()).ok());
+    Vector a(D), b(D);
+    float worst = 0;
+    Index most_spread = 0, most_burst = 0;  // segments decoded on one frame
+    for (Index t = 0; t < F; ++t) {
+      bool sa = false, sb = false;
+      REQUIRE(spread.push_frame(train.raw.col(t).data(), a.data(), &sa).ok());
+      REQUIRE(burst.push_frame(train.raw.col(t).data(), b.data(), &sb).ok());
+      REQUIRE(sa == sb);
+      worst = std::max(worst, (a - b).cwiseAbs().maxCoeff());
+      most_spread = std::max(most_spread, spread.segments_decoded());
+      most_burst = std::max(most_burst, burst.segments_decoded());
+    }
+    const Index n = model.config().content_segments;
+    INFO("hop " << hop << ", delay " << spread.delay() << ", " << n << " segments");
+    CHECK(worst < 1e-5f);
+    // On its last frame a window decodes all n segments unspread; spread, at
+    // most the ceil(n / hop) a frame plus the one its last frame makes ready.
+    CHECK(most_burst == n);
+    CHECK(most_spread <= (n == 1 ? 1 : (n + hop - 1) / hop + 1));
   }
 }
 

@@ -1,15 +1,23 @@
 // Live stylisation: push_frame(frame) -> the stylised frame `delay` frames
 // back. A window of T frames starts every hop frames (as in whole-clip
 // transfer). The content encoder of every window in flight (ceil(T / hop) of
-// them) takes one step per pushed frame, so a window's content code is ready
-// the frame it ends and only its decoder runs then: the cost of a window is
-// spread over the frames instead of falling on one. Each output frame is the blend of the windows
-// that cover it and have ended by the time it is emitted, with hat weights over
-// the last delay + 1 frames of a window (rising from the window's oldest usable
-// frame, falling to its newest), so consecutive windows cross-fade instead of
-// switching. delay = T - 1 uses every covering window with nmd transfer's
-// triangular weights: the stream then equals whole-clip transfer frame for
-// frame (up to the clip's last delay frames, which a stream has not emitted).
+// them) takes one step per pushed frame, and the decoder of a window runs a
+// segment at a time: segment k's content code reads the encoder's state at
+// the segment's last frame, so its L = T / n decoder steps can run as soon as
+// that frame is in, long before the window ends. A scheduler decodes at most
+// ceil(n / hop) segments per frame (the rate they become ready), the windows
+// that end soonest first, and whatever a window that ends on this frame still
+// lacks: every frame costs about the same, no frame carries a whole window
+// (docs/embedding.md, the latency table), and no delay is added
+// (StreamOptions::spread = false decodes each window on its last frame). A model with
+// one content segment (n = 1) has its code only at the window's end and
+// decodes the window there, as a burst. A window decodes with the style set
+// when its first segment is decoded (its first L frames in). Each output frame is the blend of the
+// windows that cover it and have ended by the time it is emitted, with hat weights over the last
+// delay + 1 frames of a window (rising from the window's oldest usable frame, falling to its
+// newest), so consecutive windows cross-fade instead of switching. delay = T - 1 uses every
+// covering window with nmd transfer's triangular weights: the stream then equals whole-clip
+// transfer frame for frame (up to the clip's last delay frames, which a stream has not emitted).
 // delay = hop - 1 is the shortest (one window per frame, no cross-fade).
 //
 // Frames are laid out as in session.hpp (J unit quaternions, w x y z). The
@@ -30,6 +38,11 @@ struct StreamOptions {
   Index hop = 8;     // a window every hop frames, 1 <= hop <= T
   Index delay = -1;  // frames between input and output, hop - 1 <= delay <= T - 1;
                      // -1: 2 hop - 1 (two windows cross-fade on every frame), at most T - 1
+  // Decode each window a segment at a time as its frames come in (every
+  // frame costs about the same), or all of it on its last frame (a lower
+  // mean per frame, but every hop-th frame carries a window's decoder). The
+  // output is the same.
+  bool spread = true;
 };
 
 class Stream {
@@ -58,6 +71,11 @@ class Stream {
     h_next_.resize(H_, slots_);
     c_next_.resize(H_, slots_);
     segment_h_.resize(H_, n_ * slots_);
+    decoder_h_.resize(H_, slots_);
+    slot_style_.resize(S_, slots_);
+    ready_.assign(static_cast<std::size_t>(slots_), 0);
+    decoded_.assign(static_cast<std::size_t>(slots_), 0);
+    budget_ = options.spread ? (n_ + hop_ - 1) / hop_ : 0;
     lstm_ws_.size(step_shape());
     raw_.resize(D_, T_);
     acc_.resize(D_, T_);
@@ -96,6 +114,7 @@ class Stream {
     if (!detail::prepare_frame(*model_, frame, prev, raw_.col(slot).data(), &yaw_(slot, 0)))
       return Status::failure(Code::kNumericError, "the frame has non-finite entries");
     encoder_step(t, raw_.col(slot).data());
+    decode_due(t);
 
     const Index e = t - delay_;  // the frame due now
     const Index es = (e < 0 ? 0 : e) % T_;
@@ -123,6 +142,8 @@ class Stream {
     h_.setZero();
     c_.setZero();
     std::fill(starts_.begin(), starts_.end(), Index(-1));
+    std::fill(ready_.begin(), ready_.end(), Index(0));
+    std::fill(decoded_.begin(), decoded_.end(), Index(0));
   }
 
   Index delay() const noexcept { return delay_; }
@@ -137,6 +158,8 @@ class Stream {
                          &h_next_,
                          &c_next_,
                          &segment_h_,
+                         &decoder_h_,
+                         &slot_style_,
                          &lstm_ws_.gates,
                          &lstm_ws_.cell,
                          &lstm_ws_.tcell,
@@ -157,6 +180,8 @@ class Stream {
   }
   // Frames pushed since init or reset.
   Index frames() const noexcept { return frames_; }
+  // Decoder segments (L = T / n frames each) the last push_frame ran.
+  Index segments_decoded() const noexcept { return last_segments_; }
 
  private:
   // Hat weight of window position p (0 = oldest frame); zero before the first
@@ -170,13 +195,16 @@ class Stream {
 
   // Frame t (sign-fixed, raw) into every window in flight: a window starts in
   // its slot every hop frames from a zero state; a segment's last frame keeps
-  // the hidden state; a window's last frame decodes it.
+  // the hidden state, and the segment is ready to decode.
   void encoder_step(Index t, const float* raw) noexcept {
     if (t % hop_ == 0) {
       const Index w = (t / hop_) % slots_;
       starts_[static_cast<std::size_t>(w)] = t;
       h_.col(w).setZero();
       c_.col(w).setZero();
+      // The slot's previous window was decoded by its last frame (decode_due).
+      ready_[static_cast<std::size_t>(w)] = 0;
+      decoded_[static_cast<std::size_t>(w)] = 0;
     }
     detail::zscore(raw, model_->mean(), model_->stddev(), x_.data(), D_);
     // Every window sees the same frame: one input projection W_ih x for all.
@@ -198,29 +226,58 @@ class Stream {
     for (Index w = 0; w < slots_; ++w) {
       if (!in_window(t, w)) continue;
       const Index p = t - starts_[static_cast<std::size_t>(w)];  // position in the window
-      if ((p + 1) % L_ == 0) segment_h_.col(w * n_ + (p + 1) / L_ - 1) = h_.col(w);
-      if (p == T_ - 1) decode_window(t, w);
+      if ((p + 1) % L_ == 0) {
+        segment_h_.col(w * n_ + (p + 1) / L_ - 1) = h_.col(w);
+        ready_[static_cast<std::size_t>(w)] = (p + 1) / L_;
+      }
     }
+  }
+
+  // The decoding of frame t: ready segments, earliest-ending window first
+  // (a window's segments in order), up to budget_ of them; beyond the budget
+  // only what a window ending at t still lacks, which it needs now. Work
+  // arrives at n / hop segments a frame and the budget is its ceiling, so the
+  // backlog stays bounded and a window's last segment is mostly all that is
+  // left when it ends.
+  void decode_due(Index t) noexcept {
+    last_segments_ = 0;
+    for (Index done = 0;; last_segments_ = done) {
+      Index best = -1, best_end = 0;
+      for (Index w = 0; w < slots_; ++w) {
+        const std::size_t k = static_cast<std::size_t>(w);
+        if (starts_[k] < 0 || decoded_[k] >= ready_[k]) continue;
+        const Index end = starts_[k] + T_ - 1;
+        if (best < 0 || end < best_end) best = w, best_end = end;
+      }
+      if (best < 0) return;
+      if (best_end > t && done >= budget_) return;
+      decode_segment(best);
+      ++done;
+    }
+  }
+
+  // The next segment of the window in slot w into acc_: the frames of it that
+  // are still to be emitted when the window ends, with their hat weights.
+  void decode_segment(Index w) noexcept {
+    const std::size_t s = static_cast<std::size_t>(w);
+    const Index k = decoded_[s], start = starts_[s];
+    if (k == 0) slot_style_.col(w) = style_;  // the window's style, fixed from here
+    const Index first = T_ - 1 - delay_;
+    runner_.decode_segment(k, segment_h_.col(w * n_ + k).data(), slot_style_.col(w).data(),
+                           decoder_h_.col(w).data(), first);
+    for (Index p = std::max(k * L_, first); p < (k + 1) * L_; ++p) {
+      const Index slot = (start + p) % T_;
+      const float weight = hat(p);
+      detail::blend_add(runner_.decoded().col(p).data(), weight, acc_.col(slot).data(), D_);
+      weight_(slot, 0) += weight;
+    }
+    ++decoded_[s];
   }
 
   // Frame t lies in the window of slot w (slots outlast their window when hop does not divide T).
   bool in_window(Index t, Index w) const noexcept {
     const Index start = starts_[static_cast<std::size_t>(w)];
     return start >= 0 && t - start < T_;
-  }
-
-  // The window in slot w, which ended at frame t, into acc_ (only the frames
-  // not yet emitted).
-  void decode_window(Index t, Index w) noexcept {
-    const Index first = T_ - 1 - delay_;
-    runner_.content_from_hidden(segment_h_.col(w * n_).data());
-    runner_.decode(style_.data(), first);
-    for (Index p = first; p < T_; ++p) {
-      const Index slot = (t - T_ + 1 + p) % T_;
-      const float weight = hat(p);
-      detail::blend_add(runner_.decoded().col(p).data(), weight, acc_.col(slot).data(), D_);
-      weight_(slot, 0) += weight;
-    }
   }
 
   const Model* model_ = nullptr;
@@ -233,7 +290,13 @@ class Stream {
   Mat projection_;             // 4H x 1: W_ih x of the frame
   Mat h_, c_;                  // H x slots: the encoder state of each window in flight
   Mat h_next_, c_next_;        // H x slots: the step's output, swapped in
-  Mat segment_h_;  // H x (n slots): hidden states at segment ends, slot w at [w n, (w+1) n)
+  Mat segment_h_;   // H x (n slots): hidden states at segment ends, slot w at [w n, (w+1) n)
+  Mat decoder_h_;   // H x slots: each window's decoder state after its last decoded segment
+  Mat slot_style_;  // S x slots: each window's style code
+  std::vector<Index> ready_;    // slots: segments whose encoder state is in
+  std::vector<Index> decoded_;  // slots: segments decoded into acc_
+  Index last_segments_ = 0;     // segments the last push decoded
+  Index budget_ = 1;  // segments decoded a frame beyond those due: ceil(n / hop), 0 unspread
   kernels::LstmWorkspace<float> lstm_ws_;
   Mat raw_;     // D x T ring: the last T input frames, prepared (frame f in column f % T)
   Mat acc_;     // D x T ring: weighted sums of the frames not yet emitted

@@ -7,6 +7,7 @@
 // of L = T / n frames. A window is D x T column-major (frame k in column k).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -165,27 +166,26 @@ class WindowRunner {
   // (S): decoded() frames [first, T) become raw (de-normalised) features.
   // Steps of segment k take [z_c(k); z_s]; h0 = tanh(init([z_c(0); z_s])).
   void decode(const float* style, Index first = 0) noexcept {
-    const LinearWeights& init = model_->decoder_init();
-    const GruWeights& gru = model_->decoder_gru();
-    for (Index k = 0; k < n_; ++k) {
-      code_in_.topRows(C_) = codes_.col(k);
-      code_in_.bottomRows(S_) = CMap(style, S_, 1);
-      if (k == 0) {
-        kernels::linear_forward<float>(init.w, init.b, code_in_, h0_);
-        h0_ = h0_.array().tanh().matrix();
-      }
-      const float* h_prev = k == 0 ? h0_.data() : gru_y_.col(k * L_ - 1).data();
-      kernels::gru_forward<float>(gru.params(), code_in_, gru_shape(), h_prev,
-                                  gru_y_.middleCols(k * L_, L_), gru_ws_);
-    }
-    const LinearWeights& out = model_->decoder_out();
-    const Index cols = T_ - first;
-    kernels::linear_forward<float>(out.w, out.b, CMap(gru_y_.col(first).data(), H_, cols),
-                                   decoded_.rightCols(cols));
-    const Mat& mean = model_->mean();
-    const Mat& sd = model_->stddev();
-    for (Index k = first; k < T_; ++k)
-      decoded_.col(k) = (decoded_.col(k).array() * sd.array() + mean.array()).matrix();
+    for (Index k = 0; k < n_; ++k)
+      decoder_segment(k, codes_.col(k).data(), style,
+                      k == 0 ? nullptr : gru_y_.col(k * L_ - 1).data());
+    project(first, T_);
+  }
+
+  // One segment k of G_M for a caller that decodes a window a segment at a
+  // time (the stream spreads a window's decoding over its frames): the code
+  // z_c(k) = mu(segment_h) from the encoder's hidden state at the segment's
+  // last frame (H), the decoder state h (H) in (the end of segment k - 1;
+  // not read for k = 0) and out (the end of segment k). decoded() columns
+  // [max(k L, first), (k + 1) L) become raw features. The same arithmetic as
+  // decode(), segment by segment.
+  void decode_segment(Index k, const float* segment_h, const float* style, float* h,
+                      Index first) noexcept {
+    const LinearWeights& mu = model_->content_mu();
+    kernels::linear_forward<float>(mu.w, mu.b, CMap(segment_h, H_, 1), codes_.col(k));
+    decoder_segment(k, codes_.col(k).data(), style, k == 0 ? nullptr : h);
+    MMap(h, H_, 1) = gru_y_.col((k + 1) * L_ - 1);
+    project(std::max(k * L_, first), (k + 1) * L_);
   }
 
   // Bytes of the buffers (the kernels' workspaces include their backward
@@ -207,6 +207,35 @@ class WindowRunner {
   const Mat& decoded() const noexcept { return decoded_; }  // D x T
 
  private:
+  // The GRU steps of segment k from state h_prev (null: h0 from the code)
+  // into gru_y_ columns [k L, (k + 1) L).
+  void decoder_segment(Index k, const float* code, const float* style,
+                       const float* h_prev) noexcept {
+    code_in_.topRows(C_) = CMap(code, C_, 1);
+    code_in_.bottomRows(S_) = CMap(style, S_, 1);
+    if (h_prev == nullptr) {
+      const LinearWeights& init = model_->decoder_init();
+      kernels::linear_forward<float>(init.w, init.b, code_in_, h0_);
+      h0_ = h0_.array().tanh().matrix();
+      h_prev = h0_.data();
+    }
+    kernels::gru_forward<float>(model_->decoder_gru().params(), code_in_, gru_shape(), h_prev,
+                                gru_y_.middleCols(k * L_, L_), gru_ws_);
+  }
+
+  // decoded() columns [from, to) = the de-normalised output layer of gru_y_'s.
+  void project(Index from, Index to) noexcept {
+    if (from >= to) return;
+    const LinearWeights& out = model_->decoder_out();
+    const Index cols = to - from;
+    kernels::linear_forward<float>(out.w, out.b, CMap(gru_y_.col(from).data(), H_, cols),
+                                   decoded_.middleCols(from, cols));
+    const Mat& mean = model_->mean();
+    const Mat& sd = model_->stddev();
+    for (Index k = from; k < to; ++k)
+      decoded_.col(k) = (decoded_.col(k).array() * sd.array() + mean.array()).matrix();
+  }
+
   kernels::SeqShape lstm_shape() const noexcept { return {D_, H_, 1, T_, false}; }
   kernels::SeqShape gru_shape() const noexcept { return {C_ + S_, H_, 1, L_, true}; }
 
