@@ -15,6 +15,7 @@ add_library(nmd_io
   src/dataset_read.cpp
   src/model_data.cpp
   src/rig.cpp
+  src/csv.cpp
 )
 add_library(nmd::io ALIAS nmd_io)
 target_include_directories(nmd_io PUBLIC
