@@ -16,6 +16,7 @@ add_library(nmd_io
   src/model_data.cpp
   src/rig.cpp
   src/csv.cpp
+  src/joint_map.cpp
 )
 add_library(nmd::io ALIAS nmd_io)
 target_include_directories(nmd_io PUBLIC

@@ -99,7 +99,37 @@ MatrixD motion_to_features(const Motion& motion, const FeatureLayout& layout) {
   return out;
 }
 
-Eigen::Vector3d root_side_axis(const Skeleton& skeleton, int root, const double* row) {
+namespace {
+
+// The rest position of joint j in the frame of its ancestor `root`, composing
+// the local transforms between them (x -> R_a x + t_a up the chain) at the
+// values of `row`; false when j is not below root.
+bool position_in(const Skeleton& s, int root, int j, const double* row, Eigen::Vector3d& p) {
+  p = local_translation(s.joint(j), row);
+  for (int a = s.joint(j).parent; a >= 0; a = s.joint(a).parent) {
+    if (a == root) return true;
+    p = local_rotation(s.joint(a), row) * p + local_translation(s.joint(a), row);
+  }
+  return false;
+}
+
+}  // namespace
+
+Eigen::Vector3d root_side_axis(const Skeleton& skeleton, int root, const double* row,
+                               const JointMapRows& map) {
+  // The joint map's upper legs, left minus right, in the root's frame: on
+  // Bandai-Namco (UpperLeg_L before UpperLeg_R, both children of Hips) this
+  // is the pair of children below; on CMU it reaches through the zero-length
+  // LHipJoint / RHipJoint, whose own offsets give no direction.
+  try {
+    const JointMap m = joint_map_for(skeleton, map);
+    Eigen::Vector3d l, r;
+    if (position_in(skeleton, root, m.legs[0].upper, row, l) &&
+        position_in(skeleton, root, m.legs[1].upper, row, r) && (l - r).norm() > 0)
+      return (l - r).normalized();
+  } catch (const ValueError&) {
+    if (!map.empty()) throw;  // a map file that does not fit is an error, not a fallback
+  }
   std::vector<int> children;
   for (int j = 0; j < skeleton.num_joints(); ++j)
     if (skeleton.joint(j).parent == root) children.push_back(j);
@@ -123,7 +153,7 @@ Eigen::Vector3d root_side_axis(const FeatureLayout& layout) {
   Eigen::VectorXd row = Eigen::VectorXd::Zero(layout.skeleton.num_channels());
   for (std::size_t i = 0; i < layout.constant_columns.size(); ++i)
     row[layout.constant_columns[i]] = layout.constant_values[i];
-  return root_side_axis(layout.skeleton, layout.root, row.data());
+  return root_side_axis(layout.skeleton, layout.root, row.data(), layout.joint_map);
 }
 
 std::vector<double> sign_references(const MatrixT<float>& frames) {

@@ -77,6 +77,24 @@ void write_rig(SafetensorsWriter& w, const FeatureLayout& layout) {
   w.add_vector(s::kRigRootTransform, root);
   w.add_i64(s::kRigLegs, legs, {rig.legs.size(), 4});
   w.set_metadata(s::kRigUp, std::to_string(rig.up));
+  std::ostringstream scale;
+  scale.precision(17);
+  scale << rig.unit_scale;
+  w.set_metadata(s::kRigUnitScale, scale.str());
+}
+
+// The joint map by names (the layout's rows, or the ones found by name), so
+// that a model trained with --joints finds its roles again on load. A
+// skeleton whose roles cannot be found has none (and no rig).
+void write_joint_map(SafetensorsWriter& w, const FeatureLayout& layout) {
+  JointMap map;
+  try {
+    map = joint_map_for(layout.skeleton, layout.joint_map);
+  } catch (const ValueError&) {
+    return;
+  }
+  w.set_metadata(nmd::schema::kJointMap,
+                 format_joint_map_rows(joint_map_rows(map, layout.skeleton)));
 }
 
 }  // namespace
@@ -124,6 +142,7 @@ void write_model_data(SafetensorsWriter& w, const ModelData& data, Index feature
     w.add_vector(s::kSideAxis, VectorT<double>(l.side_axis));
     w.set_metadata(s::kHeadingJoint, std::to_string(l.heading_joint));
   }
+  write_joint_map(w, l);
   write_rig(w, l);
 }
 
@@ -198,6 +217,18 @@ ModelData read_model_data(const Checkpoint& c, Index features) {
     if (!side.allFinite() || !(side.norm() > 0))
       throw fail("layout.side_axis is not a finite non-zero vector");
     l.side_axis = side.cast<double>();
+  }
+
+  // Checkpoints before the joint map was stored have no joints.map: their
+  // roles are found by the naming schemes (an empty map), as they were when
+  // those models were trained.
+  if (c.has_metadata(s::kJointMap)) {
+    try {
+      l.joint_map = parse_joint_map_rows(c.metadata(s::kJointMap), path + " (joints.map)");
+      (void)resolve_joint_map(l.joint_map, l.skeleton, path + " (joints.map)");
+    } catch (const Error& e) {
+      throw fail(e.what());
+    }
   }
 
   const int joints = l.skeleton.num_joints();

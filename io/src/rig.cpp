@@ -1,22 +1,16 @@
 // The rig of a model's rotating joints (rig.hpp): the one derivation, used by
-// nmd::transfer's make_rig and by the checkpoint writer.
+// nmd::transfer's make_rig and by the checkpoint writer; the legs from the
+// joint map (joint_map.hpp).
 #include "nmd/io/rig.hpp"
 
 #include <string>
 
 #include "nmd/core/error.hpp"
+#include "nmd/io/joint_map.hpp"
 #include "nmd/io/kinematics.hpp"
 
 namespace nmd::io {
 namespace {
-
-// Leg chains by name, hip to toe, in the naming schemes of the data sets.
-constexpr std::array<std::array<const char*, 4>, 4> kLegNames = {{
-    {"UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L"},  // Bandai-Namco
-    {"UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R"},
-    {"LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"},  // CMU, Xia
-    {"RightUpLeg", "RightLeg", "RightFoot", "RightToeBase"},
-}};
 
 // A rigid transform x -> R x + t.
 struct Rigid {
@@ -37,7 +31,9 @@ RigData derive_rig(const FeatureLayout& layout, const Skeleton& skeleton, const 
     index[static_cast<std::size_t>(j)] = k;
   }
   RigData rig;
-  rig.up = 1;
+  const JointMap map = joint_map_for(skeleton, layout.joint_map);
+  rig.up = map.up;
+  rig.unit_scale = map.unit_scale;
   rig.parents.resize(static_cast<std::size_t>(J));
   rig.offsets.resize(static_cast<std::size_t>(J));
   rig.pre.resize(static_cast<std::size_t>(J));
@@ -74,20 +70,20 @@ RigData derive_rig(const FeatureLayout& layout, const Skeleton& skeleton, const 
       rig.offsets[kk] = m.r * local_translation(joint, row) + m.t;
     }
   }
-  for (const auto& names : kLegNames) {
+  for (const LegJoints& leg : map.legs) {
     std::array<int, 4> chain{};
-    bool found = true;
+    const int joints[4] = {leg.upper, leg.lower, leg.foot, leg.toe};
     for (std::size_t i = 0; i < 4; ++i) {
-      const int j = skeleton.find(names[i]);
-      chain[i] = j >= 0 ? index[static_cast<std::size_t>(j)] : -1;
-      if (j < 0) found = false;
-      if (j >= 0 && chain[i] < 0)
-        throw ValueError(cat("make_rig: leg joint '", names[i], "' does not rotate"));
+      if (joints[i] < 0)
+        throw ValueError(cat("make_rig: the joint map has no lower leg above '",
+                             skeleton.joint(leg.foot).name, "' (the foot lock needs the knee)"));
+      chain[i] = index[static_cast<std::size_t>(joints[i])];
+      if (chain[i] < 0)
+        throw ValueError(
+            cat("make_rig: leg joint '", skeleton.joint(joints[i]).name, "' does not rotate"));
     }
-    if (found) rig.legs.push_back(chain);
+    rig.legs.push_back(chain);
   }
-  if (rig.legs.empty())
-    throw ValueError("make_rig: no legs found (UpperLeg_L.. Toes_L or LeftUpLeg.. LeftToeBase)");
   return rig;
 }
 

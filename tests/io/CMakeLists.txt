@@ -13,6 +13,7 @@ nmd_add_test(test_io
     resample_test.cpp
     rotation_test.cpp
     safetensors_test.cpp
+    joint_map_test.cpp
     dataset_test.cpp
     feature_convention_test.cpp
     $<TARGET_OBJECTS:nmd_io_noexcept_tu>

@@ -154,6 +154,7 @@ int nmd_foot_lock(const nmd_model* model, const float* content, const float* roo
   rig.above_rotation = rf.above_rotation.cast<double>();
   rig.above_translation = rf.above_translation.cast<double>();
   rig.up = rf.up;
+  rig.unit_scale = static_cast<double>(rf.unit_scale);
   for (const auto& l : rf.legs) rig.legs.push_back({l.upper, l.lower, l.foot, l.toe});
   const std::size_t F = static_cast<std::size_t>(frames);
   const std::size_t D = static_cast<std::size_t>(m.config().features);

@@ -17,15 +17,6 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = 180.0 / kPi;
 const double kNaN = std::nan("");
 
-// The first of `names` in the skeleton, else -1.
-int find_any(const io::Skeleton& s, std::initializer_list<const char*> names) {
-  for (const char* n : names) {
-    const int j = s.find(n);
-    if (j >= 0) return j;
-  }
-  return -1;
-}
-
 // Rows of one joint out of a Pose: 3 x F.
 Eigen::Matrix3Xd joint_positions(const io::Pose& pose, int j) {
   Eigen::Matrix3Xd out(3, pose.frames);
@@ -93,46 +84,30 @@ Eigen::Vector3d forward_of(const Eigen::Vector3d& right) {
   return {right.z(), 0.0, -right.x()};
 }
 
-}  // namespace
-
-GroundingJoints find_grounding_joints(const io::Skeleton& s) {
+// The metrics' joints from the map: the hips as the pelvis and the first
+// spine joint for its up direction.
+GroundingJoints grounding_joints(const io::JointMap& map) {
+  if (map.up != kUp)
+    throw ValueError(cat("grounding metrics: the joint map's up axis is ", "xyz"[map.up],
+                         "; the metrics assume Y up"));
   GroundingJoints g;
-  std::string missing;
-  auto need = [&](int& slot, std::initializer_list<const char*> names) {
-    slot = find_any(s, names);
-    if (slot < 0) {
-      std::string alt;
-      for (const char* n : names) alt += (alt.empty() ? "" : " or ") + std::string(n);
-      missing += (missing.empty() ? "" : ", ") + alt;
-    }
-  };
-  need(g.feet[0], {"Foot_L", "LeftFoot"});
-  need(g.feet[1], {"Toes_L", "LeftToeBase"});
-  need(g.feet[2], {"Foot_R", "RightFoot"});
-  need(g.feet[3], {"Toes_R", "RightToeBase"});
-  need(g.up_leg_left, {"UpperLeg_L", "LeftUpLeg"});
-  need(g.up_leg_right, {"UpperLeg_R", "RightUpLeg"});
-  need(g.pelvis, {"Hips"});
-  if (g.pelvis >= 0) {
-    g.spine = s.find("Spine");
-    if (g.spine < 0 || s.joint(g.spine).parent != g.pelvis) {  // else any non-leg child of Hips
-      g.spine = -1;
-      for (int c : s.children(g.pelvis))
-        if (c != g.up_leg_left && c != g.up_leg_right) {
-          g.spine = c;
-          break;
-        }
-    }
-    if (g.spine < 0) missing += (missing.empty() ? "" : ", ") + std::string("a Spine below Hips");
-  }
-  if (!missing.empty())
-    throw ValueError(cat("grounding metrics: the skeleton has no ", missing,
-                         " (Bandai-Namco or CMU/Xia joint names expected)"));
+  g.feet = {map.legs[0].foot, map.legs[0].toe, map.legs[1].foot, map.legs[1].toe};
+  g.up_leg_left = map.legs[0].upper;
+  g.up_leg_right = map.legs[1].upper;
+  g.pelvis = map.hips;
+  g.spine = map.spine.front();
   return g;
 }
 
-GroundingTrack grounding_track(const io::Motion& motion) {
-  const GroundingJoints g = find_grounding_joints(motion.skeleton);
+}  // namespace
+
+GroundingJoints find_grounding_joints(const io::Skeleton& s, const io::JointMapRows& rows) {
+  return grounding_joints(io::joint_map_for(s, rows));
+}
+
+GroundingTrack grounding_track(const io::Motion& motion, const io::JointMapRows& rows) {
+  const io::JointMap map = io::joint_map_for(motion.skeleton, rows);
+  const GroundingJoints g = grounding_joints(map);
   const io::Pose pose = io::forward_kinematics(motion);
   GroundingTrack t;
   t.frames = pose.frames;
@@ -144,6 +119,7 @@ GroundingTrack grounding_track(const io::Motion& motion) {
   t.up_leg_right = joint_positions(pose, g.up_leg_right);
   t.pelvis = joint_positions(pose, g.pelvis);
   t.spine = joint_positions(pose, g.spine);
+  t.unit_scale = map.unit_scale;
   return t;
 }
 
@@ -196,7 +172,13 @@ GroundingMetrics grounding_metrics(const GroundingTrack& content, const Groundin
     throw ValueError("grounding metrics: an empty clip");
   const std::size_t n = static_cast<std::size_t>(std::min(content.frames, output.frames));
   const double dt = content.frame_time;
-  const contacts::Thresholds th;  // the one definition of planted
+  // The one definition of planted, in the content clip's units; lengths are
+  // reported in centimetres (over unit_scale, the same for the three clips of
+  // one skeleton).
+  const double unit = content.unit_scale;
+  contacts::Thresholds th;
+  th.height *= unit;
+  th.speed *= unit;
   GroundingMetrics m;
 
   // Feet: pooled over the four joints and their frames.
@@ -221,9 +203,9 @@ GroundingMetrics grounding_metrics(const GroundingTrack& content, const Groundin
         ++near_floor;
       }
   }
-  m.skate_planted = planted ? skate_p / static_cast<double>(planted) : kNaN;
-  m.height_planted = planted ? height_p / static_cast<double>(planted) : kNaN;
-  m.skate_floor = near_floor ? skate_f / static_cast<double>(near_floor) : kNaN;
+  m.skate_planted = planted ? skate_p / static_cast<double>(planted) / unit : kNaN;
+  m.height_planted = planted ? height_p / static_cast<double>(planted) / unit : kNaN;
+  m.skate_floor = near_floor ? skate_f / static_cast<double>(near_floor) / unit : kNaN;
 
   // Facing: mean |wrap(facing_o - facing_c)|, and the difference of the total turns.
   const std::vector<double> fc = facing_angles(content), fo = facing_angles(output);

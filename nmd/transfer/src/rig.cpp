@@ -18,6 +18,7 @@ RigD to_rig(const io::RigData& d) {
   rig.above_rotation = d.above_rotation;
   rig.above_translation = d.above_translation;
   rig.up = d.up;
+  rig.unit_scale = d.unit_scale;
   for (const auto& l : d.legs) rig.legs.push_back({l[0], l[1], l[2], l[3]});
   const Status s = rig.check();
   if (!s) throw ValueError(cat("make_rig: ", s.message));

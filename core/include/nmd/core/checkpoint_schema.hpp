@@ -66,6 +66,13 @@ inline constexpr const char* kRigRootTransform =
     "rig.root_transform";                            // F32 [7]: t (3), q (w,x,y,z)
 inline constexpr const char* kRigLegs = "rig.legs";  // I64 [L,4]: upper, lower, foot, toe
 inline constexpr const char* kRigUp = "rig.up";      // metadata: the up axis, 0, 1 or 2
+// Metadata, optional: length units per centimetre (io/joint_map.hpp), which
+// scales the foot lock's thresholds; absent (checkpoints before it): 1.
+inline constexpr const char* kRigUnitScale = "rig.unit_scale";
+// Metadata: the joint map's rows as CSV text "role,joint\n..." (io/joint_map.hpp).
+// Absent in checkpoints written before it: the roles are then found by the
+// naming schemes (find_joint_map), which is how those models were trained.
+inline constexpr const char* kJointMap = "joints.map";
 // Metadata: the skeleton as a one-frame BVH text, the root joint, the labels.
 inline constexpr const char* kSkeletonBvh = "skeleton.bvh";
 inline constexpr const char* kRotatingNames = "layout.rotating_names";  // comma-separated

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "nmd/core/types.hpp"
+#include "nmd/io/joint_map.hpp"
 #include "nmd/io/motion.hpp"
 
 namespace nmd::io {
@@ -26,6 +27,11 @@ struct FeatureLayout {
   Eigen::Vector3d side_axis = Eigen::Vector3d::Zero();  // root-local right -> left hip line
   std::vector<double> sign_reference;  // 4 J: joint k's reference rotation at [4k, 4k+4)
 
+  // The joint roles (joint_map.hpp) as rows of names: given by a map file
+  // (--joints) or found automatically; empty means automatic, as for
+  // checkpoints written before the map was stored (joints.map).
+  JointMapRows joint_map;
+
   bool canonical() const { return heading_joint >= 0 || !sign_reference.empty(); }
 
   Index dim() const { return 4 * static_cast<Index>(rotating.size()); }
@@ -43,11 +49,14 @@ FeatureLayout make_feature_layout(const std::vector<const Motion*>& motions,
 // 4k..4k+3 as w, x, y, z), sign-continuous, first frame w >= 0.
 MatrixD motion_to_features(const Motion& motion, const FeatureLayout& layout);
 
-// The root-local side axis of the skeleton: the local translation of the first
-// left/right pair of children of the root (mirror_joint_name), first minus
-// second in file order, at the rest values of `row` (a frame row holding the
-// constant position channels). Throws ValueError when the root has no such pair.
-Eigen::Vector3d root_side_axis(const Skeleton& skeleton, int root, const double* row);
+// The root-local side axis of the skeleton: the joint map's left upper leg
+// minus its right upper leg (joint_map.hpp; `map` empty: found by name), in
+// the root's frame at the rest values of `row` (a frame row holding the
+// constant position channels); without a map, the local translation of the
+// first left/right pair of children of the root (mirror_joint_name), first
+// minus second in file order. Throws ValueError when neither gives a direction.
+Eigen::Vector3d root_side_axis(const Skeleton& skeleton, int root, const double* row,
+                               const JointMapRows& map = {});
 // The same for a layout's skeleton and root, at its constant channels' values.
 Eigen::Vector3d root_side_axis(const FeatureLayout& layout);
 

@@ -26,15 +26,17 @@ struct RigData {
   Eigen::Vector3d above_translation = Eigen::Vector3d::Zero();
   int up = 1;                            // 0 X, 1 Y, 2 Z
   std::vector<std::array<int, 4>> legs;  // L: upper, lower, foot, toe (rotating-joint indices)
+  double unit_scale = 1.0;  // length units per centimetre (JointMap::unit_scale of the skeleton)
 };
 
 // The rig of layout.rotating on `skeleton` (the layout's joints, hierarchy and
 // channels; its own offsets), with the channels that do not rotate a rotating
 // joint (constant positions, static joints' rotations, the static ancestors
-// of the root) read from `row` (one frame of the skeleton's channels). Legs
-// by name: Bandai-Namco's UpperLeg_L, LowerLeg_L, Foot_L, Toes_L (and _R),
-// CMU's LeftUpLeg, LeftLeg, LeftFoot, LeftToeBase (and Right...). Up is Y.
-// Throws ValueError when no leg is found or a leg joint does not rotate.
+// of the root) read from `row` (one frame of the skeleton's channels). The
+// legs, the up axis and the unit come from the joint map (joint_map.hpp):
+// layout.joint_map's rows resolved on `skeleton`, or found by name when the
+// layout has none. Throws ValueError when the map cannot be found or a leg
+// joint does not rotate.
 RigData derive_rig(const FeatureLayout& layout, const Skeleton& skeleton, const double* row);
 
 // The rig at rest on the layout's own skeleton: a row with every position

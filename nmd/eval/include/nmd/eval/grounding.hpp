@@ -3,7 +3,8 @@
 // planted, facing and pelvis-turn errors against the content clip, pelvis lean
 // and sway, and pace. Positions from io::forward_kinematics; "planted" is
 // nmd::contacts::label (core/foot_contacts.hpp), never a second definition.
-// Units: centimetres, seconds, degrees; Y up. Dimensions: F frames, K = 4 foot joints.
+// Units: centimetres (of a Bandai-Namco-sized body: the clip's lengths over
+// the joint map's unit_scale), seconds, degrees; Y up. Dimensions: F frames, K = 4 foot joints.
 #pragma once
 
 #include <array>
@@ -13,20 +14,23 @@
 #include <Eigen/Core>
 
 #include "nmd/core/types.hpp"
+#include "nmd/io/joint_map.hpp"
 #include "nmd/io/motion.hpp"
 
 namespace nmd::eval {
 
-// The joints the metrics read, found by name in a skeleton (Bandai-Namco or
-// CMU/Xia spelling).
+// The joints the metrics read, from the joint map (io/joint_map.hpp).
 struct GroundingJoints {
   std::array<int, 4> feet{};  // left ankle, left toe, right ankle, right toe
   int up_leg_left = -1, up_leg_right = -1;
   int pelvis = -1;  // the moving root joint, Hips
   int spine = -1;   // the pelvis' child that gives its up direction
 };
-// Throws ValueError naming every joint it cannot find under either spelling.
-GroundingJoints find_grounding_joints(const io::Skeleton& skeleton);
+// From the map's rows on the skeleton (empty rows: found by the naming
+// schemes). Throws ValueError naming the missing roles (io::find_joint_map).
+// Y up only (the facing and tilt formulas): another up axis throws.
+GroundingJoints find_grounding_joints(const io::Skeleton& skeleton,
+                                      const io::JointMapRows& map = {});
 
 // The world positions of those joints over a motion (from forward kinematics).
 struct GroundingTrack {
@@ -34,8 +38,11 @@ struct GroundingTrack {
   double frame_time = 1.0 / 30.0;
   std::array<Eigen::Matrix3Xd, 4> feet;  // 3 x F each, in GroundingJoints::feet order
   Eigen::Matrix3Xd up_leg_left, up_leg_right, pelvis, spine;  // 3 x F
+  // Length units per centimetre (io::JointMap::unit_scale): the contact
+  // thresholds are scaled by it, and lengths are reported in centimetres.
+  double unit_scale = 1.0;
 };
-GroundingTrack grounding_track(const io::Motion& motion);
+GroundingTrack grounding_track(const io::Motion& motion, const io::JointMapRows& map = {});
 
 // The metrics of one pair (content clip, style clip, output). NaN where a
 // metric is undefined for the pair (no planted frame, a content tilt that

@@ -62,6 +62,9 @@ struct RigT {
   Vec3 above_translation = Vec3::Zero();
   int up = 1;             // the up axis: 0 X, 1 Y, 2 Z
   std::vector<Leg> legs;  // usually left and right
+  // Length units per centimetre of a Bandai-Namco body (io/joint_map.hpp):
+  // FootLockT::init scales the options' lengths by it.
+  S unit_scale = S(1);
 
   Index joints() const noexcept { return static_cast<Index>(parents.size()); }
 
@@ -198,6 +201,9 @@ void two_bone_ik(const typename RigT<S>::Vec3& a, const typename RigT<S>::Vec3& 
   gb = (r2 * r1 * r0 * gb).normalized();
 }
 
+// Lengths (the thresholds' height and speed, the slack) are in centimetres of
+// a Bandai-Namco body: init() multiplies them by the rig's unit_scale, so one
+// set of options serves metres, inches and other body sizes.
 struct FootLockOptions {
   nmd::contacts::Thresholds thresholds;  // "planted" (core/foot_contacts.hpp)
   Index blend = 5;                       // frames of smoothstep ramp either side of a contact run
@@ -232,8 +238,14 @@ class FootLockT {
     if (!(options.slack >= 0)) return Status::failure(Code::kInvalidArgument, "slack must be >= 0");
     if (!(options.thresholds.height >= 0) || !(options.thresholds.speed > 0))
       return Status::failure(Code::kInvalidArgument, "the contact thresholds must be positive");
+    if (!(rig.unit_scale > S(0)) || !std::isfinite(static_cast<double>(rig.unit_scale)))
+      return Status::failure(Code::kInvalidArgument, "the rig's unit_scale must be positive");
     rig_ = rig;
     options_ = options;
+    const double unit = static_cast<double>(rig.unit_scale);
+    options_.thresholds.height *= unit;
+    options_.thresholds.speed *= unit;
+    options_.slack *= unit;
     max_frames_ = max_frames;
     const std::size_t J = static_cast<std::size_t>(rig.joints());
     const std::size_t tracks = 2 * rig.legs.size();  // ankle and toe of each leg

@@ -366,6 +366,17 @@ class Model {
                   std::string("checkpoint: metadata '") + kRigUp + "' is missing or not 0, 1 or 2");
     Rig r;
     r.up = (*up)[0] - '0';
+    // Optional (checkpoint_schema.hpp): checkpoints before it were all
+    // Bandai-Namco centimetres, unit 1.
+    if (const std::string* scale = v.find_metadata(kRigUnitScale)) {
+      char* end = nullptr;
+      const double value = std::strtod(scale->c_str(), &end);
+      if (scale->empty() || end != scale->c_str() + scale->size() || !(value > 0) ||
+          !std::isfinite(value))
+        return fail(Code::kFormatError, std::string("checkpoint: metadata '") + kRigUnitScale +
+                                            "' is not a positive number");
+      r.unit_scale = static_cast<float>(value);
+    }
     for (Index k = 0; k < J; ++k) {
       r.parents.push_back(static_cast<int>(parents[static_cast<std::size_t>(k)]));
       r.offsets.emplace_back(offsets(k, 0), offsets(k, 1), offsets(k, 2));
