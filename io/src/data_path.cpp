@@ -24,6 +24,10 @@ const std::vector<DataSetName>& known_data_sets() {
   return sets;
 }
 
+DataSetName labels_data_set() {
+  return {"labels", "", LabelPattern::File};
+}
+
 const DataSetName& data_set_by_key(const std::string& key) {
   std::string names;
   for (const DataSetName& s : known_data_sets()) {

@@ -32,6 +32,57 @@ namespace nmd::io {
 
 using namespace dataset_detail;
 
+namespace {
+
+// The split of every source take from the labels file's split column.
+std::vector<Split> splits_from_labels(const std::vector<DatasetTake>& takes,
+                                      const LabelTable& labels) {
+  std::map<std::string, int> by_stem;
+  for (const LabelRow& r : labels.rows) by_stem[r.stem] = r.split;
+  std::vector<Split> out;
+  for (const DatasetTake& t : takes)
+    if (!t.mirrored) {
+      if (static_cast<std::size_t>(t.source) >= out.size())
+        out.resize(static_cast<std::size_t>(t.source) + 1, Split::Train);
+      out[static_cast<std::size_t>(t.source)] = static_cast<Split>(by_stem.at(t.name));
+    }
+  return out;
+}
+
+// A labels file's styles and contents must each have a training take, and,
+// when the takes are split by fraction, enough takes to give every split
+// asked for one of them: fewer cannot be split (the message says how to fix it).
+void check_label_counts(const Dataset& d, const std::vector<Split>& splits) {
+  const LabelTable& labels = d.options().labels;
+  const double v = d.options().splits.validation, t = d.options().splits.test;
+  const std::size_t need = 1 + (v > 0 ? 1 : 0) + (t > 0 ? 1 : 0);
+  for (int kind = 0; kind < 2; ++kind) {
+    const std::vector<std::string>& names = kind == 0 ? d.contents() : d.styles();
+    std::vector<std::size_t> n(names.size(), 0), train(names.size(), 0);
+    for (const DatasetTake& k : d.takes()) {
+      if (k.mirrored) continue;
+      const std::size_t id = static_cast<std::size_t>(kind == 0 ? k.content : k.style);
+      ++n[id];
+      train[id] += splits[static_cast<std::size_t>(k.source)] == Split::Train ? 1 : 0;
+    }
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      if (n[i] == 0) continue;  // a label of mirrored takes only (walk-turn-left -> -right)
+      const char* what = kind == 0 ? "content" : "style";
+      if (!labels.has_split && n[i] < need)
+        throw ValueError(cat(labels.path, ": the ", what, " '", names[i], "' has ", n[i],
+                             n[i] == 1 ? " take" : " takes", ", too few to split into train",
+                             v > 0 ? ", validation" : "", t > 0 ? ", test" : "", " (at least ",
+                             need, "; add a split column, or lower --validation and --test)"));
+      if (train[i] == 0)
+        throw ValueError(cat(labels.path, ": the ", what, " '", names[i], "' has ", n[i],
+                             n[i] == 1 ? " take" : " takes",
+                             " and none in the train split: too few to split"));
+    }
+  }
+}
+
+}  // namespace
+
 // ---- assembling labels, splits, windows and statistics -----------------------------------
 
 Dataset Dataset::build(const std::string& bvh_dir, const DataSetName& set,
@@ -70,6 +121,13 @@ Dataset Dataset::build(const std::string& bvh_dir, const DataSetName& set,
 
 void Dataset::assemble(Raw&& raw) {
   layout_ = std::move(raw.layout);
+  // The joint roles of a user's set (a labels file or a map file) are checked
+  // on its skeleton now: a missing role is an error before training, not a
+  // checkpoint without a foot lock. Kept as the map file's rows (empty: found
+  // by name again on load).
+  if (!options_.labels.rows.empty() || !options_.joint_map.empty())
+    (void)joint_map_for(layout_.skeleton, options_.joint_map, "--joints");
+  layout_.joint_map = options_.joint_map;
   sources_ = std::move(raw.sources);
   skipped_ = std::move(raw.skipped);
   frames_ = std::move(raw.frames);
@@ -100,8 +158,11 @@ void Dataset::assemble(Raw&& raw) {
     if (!t.mirrored)
       src_style[static_cast<std::size_t>(t.source)] = t.style,
       src_content[static_cast<std::size_t>(t.source)] = t.content;
-  const std::vector<Split> splits = split_takes(src_style, src_content, options_.splits);
+  const std::vector<Split> splits = options_.labels.has_split
+                                        ? splits_from_labels(takes_, options_.labels)
+                                        : split_takes(src_style, src_content, options_.splits);
   for (DatasetTake& t : takes_) t.split = splits[static_cast<std::size_t>(t.source)];
+  if (!options_.labels.rows.empty()) check_label_counts(*this, splits);
 
   std::vector<Index> frames;
   std::vector<int> content;

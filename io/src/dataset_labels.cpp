@@ -16,6 +16,7 @@
 #include "nmd/core/error.hpp"
 #include "nmd/core/random.hpp"
 #include "nmd/io/bvh.hpp"
+#include "nmd/io/csv.hpp"
 #include "nmd/io/mirror.hpp"
 #include "nmd/io/resample.hpp"
 #include "nmd/io/safetensors.hpp"
@@ -74,6 +75,57 @@ std::optional<TakeLabel> parse_take_name(const std::string& stem, LabelPattern p
   if (content == "transition")
     return fail("content " + f[1] + " is a transition (dropped, as in the paper)");
   return TakeLabel{f[0], content, f[2]};
+}
+
+// ---- labels from a file --------------------------------------------------------------
+
+LabelTable read_label_table(const std::string& path) {
+  const CsvTable t = read_csv(path);
+  LabelTable table;
+  table.path = path;
+  const int fi = t.column("file"), ci = t.column("content"), si = t.column("style"),
+            pi = t.column("split");
+  if (fi < 0 || ci < 0 || si < 0)
+    throw IoError(t.header_line == 0 ? cat(path, ": no rows (expected the columns "
+                                                 "file,content,style and optionally split)")
+                                     : t.where(t.header_line) +
+                                           "expected a header with the columns file,content,style "
+                                           "(and optionally split)");
+  table.has_split = pi >= 0;
+  const int need = std::max(std::max(fi, ci), std::max(si, pi));
+  std::map<std::string, int> lines;  // stem -> line
+  for (const CsvRow& r : t.rows) {
+    if (static_cast<int>(r.cells.size()) <= need)
+      throw IoError(cat(t.where(r.line), "expected ", need + 1, " columns, got ", r.cells.size()));
+    LabelRow row;
+    row.line = r.line;
+    row.file = r.cells[static_cast<std::size_t>(fi)];
+    row.content = r.cells[static_cast<std::size_t>(ci)];
+    row.style = r.cells[static_cast<std::size_t>(si)];
+    if (row.file.empty() || row.content.empty() || row.style.empty())
+      throw IoError(t.where(r.line) + "an empty file, content or style");
+    for (const std::string* s : {&row.content, &row.style})
+      if (has_separator(*s) || s->find(',') != std::string::npos)
+        throw IoError(cat(t.where(r.line), "the label '", *s, "' holds a tab or newline"));
+    row.stem = std::filesystem::path(row.file).filename().string();
+    if (row.stem.size() > 4 && row.stem.compare(row.stem.size() - 4, 4, ".bvh") == 0)
+      row.stem.resize(row.stem.size() - 4);
+    if (pi >= 0) {
+      const std::string& s = r.cells[static_cast<std::size_t>(pi)];
+      for (Split k : {Split::Train, Split::Validation, Split::Test})
+        if (s == split_name(k)) row.split = static_cast<int>(k);
+      if (row.split < 0)
+        throw IoError(cat(t.where(r.line), "unknown split '", s,
+                          "' (expected train, validation or test)"));
+    }
+    const auto [it, fresh] = lines.emplace(row.stem, r.line);
+    if (!fresh)
+      throw IoError(cat(t.where(r.line), "the file '", row.file, "' has a row already (line ",
+                        it->second, ")"));
+    table.rows.push_back(std::move(row));
+  }
+  if (table.rows.empty()) throw IoError(cat(path, ": no rows"));
+  return table;
 }
 
 // ---- splits and windows --------------------------------------------------------------

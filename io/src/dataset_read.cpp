@@ -33,13 +33,60 @@ using namespace dataset_detail;
 
 namespace {
 
-bool same_hierarchy(const Skeleton& a, const Skeleton& b) {
-  if (a.num_joints() != b.num_joints()) return false;
-  for (int j = 0; j < a.num_joints(); ++j)
-    if (a.joint(j).name != b.joint(j).name || a.joint(j).parent != b.joint(j).parent ||
-        a.joint(j).channels != b.joint(j).channels)
-      return false;
-  return true;
+std::string channels_text(const Joint& j) {
+  std::string s;
+  for (Channel c : j.channels) s += (s.empty() ? "" : " ") + std::string(channel_name(c));
+  return s;
+}
+
+// How two hierarchies differ, naming the first differing joints (empty when
+// the names, parents and channels agree).
+std::string hierarchy_difference(const Skeleton& a, const Skeleton& b) {
+  std::string out;
+  const int n = std::min(a.num_joints(), b.num_joints());
+  int shown = 0;
+  for (int j = 0; j < n && shown < 3; ++j) {
+    const Joint &x = a.joint(j), &y = b.joint(j);
+    std::string d;
+    if (x.name != y.name)
+      d = cat("joint ", j, " is '", y.name, "' here, '", x.name, "' there");
+    else if (x.parent != y.parent)
+      d = cat("joint '", x.name, "' hangs from '", y.parent >= 0 ? b.joint(y.parent).name : "-",
+              "' here, '", x.parent >= 0 ? a.joint(x.parent).name : "-", "' there");
+    else if (x.channels != y.channels)
+      d = cat("joint '", x.name, "' has channels ", channels_text(y), " here, ",
+              channels_text(x), " there");
+    if (!d.empty()) out += (out.empty() ? "" : "; ") + d, ++shown;
+  }
+  if (shown == 0 && a.num_joints() != b.num_joints()) {
+    const Skeleton& longer = a.num_joints() > b.num_joints() ? a : b;
+    out = cat(b.num_joints(), " joints here, ", a.num_joints(), " there (first extra joint '",
+              longer.joint(n).name, "')");
+  }
+  return out;
+}
+
+// The labels of `files` from a labels file: every file needs a row and every
+// row a file (the messages name the file or the row).
+std::vector<TakeLabel> labels_from_table(const std::vector<std::string>& files,
+                                         const LabelTable& table, const std::string& dir) {
+  std::map<std::string, const LabelRow*> by_stem;
+  for (const LabelRow& r : table.rows) by_stem[r.stem] = &r;
+  std::vector<TakeLabel> out;
+  std::set<std::string> present;
+  for (const std::string& f : files) {
+    const std::string stem = stem_of(f);
+    present.insert(stem);
+    const auto it = by_stem.find(stem);
+    if (it == by_stem.end())
+      throw IoError(cat(table.path, ": no row for the file ", f,
+                        " (every .bvh file of the folder needs one)"));
+    out.push_back({it->second->style, it->second->content, stem});
+  }
+  for (const LabelRow& r : table.rows)
+    if (!present.count(r.stem))
+      throw IoError(cat(table.path, ":", r.line, ": the file '", r.file, "' is not in ", dir));
+  return out;
 }
 
 // Runs body(i) for i in [0, n) on the OpenMP threads; each i writes only its
@@ -77,16 +124,25 @@ Dataset::Raw Dataset::read_sources(const std::vector<std::string>& files, const 
   Raw raw;
   std::vector<std::string> kept;
   std::vector<TakeLabel> labels;
-  for (const std::string& f : files) {
-    std::string why;
-    const std::optional<TakeLabel> label =
-        parse_take_name(stem_of(f), set.pattern, options.merge_walk_run, &why);
-    if (!label) {
-      raw.skipped.push_back({f, why});
-      continue;
+  if (set.pattern == LabelPattern::File) {
+    if (options.labels.rows.empty())
+      throw ValueError("data set: labels from a file, but the labels file has no rows");
+    const std::string dir =
+        files.empty() ? std::string() : std::filesystem::path(files.front()).parent_path().string();
+    labels = labels_from_table(files, options.labels, dir);
+    kept = files;
+  } else {
+    for (const std::string& f : files) {
+      std::string why;
+      const std::optional<TakeLabel> label =
+          parse_take_name(stem_of(f), set.pattern, options.merge_walk_run, &why);
+      if (!label) {
+        raw.skipped.push_back({f, why});
+        continue;
+      }
+      kept.push_back(f);
+      labels.push_back(*label);
     }
-    kept.push_back(f);
-    labels.push_back(*label);
   }
 
   std::vector<Motion> motions(kept.size());
@@ -108,10 +164,14 @@ Dataset::Raw Dataset::read_sources(const std::vector<std::string>& files, const 
       continue;
     }
     // One hierarchy for the whole set; offsets may differ (one per actor).
-    if (!used.empty() && !same_hierarchy(motions[i].skeleton, used.front().skeleton))
-      throw IoError(kept[i] +
-                    ": skeleton (joint names, parents or channels) differs from the one of " +
-                    raw.sources.front().file);
+    if (!used.empty()) {
+      const std::string diff = hierarchy_difference(used.front().skeleton, motions[i].skeleton);
+      if (!diff.empty())
+        throw IoError(kept[i] +
+                      ": skeleton (joint names, parents or channels) differs from the one of " +
+                      raw.sources.front().file + ": " + diff +
+                      " (a data set is one skeleton)");
+    }
     raw.sources.push_back(info[i]);
     used.push_back(std::move(motions[i]));
     used_labels.push_back(labels[i]);

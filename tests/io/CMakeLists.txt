@@ -14,6 +14,7 @@ nmd_add_test(test_io
     rotation_test.cpp
     safetensors_test.cpp
     joint_map_test.cpp
+    labels_test.cpp
     dataset_test.cpp
     feature_convention_test.cpp
     $<TARGET_OBJECTS:nmd_io_noexcept_tu>

@@ -23,6 +23,7 @@ namespace {
 struct DataConfig {
   std::string data;  // folder, or empty for $NMD_DATA / ../shared/data
   std::string set = "bandai2";
+  std::string labels, joints;  // --labels labels.csv, --joints map.csv (own data)
   io::DatasetOptions options;
   bool list_skipped = false;
 };
@@ -31,13 +32,18 @@ bool parse_args(int argc, char** argv, DataConfig& c) {
   cxxopts::Options o("nmd data",
                      "Summarise a motion data folder: takes, frames, skeleton, labels,\n"
                      "clips after windowing, splits and skipped files.\n"
-                     "  nmd data [--data DIR] [--set bandai2|bandai1|xia]");
+                     "  nmd data [--data DIR] [--set bandai2|bandai1|xia]\n"
+                     "  nmd data --data DIR --labels labels.csv [--joints map.csv]");
   o.add_options()("h,help", "print this help")("threads", "threads (0: all cores)",
                                                cxxopts::value<int>()->default_value("0"))(
       "data", "data folder, or a folder of BVH files (default: $NMD_DATA, else ../shared/data)",
       cxxopts::value<std::string>()->default_value(""))(
       "set", "data set: bandai2, bandai1 or xia",
       cxxopts::value<std::string>()->default_value("bandai2"))(
+      "labels", "labels file (columns file,content,style, optional split) of the BVH files in --data",
+      cxxopts::value<std::string>()->default_value(""))(
+      "joints", "joint map file (columns role,joint)",
+      cxxopts::value<std::string>()->default_value(""))(
       "seed", "split seed", cxxopts::value<unsigned long long>()->default_value("0"))(
       "validation", "validation fraction of every style x content cell",
       cxxopts::value<double>()->default_value("0.1"))(
@@ -50,6 +56,11 @@ bool parse_args(int argc, char** argv, DataConfig& c) {
   if (!parse_or_help(o, argc, argv, a)) return false;
   c.data = a["data"].as<std::string>();
   c.set = a["set"].as<std::string>();
+  c.labels = a["labels"].as<std::string>();
+  c.joints = a["joints"].as<std::string>();
+  if (!c.labels.empty() && a.count("set")) throw UsageError("--labels replaces --set");
+  if (!c.labels.empty() && c.data.empty())
+    throw UsageError("--labels needs --data, the folder of the BVH files it names");
   c.options.splits.seed = a["seed"].as<unsigned long long>();
   c.options.splits.validation = a["validation"].as<double>();
   c.options.splits.test = a["test"].as<double>();
@@ -106,9 +117,12 @@ void print_table(const char* title, const io::Dataset& d, const std::vector<std:
 int cmd_data(int argc, char** argv) {
   DataConfig c;
   if (!parse_args(argc, argv, c)) return 0;
-  const io::DataSetName& set = io::data_set_by_key(c.set);
-  const std::string root = io::resolve_data_dir(c.data);
-  const std::string dir = io::find_set_dir(root, set);
+  const io::DataSetName set =
+      c.labels.empty() ? io::data_set_by_key(c.set) : io::labels_data_set();
+  const std::string dir =
+      c.labels.empty() ? io::find_set_dir(io::resolve_data_dir(c.data), set) : c.data;
+  if (!c.labels.empty()) c.options.labels = io::read_label_table(c.labels);
+  if (!c.joints.empty()) c.options.joint_map = io::read_joint_map_file(c.joints);
   const io::Dataset d = io::Dataset::build(dir, set, c.options);
 
   const std::size_t S = d.styles().size(), C = d.contents().size();
@@ -147,6 +161,20 @@ int cmd_data(int argc, char** argv) {
               statics.empty() ? "none" : statics.c_str());
   std::printf("  root (moving translation): %s; constant channels: %zu\n",
               l.root >= 0 ? sk.joint(l.root).name.c_str() : "none", l.constant_columns.size());
+  try {  // the joint roles (io/joint_map.hpp): a built-in set always has them
+    const io::JointMap map = io::joint_map_for(sk, l.joint_map, c.joints);
+    std::string legs;
+    for (const io::LegJoints& leg : map.legs)
+      legs += (legs.empty() ? "" : "; ") + sk.joint(leg.upper).name + " > " +
+              (leg.lower >= 0 ? sk.joint(leg.lower).name + " > " : "") + sk.joint(leg.foot).name +
+              " > " + sk.joint(leg.toe).name;
+    std::printf("  joint map (%s): hips %s, spine %s.., legs %s; up %c, %.4g length units per cm\n",
+                map.scheme.c_str(), sk.joint(map.hips).name.c_str(),
+                sk.joint(map.spine.front()).name.c_str(), legs.c_str(), "XYZ"[map.up],
+                map.unit_scale);
+  } catch (const ValueError& e) {
+    std::printf("  joint map: %s\n", e.what());
+  }
 
   // Tables.
   std::vector<std::vector<long>> takes(S, std::vector<long>(C, 0)), clips = takes;

@@ -35,6 +35,7 @@ extern "C" void on_sigint(int) {
 
 struct TrainConfig {
   std::string data, set = "bandai2", out, resume;
+  std::string labels, joints;  // --labels labels.csv, --joints map.csv (own data)
   NmdConfig model;
   TrainOptions run;
   double validation = 0.1, test = 0.1;
@@ -52,6 +53,12 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
                   cxxopts::value<std::string>()->default_value(""))(
       "set", "data set: bandai2, bandai1 or xia",
       cxxopts::value<std::string>()->default_value("bandai2"))(
+      "labels",
+      "labels file of your own data (columns file,content,style, optional split) for the BVH "
+      "files in --data; replaces --set",
+      cxxopts::value<std::string>()->default_value(""))(
+      "joints", "joint map file (columns role,joint) for a skeleton whose names are not found",
+      cxxopts::value<std::string>()->default_value(""))(
       "out", "checkpoint to write (required)", cxxopts::value<std::string>())(
       "epochs", "epochs of the schedule",
       cxxopts::value<int>()->default_value(std::to_string(d.epochs)))(
@@ -84,6 +91,10 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       cxxopts::value<double>()->default_value("0.001"))(
       "lr-neutral", "learning rate of the neutral decoder",
       cxxopts::value<double>()->default_value("0.005"))(
+      "grid-styles", "styles per batch (a small data set of few styles: 2)",
+      cxxopts::value<long>()->default_value(std::to_string(d.grid_styles)))(
+      "grid-contents", "contents per batch (a small data set of few contents: 2)",
+      cxxopts::value<long>()->default_value(std::to_string(d.grid_contents)))(
       "hidden", "hidden size of every recurrent layer",
       cxxopts::value<long>()->default_value(std::to_string(d.hidden)))(
       "content-segments", "content codes per window (a divisor of the window's 32 frames)",
@@ -108,6 +119,11 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   if (!a.count("out")) throw UsageError("--out is required (the checkpoint to write)");
   c.data = a["data"].as<std::string>();
   c.set = a["set"].as<std::string>();
+  c.labels = a["labels"].as<std::string>();
+  c.joints = a["joints"].as<std::string>();
+  if (!c.labels.empty() && a.count("set")) throw UsageError("--labels replaces --set");
+  if (!c.labels.empty() && c.data.empty())
+    throw UsageError("--labels needs --data, the folder of the BVH files it names");
   c.out = a["out"].as<std::string>();
   c.resume = a["resume"].as<std::string>();
   c.model.epochs = a["epochs"].as<int>();
@@ -119,6 +135,8 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.lr = a["lr"].as<double>();
   c.model.lr_neutral = a["lr-neutral"].as<double>();
   c.model.hidden = a["hidden"].as<long>();
+  c.model.grid_styles = a["grid-styles"].as<long>();
+  c.model.grid_contents = a["grid-contents"].as<long>();
   c.model.content_segments = a["content-segments"].as<long>();
   c.model.use_neutral_decoder = a.count("no-neutral-decoder") == 0;
   c.model.use_clustering = a.count("no-clustering-loss") == 0;
@@ -169,9 +187,13 @@ int train(Distributed& dist, int argc, char** argv) {
   if (c.resume.empty())  // before the data loads (a resumed run checks its own config)
     check_batch_parts(c.model, c.run.triplet_groups == 0 ? dist.size() : c.run.triplet_groups);
 
-  const io::DataSetName& set = io::data_set_by_key(c.set);
-  const std::string dir = io::find_set_dir(io::resolve_data_dir(c.data), set);
+  const io::DataSetName set =
+      c.labels.empty() ? io::data_set_by_key(c.set) : io::labels_data_set();
+  const std::string dir =
+      c.labels.empty() ? io::find_set_dir(io::resolve_data_dir(c.data), set) : c.data;
   io::DatasetOptions dopt;
+  if (!c.labels.empty()) dopt.labels = io::read_label_table(c.labels);
+  if (!c.joints.empty()) dopt.joint_map = io::read_joint_map_file(c.joints);
   dopt.windows.length = static_cast<int>(c.model.frames);
   dopt.splits.validation = c.validation;
   dopt.splits.test = c.test;

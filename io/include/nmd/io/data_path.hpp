@@ -13,6 +13,7 @@ namespace nmd::io {
 enum class LabelPattern {
   BandaiNamco,  // dataset-N_{content}_{style}_{take}
   Xia,          // {style}_{contentIndex}_{take}
+  File,         // a labels file (--labels labels.csv): any file names
 };
 
 struct DataSetName {
@@ -22,6 +23,8 @@ struct DataSetName {
 };
 
 const std::vector<DataSetName>& known_data_sets();
+// The set of a labels file: key "labels", the folder given as it is.
+DataSetName labels_data_set();
 // Throws UsageError listing the known names.
 const DataSetName& data_set_by_key(const std::string& key);
 

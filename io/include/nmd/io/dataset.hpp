@@ -16,6 +16,7 @@
 #include "nmd/core/types.hpp"
 #include "nmd/io/data_path.hpp"
 #include "nmd/io/features.hpp"
+#include "nmd/io/joint_map.hpp"
 
 namespace nmd::io {
 
@@ -44,6 +45,29 @@ std::optional<TakeLabel> parse_take_name(const std::string& stem, LabelPattern p
 
 enum class Split : std::uint8_t { Train = 0, Validation = 1, Test = 2 };
 const char* split_name(Split s);
+
+// ---- labels from a file (`--labels labels.csv`) --------------------------------
+
+// One row of a labels file: columns file, content, style and, optionally,
+// split (train, validation or test).
+struct LabelRow {
+  int line = 0;      // in the labels file
+  std::string file;  // as written: a name relative to the data folder, ".bvh" optional
+  std::string stem;  // the file name without folder and .bvh: the take's name
+  std::string content, style;
+  int split = -1;  // a Split, or -1 when the file has no split column
+};
+
+struct LabelTable {
+  std::string path;  // the labels file, for messages
+  std::vector<LabelRow> rows;
+  bool has_split = false;
+};
+
+// Reads a labels file (io/csv.hpp). Throws IoError "file:line: why" for a
+// missing header column, a short row, an empty cell, an unknown split, a
+// file given twice, or a file without rows.
+LabelTable read_label_table(const std::string& path);
 
 struct SplitOptions {
   double validation = 0.1;  // fractions of the takes of every (style, content) cell
@@ -90,6 +114,10 @@ struct DatasetOptions {
   // quaternion sign per joint, the references from the training split. Off:
   // the legacy features the shipped classifiers read.
   bool canonical = false;
+  // Labels from a file instead of the file names (empty rows: by name).
+  LabelTable labels;
+  // The joint map of the set's skeleton (joint_map.hpp; empty: by name).
+  JointMapRows joint_map;
   bool use_cache = true;
   std::string cache_dir;  // empty: repo_data_dir()/cache
   int threads = 0;        // 0: OpenMP's default
@@ -134,10 +162,13 @@ struct SourceInfo {
 class Dataset {
  public:
   // Builds (or loads from the cache) the set in `bvh_dir`, whose file names
-  // follow set.pattern. Throws IoError naming the file for unreadable BVH or a
-  // skeleton that differs from the first file's; files whose names do not
-  // match, Xia transitions and takes shorter than a window are skipped and
-  // listed in skipped().
+  // follow set.pattern, or, when options.labels has rows, whose every .bvh
+  // file has a row there (and every row a file; the rows' splits, when the
+  // table has them, replace split_takes). Throws IoError naming the file for
+  // unreadable BVH or a skeleton that differs from the first file's (with the
+  // differing joints), and naming the row or file for a labels file that does
+  // not match the folder; files whose names do not match, Xia transitions and
+  // takes shorter than a window are skipped and listed in skipped().
   static Dataset build(const std::string& bvh_dir, const DataSetName& set,
                        const DatasetOptions& options = {});
 
