@@ -17,6 +17,7 @@ add_library(nmd_io
   src/rig.cpp
   src/csv.cpp
   src/joint_map.cpp
+  src/retarget.cpp
 )
 add_library(nmd::io ALIAS nmd_io)
 target_include_directories(nmd_io PUBLIC

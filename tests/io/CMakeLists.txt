@@ -15,6 +15,7 @@ nmd_add_test(test_io
     safetensors_test.cpp
     joint_map_test.cpp
     labels_test.cpp
+    retarget_test.cpp
     dataset_test.cpp
     feature_convention_test.cpp
     $<TARGET_OBJECTS:nmd_io_noexcept_tu>

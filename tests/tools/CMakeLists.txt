@@ -6,3 +6,12 @@ if(TARGET nmd)
             -DDATA=${NMD_DEFAULT_DATA_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/hostile
             -P ${CMAKE_CURRENT_SOURCE_DIR}/hostile_test.cmake)
 endif()
+
+# `nmd convert --rig` (io/retarget.hpp) checked with an independent BVH reader:
+# a Bandai-Namco clip on a Mixamo-named rig in metres and back, within 0.1 cm.
+# Debian's python3 (numpy), as the viewer's tests.
+if(TARGET nmd)
+  add_test(NAME "test_tools:nmd convert --rig round trip through a Mixamo rig in metres"
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/rig_test.py $<TARGET_FILE:nmd>
+            ${NMD_DEFAULT_DATA_DIR} ${CMAKE_CURRENT_BINARY_DIR}/rig)
+endif()

@@ -18,6 +18,8 @@
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/io/bvh.hpp"
+#include "nmd/io/joint_map.hpp"
+#include "nmd/io/retarget.hpp"
 #include "nmd/transfer/pairs.hpp"
 #include "nmd/transfer/stylizer.hpp"
 #include "nmd/view/page.hpp"
@@ -33,6 +35,9 @@ struct TransferConfig {
   std::string out_dir;  // with --pairs: where the outputs and the index page go
   TransferOptions options;
   int threads = 2;
+  // --rig: the results on this file's rig (io/retarget.hpp), whose roles come
+  // from --rig-joints when its names are not found.
+  std::string rig, rig_joints;
 };
 
 bool parse_args(int argc, char** argv, TransferConfig& c) {
@@ -41,6 +46,7 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "Perform the content of one BVH clip in the style of another.\n"
       "  nmd transfer --model M --content C.bvh --style S.bvh --out O.bvh\n"
       "  nmd transfer --model M --pairs pairs.csv --out-dir D   (columns content,style,out)\n"
+      "  ... --rig target.bvh: the results on another rig of the same topology\n"
       "The feet are pinned where the content clip plants them (--no-foot-lock: not).");
   add_common_options(o);
   o.add_options()("model", "trained model (.safetensors)", cxxopts::value<std::string>())(
@@ -56,6 +62,12 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "no-foot-lock",
       "keep the decoded legs as they are (the feet are pinned where the content "
       "clip plants them by default)")(
+      "rig",
+      "write the results on this BVH file's rig (hierarchy, names, offsets, channel order, frame "
+      "time; the same topology as the content clip)",
+      cxxopts::value<std::string>()->default_value(""))(
+      "rig-joints", "joint map file (columns role,joint) of the --rig file",
+      cxxopts::value<std::string>()->default_value(""))(
       "foot-lock-planar",
       "pin the feet horizontally only, keeping their decoded height above the ground (more of "
       "the style's leg posture, feet less exactly on the ground; docs/grounding.md)");
@@ -65,6 +77,9 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   if (!a.count("model")) throw UsageError("--model is required");
   c.model = a["model"].as<std::string>();
   c.threads = thread_count(a);
+  c.rig = a["rig"].as<std::string>();
+  c.rig_joints = a["rig-joints"].as<std::string>();
+  if (!c.rig_joints.empty() && c.rig.empty()) throw UsageError("--rig-joints needs --rig");
   c.options.strength = a["strength"].as<double>();
   c.options.hop = a["hop"].as<long>();
   c.options.foot_lock = a.count("no-foot-lock") == 0;
@@ -97,6 +112,13 @@ int cmd_transfer(int argc, char** argv) {
   TransferConfig c;
   if (!parse_args(argc, argv, c)) return 0;
   const std::unique_ptr<ClipModel> model = load_clip_model(c.model);
+  // The target rig, read once; the results keep the model's joint map.
+  io::Motion rig;
+  io::JointMapRows rig_map;
+  if (!c.rig.empty()) {
+    rig = io::read_bvh(c.rig);
+    if (!c.rig_joints.empty()) rig_map = io::read_joint_map_file(c.rig_joints);
+  }
   const auto start = std::chrono::steady_clock::now();
   // Pairs run on c.threads workers, each with its own Stylizer (an inference
   // Session) over the one shared model; a failure stops the others at their
@@ -117,8 +139,9 @@ int cmd_transfer(int argc, char** argv) {
       try {
         const io::Motion content = io::read_bvh(p.content);
         const io::Motion style = io::read_bvh(p.style);
-        const io::Motion out = stylizer.transfer(
+        io::Motion out = stylizer.transfer(
             content, stylizer.style_code(style, c.options.hop, p.style), c.options, p.content);
+        if (!c.rig.empty()) out = io::retarget(out, rig, model->data.layout.joint_map, rig_map);
         const auto parent = std::filesystem::path(p.out).parent_path();
         if (!parent.empty()) std::filesystem::create_directories(parent);
         io::write_bvh(p.out, out);
