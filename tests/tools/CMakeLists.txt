@@ -15,3 +15,12 @@ if(TARGET nmd)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/rig_test.py $<TARGET_FILE:nmd>
             ${NMD_DEFAULT_DATA_DIR} ${CMAKE_CURRENT_BINARY_DIR}/rig)
 endif()
+
+# The README's "Train on your own data" example run as written (a small model
+# on the Xia clips through a labels file, then transfers, one with --rig);
+# about 30 s of training on 2 threads, so not in the sanitizer build.
+if(TARGET nmd AND NOT NMD_SANITIZE)
+  add_test(NAME "test_tools:README example: train on your own data (Xia clips)"
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/own_data_test.py $<TARGET_FILE:nmd>
+            ${PROJECT_SOURCE_DIR} ${NMD_DEFAULT_DATA_DIR} ${CMAKE_CURRENT_BINARY_DIR}/own_data)
+endif()
