@@ -86,8 +86,9 @@ LabelTable read_label_table(const std::string& path) {
   const int fi = t.column("file"), ci = t.column("content"), si = t.column("style"),
             pi = t.column("split");
   if (fi < 0 || ci < 0 || si < 0)
-    throw IoError(t.header_line == 0 ? cat(path, ": no rows (expected the columns "
-                                                 "file,content,style and optionally split)")
+    throw IoError(t.header_line == 0 ? cat(path,
+                                           ": no rows (expected the columns "
+                                           "file,content,style and optionally split)")
                                      : t.where(t.header_line) +
                                            "expected a header with the columns file,content,style "
                                            "(and optionally split)");
@@ -115,8 +116,8 @@ LabelTable read_label_table(const std::string& path) {
       for (Split k : {Split::Train, Split::Validation, Split::Test})
         if (s == split_name(k)) row.split = static_cast<int>(k);
       if (row.split < 0)
-        throw IoError(cat(t.where(r.line), "unknown split '", s,
-                          "' (expected train, validation or test)"));
+        throw IoError(
+            cat(t.where(r.line), "unknown split '", s, "' (expected train, validation or test)"));
     }
     const auto [it, fresh] = lines.emplace(row.stem, r.line);
     if (!fresh)

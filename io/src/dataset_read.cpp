@@ -54,8 +54,8 @@ std::string hierarchy_difference(const Skeleton& a, const Skeleton& b) {
       d = cat("joint '", x.name, "' hangs from '", y.parent >= 0 ? b.joint(y.parent).name : "-",
               "' here, '", x.parent >= 0 ? a.joint(x.parent).name : "-", "' there");
     else if (x.channels != y.channels)
-      d = cat("joint '", x.name, "' has channels ", channels_text(y), " here, ",
-              channels_text(x), " there");
+      d = cat("joint '", x.name, "' has channels ", channels_text(y), " here, ", channels_text(x),
+              " there");
     if (!d.empty()) out += (out.empty() ? "" : "; ") + d, ++shown;
   }
   if (shown == 0 && a.num_joints() != b.num_joints()) {
@@ -169,8 +169,7 @@ Dataset::Raw Dataset::read_sources(const std::vector<std::string>& files, const 
       if (!diff.empty())
         throw IoError(kept[i] +
                       ": skeleton (joint names, parents or channels) differs from the one of " +
-                      raw.sources.front().file + ": " + diff +
-                      " (a data set is one skeleton)");
+                      raw.sources.front().file + ": " + diff + " (a data set is one skeleton)");
     }
     raw.sources.push_back(info[i]);
     used.push_back(std::move(motions[i]));

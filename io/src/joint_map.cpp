@@ -201,11 +201,12 @@ JointMap find_joint_map(const Skeleton& s) {
     if (found > best_found) best_found = found, best_missing = missing, best = &scheme;
   }
   if (best_found == 0)
-    throw ValueError(cat("joint map: the joint names follow no known scheme (Bandai-Namco Foot_L, "
-                         "CMU/Xia LeftFoot, Mixamo mixamorig:LeftFoot)",
-                         hint(s)));
-  throw ValueError(cat("joint map: the ", best->name, " names are incomplete, missing ",
-                       best_missing, hint(s)));
+    throw ValueError(
+        cat("joint map: the joint names follow no known scheme (Bandai-Namco Foot_L, "
+            "CMU/Xia LeftFoot, Mixamo mixamorig:LeftFoot)",
+            hint(s)));
+  throw ValueError(
+      cat("joint map: the ", best->name, " names are incomplete, missing ", best_missing, hint(s)));
 }
 
 JointMap resolve_joint_map(const JointMapRows& rows, const Skeleton& s, const std::string& source) {
@@ -217,7 +218,8 @@ JointMap resolve_joint_map(const JointMapRows& rows, const Skeleton& s, const st
     if (std::find(roles.begin(), roles.end(), role) == roles.end()) {
       std::string known;
       for (const std::string& r : roles) known += (known.empty() ? "" : ", ") + r;
-      throw ValueError(cat("joint map (", source, "): unknown role '", role, "' (roles: ", known, ")"));
+      throw ValueError(
+          cat("joint map (", source, "): unknown role '", role, "' (roles: ", known, ")"));
     }
     if (role != "spine" && !seen.insert(role).second)
       throw ValueError(cat("joint map (", source, "): the role '", role, "' is given twice"));
@@ -243,7 +245,8 @@ JointMap resolve_joint_map(const JointMapRows& rows, const Skeleton& s, const st
   }
   std::string missing;
   for (std::size_t r = 0; r < kLegRoles.size(); ++r)
-    if (leg_value(m, r) < 0 && r % 4 != 1) missing += cat(missing.empty() ? "" : ", ", kLegRoles[r]);
+    if (leg_value(m, r) < 0 && r % 4 != 1)
+      missing += cat(missing.empty() ? "" : ", ", kLegRoles[r]);
   if (!missing.empty())
     throw ValueError(cat("joint map (", source, "): no joint for the roles ", missing, hint(s)));
   complete(m, s, source);
@@ -260,17 +263,17 @@ namespace {
 JointMapRows rows_of(const CsvTable& t) {
   const int ri = t.column("role"), ji = t.column("joint");
   if (ri < 0 || ji < 0)
-    throw IoError(t.header_line == 0 ? cat(t.path, ": no rows (expected the columns role,joint)")
-                                     : t.where(t.header_line) +
-                                           "expected a header with the columns role,joint");
+    throw IoError(t.header_line == 0
+                      ? cat(t.path, ": no rows (expected the columns role,joint)")
+                      : t.where(t.header_line) + "expected a header with the columns role,joint");
   const auto& roles = joint_map_roles();
   JointMapRows rows;
   std::set<std::string> seen;
   for (const CsvRow& row : t.rows) {
     const int need = std::max(ri, ji);
     if (static_cast<int>(row.cells.size()) <= need)
-      throw IoError(cat(t.where(row.line), "expected ", need + 1, " columns, got ",
-                        row.cells.size()));
+      throw IoError(
+          cat(t.where(row.line), "expected ", need + 1, " columns, got ", row.cells.size()));
     const std::string& role = row.cells[static_cast<std::size_t>(ri)];
     const std::string& joint = row.cells[static_cast<std::size_t>(ji)];
     if (std::find(roles.begin(), roles.end(), role) == roles.end()) {
@@ -324,8 +327,8 @@ double joint_map_unit_scale(const JointMap& m, const Skeleton& s) {
   const double leg = sum / 2;
   if (!(leg > 0))
     throw ValueError(cat("joint map: the legs have no length (upper leg '",
-                         s.joint(m.legs[0].upper).name, "' to foot '",
-                         s.joint(m.legs[0].foot).name, "' offsets are zero)"));
+                         s.joint(m.legs[0].upper).name, "' to foot '", s.joint(m.legs[0].foot).name,
+                         "' offsets are zero)"));
   return leg / kReferenceLegLength;
 }
 

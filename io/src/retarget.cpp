@@ -74,8 +74,8 @@ void check_roles(const JointMap& ms, const JointMap& mt, const Skeleton& s, cons
   auto same = [&](const char* role, int js, int jt) {
     if (js != jt)
       throw ValueError(cat("--rig: the ", role, " is joint ", jt, " '",
-                           jt >= 0 ? t.joint(jt).name : "-", "' on the target but joint ", js,
-                           " '", js >= 0 ? s.joint(js).name : "-", "' on the motion"));
+                           jt >= 0 ? t.joint(jt).name : "-", "' on the target but joint ", js, " '",
+                           js >= 0 ? s.joint(js).name : "-", "' on the motion"));
   };
   same("hips", ms.hips, mt.hips);
   const char* side[2] = {"left", "right"};
@@ -95,10 +95,10 @@ void check_roles(const JointMap& ms, const JointMap& mt, const Skeleton& s, cons
 Motion retarget(const Motion& source_in, const Motion& target, const JointMapRows& source_map,
                 const JointMapRows& target_map) {
   const Skeleton& ts = target.skeleton;
-  const Motion source = std::abs(source_in.frame_time - target.frame_time) >
-                                1e-9 * target.frame_time
-                            ? resample(source_in, target.fps())
-                            : source_in;
+  const Motion source =
+      std::abs(source_in.frame_time - target.frame_time) > 1e-9 * target.frame_time
+          ? resample(source_in, target.fps())
+          : source_in;
   const Skeleton& ss = source.skeleton;
   check_topology(ss, ts);
   const JointMap ms = joint_map_for(ss, source_map, "the motion's joint map");
@@ -111,7 +111,8 @@ Motion retarget(const Motion& source_in, const Motion& target, const JointMapRow
   std::vector<Eigen::Quaterniond> k(static_cast<std::size_t>(J), Eigen::Quaterniond::Identity());
   for (int j = 0; j < J; ++j) {
     const int p = ss.joint(j).parent;
-    Eigen::Quaterniond kj = p >= 0 ? k[static_cast<std::size_t>(p)] : Eigen::Quaterniond::Identity();
+    Eigen::Quaterniond kj =
+        p >= 0 ? k[static_cast<std::size_t>(p)] : Eigen::Quaterniond::Identity();
     rest_correction(child_offsets(ts, j), child_offsets(ss, j), kj);
     k[static_cast<std::size_t>(j)] = kj;
     const Joint& tj = ts.joint(j);
@@ -137,8 +138,10 @@ Motion retarget(const Motion& source_in, const Motion& target, const JointMapRow
       const std::size_t jj = static_cast<std::size_t>(j);
       const Joint& tj = ts.joint(j);
       const int p = tj.parent;
-      const Eigen::Quaterniond gp = p >= 0 ? g[static_cast<std::size_t>(p)] : Eigen::Quaterniond::Identity();
-      const Eigen::Vector3d pp = p >= 0 ? pos[static_cast<std::size_t>(p)] : Eigen::Vector3d::Zero();
+      const Eigen::Quaterniond gp =
+          p >= 0 ? g[static_cast<std::size_t>(p)] : Eigen::Quaterniond::Identity();
+      const Eigen::Vector3d pp =
+          p >= 0 ? pos[static_cast<std::size_t>(p)] : Eigen::Vector3d::Zero();
       // Position channels: the world position times u where the joint
       // carries it, else the target's OFFSET.
       Eigen::Vector3d t = tj.offset;
@@ -148,7 +151,8 @@ Motion retarget(const Motion& source_in, const Motion& target, const JointMapRow
       pos[jj] = pp + gp * local_translation(tj, row);
       // Rotation: L^t = (G^t_parent)^-1 G^s K.
       if (tj.num_rotations == 3) {
-        const Eigen::Quaterniond local = (gp.conjugate() * pose.rotation(f, j) * k[jj]).normalized();
+        const Eigen::Quaterniond local =
+            (gp.conjugate() * pose.rotation(f, j) * k[jj]).normalized();
         const Eigen::Vector3d e = quat_to_euler_near(local, tj.euler_order(), previous[jj]);
         previous[jj] = e;
         for (std::size_t r = 0; r < 3; ++r) row[tj.rotation_column[r]] = e[static_cast<Index>(r)];

@@ -37,7 +37,8 @@ Skeleton biped(const std::vector<std::string>& n, double thigh, double shin) {
     j.parent = parent;
     j.offset = offset;
     j.channels = {C::Zrotation, C::Xrotation, C::Yrotation};
-    if (parent < 0 || (n[0].empty() && name == n[1])) j.channels.insert(j.channels.begin(), {C::Xposition, C::Yposition, C::Zposition});
+    if (parent < 0 || (n[0].empty() && name == n[1]))
+      j.channels.insert(j.channels.begin(), {C::Xposition, C::Yposition, C::Zposition});
     return s.add_joint(j);
   };
   const int root = n[0].empty() ? -1 : add(n[0], -1, {0, 0, 0});
@@ -56,13 +57,13 @@ Skeleton biped(const std::vector<std::string>& n, double thigh, double shin) {
 }
 
 const std::vector<std::string> kBandai = {
-    "joint_Root", "Hips",       "Spine",  "Chest",      "Head",       "UpperLeg_L", "LowerLeg_L",
-    "Foot_L",     "Toes_L",     "UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R"};
+    "joint_Root", "Hips",   "Spine",      "Chest",      "Head",   "UpperLeg_L", "LowerLeg_L",
+    "Foot_L",     "Toes_L", "UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R"};
 
 std::vector<std::string> mixamo_names() {
-  std::vector<std::string> n = {"", "Hips",       "Spine",   "Spine1",  "Head",
-                                "LeftUpLeg",  "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg",
-                                "RightLeg",   "RightFoot", "RightToeBase"};
+  std::vector<std::string> n = {
+      "",         "Hips",        "Spine",      "Spine1",   "Head",      "LeftUpLeg",   "LeftLeg",
+      "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase"};
   for (std::string& s : n)
     if (!s.empty()) s = "mixamorig:" + s;
   return n;
@@ -136,11 +137,12 @@ TEST_CASE("joint map: other names from a map file", "[io][joint_map]") {
   REQUIRE_THROWS_WITH(find_joint_map(s), Contains("follow no known scheme") &&
                                              Contains("thigh_l, calf_l") &&
                                              Contains("--joints map.csv"));
-  const std::string path = write_text("ue", "# an Unreal-style rig\nrole,joint\n"
-                                            "hips,pelvis\nleft_upper_leg,thigh_l\nleft_lower_leg,calf_l\n"
-                                            "left_foot,foot_l\nleft_toe,ball_l\n"
-                                            "right_upper_leg,thigh_r\nright_lower_leg,calf_r\n"
-                                            "right_foot,foot_r\nright_toe,ball_r\nup,Y\n");
+  const std::string path = write_text("ue",
+                                      "# an Unreal-style rig\nrole,joint\n"
+                                      "hips,pelvis\nleft_upper_leg,thigh_l\nleft_lower_leg,calf_l\n"
+                                      "left_foot,foot_l\nleft_toe,ball_l\n"
+                                      "right_upper_leg,thigh_r\nright_lower_leg,calf_r\n"
+                                      "right_foot,foot_r\nright_toe,ball_r\nup,Y\n");
   const JointMapRows rows = read_joint_map_file(path);
   const JointMap m = resolve_joint_map(rows, s, path);
   CHECK(m.scheme == path);
@@ -167,25 +169,28 @@ TEST_CASE("joint map: errors name the role, the row and the joints", "[io][joint
   REQUIRE_THROWS_WITH(find_joint_map(s), Contains("Bandai-Namco names are incomplete") &&
                                              Contains("missing left_toe (Toes_L)") &&
                                              Contains("Toe_Left") && Contains("--joints"));
-  const JointMapRows partial = {{"left_upper_leg", "UpperLeg_L"}, {"left_foot", "Foot_L"},
-                                {"right_upper_leg", "UpperLeg_R"}, {"right_foot", "Foot_R"},
+  const JointMapRows partial = {{"left_upper_leg", "UpperLeg_L"},
+                                {"left_foot", "Foot_L"},
+                                {"right_upper_leg", "UpperLeg_R"},
+                                {"right_foot", "Foot_R"},
                                 {"right_toe", "Toes_R"}};
-  REQUIRE_THROWS_WITH(resolve_joint_map(partial, s, "map.csv"),
-                      Contains("map.csv") && Contains("no joint for the roles left_toe") &&
-                          Contains("Toe_Left"));
+  REQUIRE_THROWS_WITH(
+      resolve_joint_map(partial, s, "map.csv"),
+      Contains("map.csv") && Contains("no joint for the roles left_toe") && Contains("Toe_Left"));
   JointMapRows wrong = partial;
   wrong.emplace_back("left_toe", "Toes_L");
-  REQUIRE_THROWS_WITH(resolve_joint_map(wrong, s, "map.csv"),
-                      Contains("left_toe 'Toes_L' is not a joint of the skeleton") &&
-                          Contains("Toe_Left"));
+  REQUIRE_THROWS_WITH(
+      resolve_joint_map(wrong, s, "map.csv"),
+      Contains("left_toe 'Toes_L' is not a joint of the skeleton") && Contains("Toe_Left"));
   JointMapRows swapped = partial;
   swapped.emplace_back("left_toe", "Hips");
   REQUIRE_THROWS_WITH(resolve_joint_map(swapped, s, "map.csv"),
                       Contains("left_toe 'Hips' is not below left_foot 'Foot_L'"));
 
   // The file's own errors name the line.
-  CHECK_THROWS_WITH(read_joint_map_file(write_text("role", "role,joint\nhips,Hips\nknee,LowerLeg_L\n")),
-                    Contains("map.csv:3: unknown role 'knee'") && Contains("left_lower_leg"));
+  CHECK_THROWS_WITH(
+      read_joint_map_file(write_text("role", "role,joint\nhips,Hips\nknee,LowerLeg_L\n")),
+      Contains("map.csv:3: unknown role 'knee'") && Contains("left_lower_leg"));
   CHECK_THROWS_WITH(read_joint_map_file(write_text("twice", "role,joint\nhips,Hips\nhips,Spine\n")),
                     Contains("map.csv:3: the role 'hips' is given twice"));
   CHECK_THROWS_WITH(read_joint_map_file(write_text("header", "name,joint\nhips,Hips\n")),
@@ -207,11 +212,16 @@ TEST_CASE("joint map: a checkpoint carries the map file's rows", "[io][joint_map
   l.root = 0;
   // A map that differs from the automatic one (the spine starts higher up):
   // the checkpoint must give it back, not find the automatic one.
-  l.joint_map = {{"hips", "Hips"},           {"spine", "Spine"},
-                 {"left_upper_leg", "LeftUpLeg"}, {"left_lower_leg", "LeftLeg"},
-                 {"left_foot", "LeftFoot"},   {"left_toe", "LeftToeBase"},
-                 {"right_upper_leg", "RightUpLeg"}, {"right_lower_leg", "RightLeg"},
-                 {"right_foot", "RightFoot"}, {"right_toe", "RightToeBase"}};
+  l.joint_map = {{"hips", "Hips"},
+                 {"spine", "Spine"},
+                 {"left_upper_leg", "LeftUpLeg"},
+                 {"left_lower_leg", "LeftLeg"},
+                 {"left_foot", "LeftFoot"},
+                 {"left_toe", "LeftToeBase"},
+                 {"right_upper_leg", "RightUpLeg"},
+                 {"right_lower_leg", "RightLeg"},
+                 {"right_foot", "RightFoot"},
+                 {"right_toe", "RightToeBase"}};
   const nmd::Index D = l.dim();
   data.mean = nmd::Vector::Zero(D);
   data.stddev = nmd::Vector::Ones(D);

@@ -100,10 +100,12 @@ TEST_CASE("labels file: errors name the row or the file", "[io][dataset][labels]
     CHECK_THROWS_WITH(
         read_label_table(write(csv_dir, "labels.csv", "file,content,style\na.bvh,x,y\na,x,z\n")),
         Contains("labels.csv:3: the file 'a' has a row already (line 2)"));
-    CHECK_THROWS_WITH(read_label_table(write(csv_dir, "labels.csv", "file,style\na.bvh,x\n")),
-                      Contains("labels.csv:1: expected a header with the columns file,content,style"));
-    CHECK_THROWS_WITH(read_label_table(write(csv_dir, "labels.csv", "file,content,style\na.bvh,x\n")),
-                      Contains("labels.csv:2: expected 3 columns, got 2"));
+    CHECK_THROWS_WITH(
+        read_label_table(write(csv_dir, "labels.csv", "file,style\na.bvh,x\n")),
+        Contains("labels.csv:1: expected a header with the columns file,content,style"));
+    CHECK_THROWS_WITH(
+        read_label_table(write(csv_dir, "labels.csv", "file,content,style\na.bvh,x\n")),
+        Contains("labels.csv:2: expected 3 columns, got 2"));
   }
   SECTION("two skeletons in one set: the differing joints named") {
     const std::string dir = own_folder("skeletons");
@@ -115,9 +117,9 @@ TEST_CASE("labels file: errors name the row or the file", "[io][dataset][labels]
     write(dir, "clip-e.bvh", text);
     const std::string csv =
         write(csv_dir, "labels.csv", std::string(kLabels) + "clip-e.bvh,stroll,haughty,train\n");
-    REQUIRE_THROWS_WITH(Dataset::build(dir, labels_data_set(), with_labels(csv)),
-                        Contains("clip-e.bvh: skeleton") &&
-                            Contains("is 'LeftAnkle' here, 'LeftFoot' there"));
+    REQUIRE_THROWS_WITH(
+        Dataset::build(dir, labels_data_set(), with_labels(csv)),
+        Contains("clip-e.bvh: skeleton") && Contains("is 'LeftAnkle' here, 'LeftFoot' there"));
   }
   SECTION("a content or style with too few takes to split") {
     const std::string dir = own_folder("few");
@@ -136,10 +138,11 @@ TEST_CASE("labels file: errors name the row or the file", "[io][dataset][labels]
     o.splits.test = 0;
     CHECK(Dataset::build(dir, labels_data_set(), o).takes().size() == 8);
     // A split column that leaves a style no training take.
-    const std::string none = write(csv_dir, "labels.csv",
-                                   "file,content,style,split\nclip-a.bvh,stroll,furious,train\n"
-                                   "clip-b.bvh,strike,furious,train\nclip-c.bvh,stroll,haughty,test\n"
-                                   "clip-d.bvh,strike,haughty,validation\n");
+    const std::string none =
+        write(csv_dir, "labels.csv",
+              "file,content,style,split\nclip-a.bvh,stroll,furious,train\n"
+              "clip-b.bvh,strike,furious,train\nclip-c.bvh,stroll,haughty,test\n"
+              "clip-d.bvh,strike,haughty,validation\n");
     REQUIRE_THROWS_WITH(Dataset::build(dir, labels_data_set(), with_labels(none)),
                         Contains("the style 'haughty' has 2 takes and none in the train split"));
   }

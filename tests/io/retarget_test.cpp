@@ -53,15 +53,16 @@ TEST_CASE("retarget: rigs the joint maps do not match are refused", "[io][retarg
   REQUIRE_THROWS_WITH(retarget(m, swapped), Contains("--rig: the left upper leg is joint") &&
                                                 Contains("on the target but joint"));
   // A joint map that says the target is Z up.
-  REQUIRE_THROWS_WITH(retarget(m, m, {}, {{"left_upper_leg", "LeftUpLeg"},
-                                          {"left_foot", "LeftFoot"},
-                                          {"left_toe", "LeftToeBase"},
-                                          {"right_upper_leg", "RightUpLeg"},
-                                          {"right_foot", "RightFoot"},
-                                          {"right_toe", "RightToeBase"},
-                                          {"left_lower_leg", "LeftLeg"},
-                                          {"right_lower_leg", "RightLeg"},
-                                          {"up", "z"}}),
+  REQUIRE_THROWS_WITH(retarget(m, m, {},
+                               {{"left_upper_leg", "LeftUpLeg"},
+                                {"left_foot", "LeftFoot"},
+                                {"left_toe", "LeftToeBase"},
+                                {"right_upper_leg", "RightUpLeg"},
+                                {"right_foot", "RightFoot"},
+                                {"right_toe", "RightToeBase"},
+                                {"left_lower_leg", "LeftLeg"},
+                                {"right_lower_leg", "RightLeg"},
+                                {"up", "z"}}),
                       Contains("the target's up axis is z, the motion's y"));
   // Fewer joints: not the same topology.
   Motion small = m;

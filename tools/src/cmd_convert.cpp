@@ -13,8 +13,8 @@
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/joint_map.hpp"
 #include "nmd/io/mirror.hpp"
-#include "nmd/io/retarget.hpp"
 #include "nmd/io/resample.hpp"
+#include "nmd/io/retarget.hpp"
 
 namespace nmd::tools {
 
@@ -47,8 +47,8 @@ bool parse_args(int argc, char** argv, ConvertConfig& c) {
       "joints", "joint map file (columns role,joint) of IN",
       cxxopts::value<std::string>()->default_value(""))(
       "rig-joints", "joint map file (columns role,joint) of the --rig file",
-      cxxopts::value<std::string>()->default_value(""))(
-      "files", "input and output", cxxopts::value<std::vector<std::string>>());
+      cxxopts::value<std::string>()->default_value(""))("files", "input and output",
+                                                        cxxopts::value<std::vector<std::string>>());
   o.parse_positional({"files"});
   o.positional_help("IN.bvh OUT.bvh");
   cxxopts::ParseResult a;
@@ -101,8 +101,9 @@ int cmd_convert(int argc, char** argv) {
   }
   if (!c.rig.empty()) {
     const io::Motion rig = io::read_bvh(c.rig);
-    m = io::retarget(m, rig, c.joints.empty() ? io::JointMapRows{} : io::read_joint_map_file(c.joints),
-                     c.rig_joints.empty() ? io::JointMapRows{} : io::read_joint_map_file(c.rig_joints));
+    m = io::retarget(
+        m, rig, c.joints.empty() ? io::JointMapRows{} : io::read_joint_map_file(c.joints),
+        c.rig_joints.empty() ? io::JointMapRows{} : io::read_joint_map_file(c.rig_joints));
   }
   io::write_bvh(c.output, m);
   std::printf("%s: %lld frames at %.6g fps -> %s: %lld frames at %.6g fps%s%s\n", c.input.c_str(),

@@ -40,7 +40,8 @@ bool parse_args(int argc, char** argv, DataConfig& c) {
       cxxopts::value<std::string>()->default_value(""))(
       "set", "data set: bandai2, bandai1 or xia",
       cxxopts::value<std::string>()->default_value("bandai2"))(
-      "labels", "labels file (columns file,content,style, optional split) of the BVH files in --data",
+      "labels",
+      "labels file (columns file,content,style, optional split) of the BVH files in --data",
       cxxopts::value<std::string>()->default_value(""))(
       "joints", "joint map file (columns role,joint)",
       cxxopts::value<std::string>()->default_value(""))(
@@ -117,8 +118,7 @@ void print_table(const char* title, const io::Dataset& d, const std::vector<std:
 int cmd_data(int argc, char** argv) {
   DataConfig c;
   if (!parse_args(argc, argv, c)) return 0;
-  const io::DataSetName set =
-      c.labels.empty() ? io::data_set_by_key(c.set) : io::labels_data_set();
+  const io::DataSetName set = c.labels.empty() ? io::data_set_by_key(c.set) : io::labels_data_set();
   const std::string dir =
       c.labels.empty() ? io::find_set_dir(io::resolve_data_dir(c.data), set) : c.data;
   if (!c.labels.empty()) c.options.labels = io::read_label_table(c.labels);

@@ -58,8 +58,8 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "files in --data; replaces --set",
       cxxopts::value<std::string>()->default_value(""))(
       "joints", "joint map file (columns role,joint) for a skeleton whose names are not found",
-      cxxopts::value<std::string>()->default_value(""))(
-      "out", "checkpoint to write (required)", cxxopts::value<std::string>())(
+      cxxopts::value<std::string>()->default_value(""))("out", "checkpoint to write (required)",
+                                                        cxxopts::value<std::string>())(
       "epochs", "epochs of the schedule",
       cxxopts::value<int>()->default_value(std::to_string(d.epochs)))(
       "batch", "windows per batch (a multiple of 16)",
@@ -187,8 +187,7 @@ int train(Distributed& dist, int argc, char** argv) {
   if (c.resume.empty())  // before the data loads (a resumed run checks its own config)
     check_batch_parts(c.model, c.run.triplet_groups == 0 ? dist.size() : c.run.triplet_groups);
 
-  const io::DataSetName set =
-      c.labels.empty() ? io::data_set_by_key(c.set) : io::labels_data_set();
+  const io::DataSetName set = c.labels.empty() ? io::data_set_by_key(c.set) : io::labels_data_set();
   const std::string dir =
       c.labels.empty() ? io::find_set_dir(io::resolve_data_dir(c.data), set) : c.data;
   io::DatasetOptions dopt;

@@ -195,7 +195,8 @@ TEST_CASE("grounding: floors are per clip; a foot lifted on planted frames float
 TEST_CASE("grounding: a skeleton without a foot joint is a clear error", "[eval][grounding]") {
   const io::Motion m = walk(test_skeleton("Toe_Left"));
   REQUIRE_THROWS_AS(grounding_track(m), ValueError);
-  REQUIRE_THROWS_WITH(grounding_track(m), Contains("missing left_toe (Toes_L)") && Contains("Toe_Left") && Contains("--joints"));
+  REQUIRE_THROWS_WITH(grounding_track(m), Contains("missing left_toe (Toes_L)") &&
+                                              Contains("Toe_Left") && Contains("--joints"));
 }
 
 TEST_CASE("grounding: a real set-2 walk", "[eval][grounding][data]") {

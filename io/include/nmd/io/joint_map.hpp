@@ -65,8 +65,9 @@ JointMap find_joint_map(const Skeleton& skeleton);
 // The map of `rows` on `skeleton` (`source` names the rows in messages):
 // roles not given are found as find_joint_map would (root: joint 0; hips: the
 // upper legs' common ancestor; spine: the hips' children toward a head), the
-// leg roles must be given (the lower legs may be left out). Throws ValueError naming an unknown role, a
-// joint not in the skeleton (with the skeleton's joints) or a missing role.
+// leg roles must be given (the lower legs may be left out). Throws
+// ValueError naming an unknown role, a joint not in the skeleton (with the
+// skeleton's joints) or a missing role.
 JointMap resolve_joint_map(const JointMapRows& rows, const Skeleton& skeleton,
                            const std::string& source);
 
