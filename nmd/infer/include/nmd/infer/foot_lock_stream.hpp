@@ -63,8 +63,15 @@ class FootLockStreamT {
     if (!(options.slack >= 0)) return Status::failure(Code::kInvalidArgument, "slack must be >= 0");
     if (!(options.thresholds.height >= 0) || !(options.thresholds.speed > 0))
       return Status::failure(Code::kInvalidArgument, "the contact thresholds must be positive");
+    if (!(rig.unit_scale > S(0)) || !std::isfinite(static_cast<double>(rig.unit_scale)))
+      return Status::failure(Code::kInvalidArgument, "the rig's unit_scale must be positive");
     rig_ = rig;
     options_ = options;
+    // Lengths in centimetres of a Bandai-Namco body, as FootLockT::init scales them.
+    const double unit = static_cast<double>(rig.unit_scale);
+    options_.thresholds.height *= unit;
+    options_.thresholds.speed *= unit;
+    options_.slack *= unit;
     lookahead_ = lookahead;
     frame_time_ = frame_time;
     ring_ = lookahead + 2;  // frames e - 1 .. t
