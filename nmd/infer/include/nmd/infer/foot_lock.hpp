@@ -347,6 +347,46 @@ struct FootLockOptions {
   bool pin_height = true;
 };
 
+namespace detail {
+
+// `scaled` = options with its lengths (the thresholds, the slack) in the
+// rig's units, once the options and the rig's unit are ones a lock can run with.
+template <class S>
+Status scaled_options(const RigT<S>& rig, const FootLockOptions& options,
+                      FootLockOptions& scaled) noexcept {
+  if (options.blend < 0) return Status::failure(Code::kInvalidArgument, "blend must be >= 0");
+  if (!(options.reach_epsilon > 0 && options.reach_epsilon < 0.5))
+    return Status::failure(Code::kInvalidArgument, "reach_epsilon must be in (0, 0.5)");
+  if (!(options.slack >= 0)) return Status::failure(Code::kInvalidArgument, "slack must be >= 0");
+  if (!(options.thresholds.height >= 0) || !(options.thresholds.speed > 0))
+    return Status::failure(Code::kInvalidArgument, "the contact thresholds must be positive");
+  if (!(rig.unit_scale > S(0)) || !std::isfinite(static_cast<double>(rig.unit_scale)))
+    return Status::failure(Code::kInvalidArgument, "the rig's unit_scale must be positive");
+  scaled = options;
+  const double unit = static_cast<double>(rig.unit_scale);
+  scaled.thresholds.height *= unit;
+  scaled.thresholds.speed *= unit;
+  scaled.slack *= unit;
+  return Status::success();
+}
+
+// reach[2 l] (reach[2 l + 1]): the farthest leg l's ankle (toe) gets from its
+// hip, l1 + l2 (+ the foot), less the over-reach margin.
+template <class S>
+void leg_reach(const RigT<S>& rig, double reach_epsilon, std::vector<S>& reach) {
+  reach.assign(2 * rig.legs.size(), S(0));
+  for (std::size_t l = 0; l < rig.legs.size(); ++l) {
+    const auto& leg = rig.legs[l];
+    const S legs = rig.offsets[static_cast<std::size_t>(leg.lower)].norm() +
+                   rig.offsets[static_cast<std::size_t>(leg.foot)].norm();
+    const S eps = static_cast<S>(reach_epsilon) * legs;
+    reach[2 * l] = legs - eps;
+    reach[2 * l + 1] = legs + rig.offsets[static_cast<std::size_t>(leg.toe)].norm() - eps;
+  }
+}
+
+}  // namespace detail
+
 // Locks the feet of decoded clips to the content clip's contacts. One per
 // thread; init() sizes it for clips of up to max_frames frames.
 template <class S>
@@ -361,20 +401,9 @@ class FootLockT {
     const Status s = rig.check();
     if (!s) return s;
     if (max_frames < 1) return Status::failure(Code::kInvalidArgument, "max_frames must be >= 1");
-    if (options.blend < 0) return Status::failure(Code::kInvalidArgument, "blend must be >= 0");
-    if (!(options.reach_epsilon > 0 && options.reach_epsilon < 0.5))
-      return Status::failure(Code::kInvalidArgument, "reach_epsilon must be in (0, 0.5)");
-    if (!(options.slack >= 0)) return Status::failure(Code::kInvalidArgument, "slack must be >= 0");
-    if (!(options.thresholds.height >= 0) || !(options.thresholds.speed > 0))
-      return Status::failure(Code::kInvalidArgument, "the contact thresholds must be positive");
-    if (!(rig.unit_scale > S(0)) || !std::isfinite(static_cast<double>(rig.unit_scale)))
-      return Status::failure(Code::kInvalidArgument, "the rig's unit_scale must be positive");
+    const Status o = detail::scaled_options(rig, options, options_);
+    if (!o) return o;
     rig_ = rig;
-    options_ = options;
-    const double unit = static_cast<double>(rig.unit_scale);
-    options_.thresholds.height *= unit;
-    options_.thresholds.speed *= unit;
-    options_.slack *= unit;
     max_frames_ = max_frames;
     const std::size_t J = static_cast<std::size_t>(rig.joints());
     const std::size_t tracks = 2 * rig.legs.size();  // ankle and toe of each leg
@@ -384,16 +413,7 @@ class FootLockT {
     content_.assign(tracks, std::vector<S>(3 * F));
     output_.assign(tracks, std::vector<S>(3 * F));
     hip_.assign(tracks, std::vector<S>(3 * F));
-    reach_.assign(tracks, S(0));
-    for (std::size_t l = 0; l < rig.legs.size(); ++l) {
-      // The farthest an ankle (toe) gets from its hip: l1 + l2 (+ the foot).
-      const auto& leg = rig.legs[l];
-      const S legs = rig.offsets[static_cast<std::size_t>(leg.lower)].norm() +
-                     rig.offsets[static_cast<std::size_t>(leg.foot)].norm();
-      const S eps = static_cast<S>(options.reach_epsilon) * legs;
-      reach_[2 * l + kAnkle] = legs - eps;
-      reach_[2 * l + kToe] = legs + rig.offsets[static_cast<std::size_t>(leg.toe)].norm() - eps;
-    }
+    detail::leg_reach(rig, options.reach_epsilon, reach_);
     contact_.assign(tracks, std::vector<unsigned char>(F));
     weight_.assign(tracks, std::vector<S>(F));
     pin_.assign(tracks, std::vector<Vec3>(F));

@@ -57,21 +57,9 @@ class FootLockStreamT {
       return Status::failure(Code::kInvalidArgument, "the lock's lookahead must be >= 1 frame");
     if (!(frame_time > 0) || !std::isfinite(frame_time))
       return Status::failure(Code::kInvalidArgument, "the frame time must be positive");
-    if (options.blend < 0) return Status::failure(Code::kInvalidArgument, "blend must be >= 0");
-    if (!(options.reach_epsilon > 0 && options.reach_epsilon < 0.5))
-      return Status::failure(Code::kInvalidArgument, "reach_epsilon must be in (0, 0.5)");
-    if (!(options.slack >= 0)) return Status::failure(Code::kInvalidArgument, "slack must be >= 0");
-    if (!(options.thresholds.height >= 0) || !(options.thresholds.speed > 0))
-      return Status::failure(Code::kInvalidArgument, "the contact thresholds must be positive");
-    if (!(rig.unit_scale > S(0)) || !std::isfinite(static_cast<double>(rig.unit_scale)))
-      return Status::failure(Code::kInvalidArgument, "the rig's unit_scale must be positive");
+    const Status o = detail::scaled_options(rig, options, options_);
+    if (!o) return o;
     rig_ = rig;
-    options_ = options;
-    // Lengths in centimetres of a Bandai-Namco body, as FootLockT::init scales them.
-    const double unit = static_cast<double>(rig.unit_scale);
-    options_.thresholds.height *= unit;
-    options_.thresholds.speed *= unit;
-    options_.slack *= unit;
     lookahead_ = lookahead;
     frame_time_ = frame_time;
     ring_ = lookahead + 2;  // frames e - 1 .. t
@@ -85,15 +73,7 @@ class FootLockStreamT {
     contact_.assign(tracks * R, 0);
     root_.assign(3 * R, S(0));
     track_.assign(tracks, Track{});
-    reach_.assign(tracks, S(0));
-    for (std::size_t l = 0; l < rig.legs.size(); ++l) {
-      const auto& leg = rig.legs[l];
-      const S legs = rig.offsets[static_cast<std::size_t>(leg.lower)].norm() +
-                     rig.offsets[static_cast<std::size_t>(leg.foot)].norm();
-      const S eps = static_cast<S>(options.reach_epsilon) * legs;
-      reach_[2 * l + kAnkle] = legs - eps;
-      reach_[2 * l + kToe] = legs + rig.offsets[static_cast<std::size_t>(leg.toe)].norm() - eps;
-    }
+    detail::leg_reach(rig, options.reach_epsilon, reach_);
     ready_ = true;
     reset();
     return Status::success();
