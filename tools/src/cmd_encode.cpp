@@ -11,6 +11,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "interrupt.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/core/write_file.hpp"
 #include "nmd/io/bvh.hpp"
@@ -49,7 +50,10 @@ int cmd_encode(int argc, char** argv) {
   for (Index i = 0; i < std::max(cfg.content_segments * cfg.content_dim, cfg.style_dim); ++i)
     out << ",v" << i;
   out << "\n";
+  // SIGINT / SIGTERM: stops between clips and writes nothing (exit 130 / 143).
+  const StopScope stop;
   for (const std::string& path : a["inputs"].as<std::vector<std::string>>()) {
+    stop_if_interrupted();
     const io::Motion motion = io::read_bvh(path);
     const Vector zs = stylizer.style_code(motion, hop, path);
     out << path << ",style,all";
@@ -63,6 +67,7 @@ int cmd_encode(int argc, char** argv) {
       out << "\n";
     }
   }
+  stop_if_interrupted();
   if (out_path.empty()) {
     std::cout << out.str();
     std::cout.flush();

@@ -14,6 +14,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "interrupt.hpp"
 #include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/eval/figures.hpp"
@@ -185,9 +186,15 @@ int cmd_eval(int argc, char** argv) {
   const auto start = std::chrono::steady_clock::now();
 
   // Missing inputs fail now, not after the data set and the calibration rows.
-  for (const ModelArg& m : c.models)
-    if (!std::filesystem::is_regular_file(m.path))
-      throw IoError(cat("model ", m.name, ": ", m.path, ": no such file"));
+  for (const ModelArg& m : c.models) {
+    const auto kind = std::filesystem::status(m.path).type();
+    if (kind != std::filesystem::file_type::regular)
+      throw IoError(cat("model ", m.name, ": ", m.path, ": ",
+                        kind == std::filesystem::file_type::not_found ? "no such file"
+                        : kind == std::filesystem::file_type::directory
+                            ? "is a directory, not a file"
+                            : "is not a regular file"));
+  }
   eval::ClassifierSet classifiers = eval::load_classifiers(c.classifiers);
   classifiers.content->set_num_threads(c.threads);
   classifiers.style->set_num_threads(c.threads);
@@ -239,9 +246,13 @@ int cmd_eval(int argc, char** argv) {
   report.rows.push_back(protocol.still_pose_row(&ds.layout()));
   for (const eval::RowResult& r : report.rows) log_row(r);
 
+  // SIGINT / SIGTERM: stops at the next pair and writes no report (exit 130 /
+  // 143); figures already written are whole files (atomic).
+  const StopScope stop;
   std::filesystem::create_directories(c.out);
   const bool tty = c.progress;
   for (const ModelArg& m : c.models) {
+    stop_if_interrupted();
     const auto model_start = std::chrono::steady_clock::now();
     report.files.push_back({"model " + m.name, m.path, eval::sha256_file(m.path)});
     const std::unique_ptr<ClipModel> loaded = load_clip_model(m.path);
@@ -256,6 +267,7 @@ int cmd_eval(int argc, char** argv) {
     Stylizer stylizer(*loaded);
     eval::RowResult row =
         protocol.model_row(m.name, stylizer, ds.layout(), c.transfer, [&](Index done, Index total) {
+          stop_if_interrupted();
           if (tty && (done % 10 == 0 || done == total)) {
             std::fprintf(stderr, "\r\033[K%s: %ld/%ld pairs", m.name.c_str(),
                          static_cast<long>(done), static_cast<long>(total));
@@ -329,6 +341,7 @@ int cmd_eval(int argc, char** argv) {
         "{} done in {:.1f} s", m.name,
         std::chrono::duration<double>(std::chrono::steady_clock::now() - model_start).count());
   }
+  stop_if_interrupted();
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   eval::write_report(c.out, report);
   spdlog::info("report written to {}/report.md and report.json in {:.1f} s", c.out, report.seconds);

@@ -16,7 +16,9 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "interrupt.hpp"
 #include "nmd/core/error.hpp"
+#include "nmd/core/write_file.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/transfer/pairs.hpp"
 #include "nmd/transfer/stylizer.hpp"
@@ -85,7 +87,7 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
     c.pairs.push_back(
         {a["content"].as<std::string>(), a["style"].as<std::string>(), a["out"].as<std::string>()});
     const Pair& p = c.pairs.back();
-    if (p.out == p.content || p.out == p.style)
+    if (same_file(p.out, p.content) || same_file(p.out, p.style))
       throw UsageError(cat("--out ", p.out, " is one of the inputs"));
   }
   return true;
@@ -101,6 +103,9 @@ int cmd_transfer(int argc, char** argv) {
   // Pairs run on c.threads workers, each with its own Stylizer (an inference
   // Session) over the one shared model; a failure stops the others at their
   // next pair and is rethrown here.
+  // SIGINT / SIGTERM: no new pair starts and no result is written after it;
+  // the outputs already written are whole (atomic), the command exits 130 / 143.
+  const StopScope stop;
   std::atomic<std::size_t> next{0};
   std::mutex failure_mutex;
   std::exception_ptr failure;
@@ -115,10 +120,12 @@ int cmd_transfer(int argc, char** argv) {
       }
       const Pair& p = c.pairs[i];
       try {
+        stop_if_interrupted();
         const io::Motion content = io::read_bvh(p.content);
         const io::Motion style = io::read_bvh(p.style);
         const io::Motion out = stylizer.transfer(
             content, stylizer.style_code(style, c.options.hop, p.style), c.options, p.content);
+        stop_if_interrupted();
         const auto parent = std::filesystem::path(p.out).parent_path();
         if (!parent.empty()) std::filesystem::create_directories(parent);
         io::write_bvh(p.out, out);
@@ -138,6 +145,7 @@ int cmd_transfer(int argc, char** argv) {
   worker();
   for (std::thread& t : pool) t.join();
   if (failure) std::rethrow_exception(failure);
+  stop_if_interrupted();
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (c.pairs.size() > 1) spdlog::info("{} pairs in {:.2f} s", c.pairs.size(), s);
   if (!c.out_dir.empty()) {

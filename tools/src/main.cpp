@@ -1,11 +1,13 @@
 // Entry point of the `nmd` program: dispatches to a sub-command and turns every
-// error into one clear line and an exit code (0 done, 1 runtime error, 2 usage).
+// error into one clear line and an exit code (0 done, 1 runtime error, 2 usage,
+// 128 + signal when SIGINT or SIGTERM stopped it: interrupt.hpp).
 #include <cstdio>
 #include <cstring>
 #include <exception>
 #include <string>
 
 #include "commands.hpp"
+#include "interrupt.hpp"
 #include "nmd/core/error.hpp"
 
 namespace nmd::tools {
@@ -64,10 +66,14 @@ int main(int argc, char** argv) {
     print_usage();
     return argc < 2 ? 2 : 0;
   }
+  nmd::tools::install_interrupt_handlers();
   for (const Command& c : kCommands) {
     if (std::strcmp(argv[1], c.name) != 0) continue;
     try {
       return c.run(argc - 1, argv + 1);
+    } catch (const nmd::tools::Interrupted& e) {
+      std::fprintf(stderr, "nmd %s: %s; stopped\n", c.name, e.what());
+      return 128 + e.signal();
     } catch (const nmd::UsageError& e) {
       std::fprintf(stderr, "nmd %s: %s\n", c.name, e.what());
       return 2;
