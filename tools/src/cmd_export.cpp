@@ -2,11 +2,11 @@
 // generators, counters), the small file to ship or embed.
 #include <spdlog/spdlog.h>
 
-#include <filesystem>
 
 #include "cli.hpp"
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
+#include "nmd/core/write_file.hpp"
 #include "nmd/train/checkpoint.hpp"
 
 namespace nmd::tools {
@@ -26,8 +26,7 @@ int cmd_export(int argc, char** argv) {
   const auto files =
       a.count("files") ? a["files"].as<std::vector<std::string>>() : std::vector<std::string>{};
   if (files.size() != 2) throw UsageError("give exactly two files: IN.safetensors OUT.safetensors");
-  std::error_code ec;
-  if (files[0] == files[1] || std::filesystem::equivalent(files[0], files[1], ec))
+  if (same_file(files[0], files[1]))
     throw UsageError(cat("OUT is IN (", files[1],
                          "): export writes a model-only copy, which would drop the training "
                          "state; give another output"));

@@ -4,19 +4,21 @@
 // it is one of N data-parallel processes (docs/distributed.md); process 0 logs.
 #include <spdlog/spdlog.h>
 
-#include <atomic>
+#include <algorithm>
 #include <cmath>
-#include <csignal>
 #include <cstdio>
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "interrupt.hpp"
 #include "nmd/core/error.hpp"
+#include "nmd/core/write_file.hpp"
 #include "nmd/io/data_path.hpp"
 #include "nmd/io/dataset.hpp"
 #include "nmd/io/model_data.hpp"
 #include "nmd/io/safetensors.hpp"
 #include "nmd/model/sampler.hpp"
+#include "nmd/train/checkpoint.hpp"
 #include "nmd/train/run.hpp"
 
 namespace nmd::tools {
@@ -27,12 +29,6 @@ namespace {
 // mocap noise, not motion.
 constexpr const char* kDefaultStdFloor = "0.01";
 
-std::atomic<bool> g_stop{false};
-
-extern "C" void on_sigint(int) {
-  g_stop.store(true);
-}
-
 struct TrainConfig {
   std::string data, set = "bandai2", out, resume;
   NmdConfig model;
@@ -42,6 +38,10 @@ struct TrainConfig {
   double std_floor = 0;
   bool canonical = true;
   bool progress = true;
+  std::vector<std::string> given;  // the options on the command line (for --resume)
+  bool given_option(const std::string& name) const {
+    return std::find(given.begin(), given.end(), name) != given.end();
+  }
 };
 
 bool parse_args(int argc, char** argv, TrainConfig& c) {
@@ -127,6 +127,9 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.run.threads = thread_count(a);
   c.run.checkpoint_minutes = a["checkpoint-minutes"].as<double>();
   c.run.max_iterations = a["max-iterations"].as<long>();
+  if (c.run.max_iterations < -1)
+    throw UsageError(cat("--max-iterations must be -1 (no limit) or at least 0, got ",
+                         c.run.max_iterations));
   c.run.check_every = a["check-every"].as<long>();
   c.run.triplet_groups = a["triplet-groups"].as<long>();
   if (c.run.check_every < 0) throw UsageError("--check-every must be >= 0");
@@ -142,8 +145,49 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   if (!c.resume.empty() && (a.count("std-floor") || a.count("legacy-features")))
     throw UsageError("--std-floor and --legacy-features are the resumed checkpoint's own");
   c.progress = a.count("no-progress") == 0 && stderr_is_tty();
-  if (c.run.checkpoint_minutes < 0) throw UsageError("--checkpoint-minutes must be >= 0");
+  for (const auto& kv : a.arguments()) c.given.push_back(kv.key());
+  if (!(c.run.checkpoint_minutes >= 0) || !std::isfinite(c.run.checkpoint_minutes)) throw UsageError("--checkpoint-minutes must be >= 0");
   return true;
+}
+
+// --resume continues the checkpoint's run, whose model and schedule are its
+// own: a given option that differs from the checkpoint's is refused, naming
+// it; --epochs alone may change (to lengthen the schedule) and says so. An
+// option not given takes the checkpoint's value, --epochs too.
+void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
+  const auto m = ckpt.all_metadata();
+  const NmdConfig had = config_from_metadata({m.begin(), m.end()});
+  auto same = [&](const char* option, const auto& had_value, const auto& given_value) {
+    if (!c.given_option(option) || had_value == given_value) return;
+    throw UsageError(fmt::format(
+        "--{} {} differs from the resumed checkpoint's {} ({}): a resumed run keeps its "
+        "model and schedule; drop the option, or start a new run without --resume",
+        option, given_value, had_value, c.resume));
+  };
+  const NmdConfig& g = c.model;
+  same("hidden", had.hidden, g.hidden);
+  same("batch", had.batch, g.batch);
+  same("content-segments", had.content_segments, g.content_segments);
+  same("lambda-adv", had.lambda_adv, g.lambda_adv);
+  same("w-kl", had.w_kl, g.w_kl);
+  same("tau", had.tau, g.tau);
+  same("beta", had.beta, g.beta);
+  same("lr", had.lr, g.lr);
+  same("lr-neutral", had.lr_neutral, g.lr_neutral);
+  if (c.given_option("no-neutral-decoder") && had.use_neutral_decoder)
+    throw UsageError(cat("--no-neutral-decoder: the resumed checkpoint ", c.resume,
+                         " has a neutral decoder; start a new run without --resume"));
+  if (c.given_option("no-clustering-loss") && had.use_clustering)
+    throw UsageError(cat("--no-clustering-loss: the resumed checkpoint ", c.resume,
+                         " trains with the clustering losses; start a new run without --resume"));
+  if (c.given_option("seed") && ckpt.has("train.counters")) {
+    const auto seed = static_cast<std::uint64_t>(ckpt.int64s("train.counters", 5)[4]);
+    same("seed", seed, c.run.seed);
+  }
+  if (!c.given_option("epochs"))
+    c.model.epochs = had.epochs;
+  else if (had.epochs != c.model.epochs)
+    spdlog::info("--epochs {} replaces the resumed checkpoint's {}", c.model.epochs, had.epochs);
 }
 
 std::string losses_text(const IterationLosses& l) {
@@ -166,8 +210,12 @@ int train(Distributed& dist, int argc, char** argv) {
   if (!parse_args(argc, argv, c)) return 0;
   if (!dist.root()) spdlog::set_level(spdlog::level::err);  // process 0 alone reports
   c.run.distributed = &dist;
-  if (c.resume.empty())  // before the data loads (a resumed run checks its own config)
+  if (c.resume.empty()) {  // before the data loads (a resumed run checks its own config)
+    NmdConfig probe = c.model;
+    probe.features = 4;  // the one size the data set gives; every option is checked now
+    probe.validate();
     check_batch_parts(c.model, c.run.triplet_groups == 0 ? dist.size() : c.run.triplet_groups);
+  }
 
   const io::DataSetName& set = io::data_set_by_key(c.set);
   const std::string dir = io::find_set_dir(io::resolve_data_dir(c.data), set);
@@ -179,10 +227,20 @@ int train(Distributed& dist, int argc, char** argv) {
   dopt.canonical = c.canonical;
   dopt.std_floor = c.std_floor;
   if (!c.resume.empty()) {  // the features the checkpoint was trained on
-    const io::FeatureOptions f = io::read_feature_options(io::Checkpoint::load(c.resume));
+    // The whole checkpoint is validated now, before the data set is read.
+    if (!load_checkpoint(c.resume).state)
+      throw IoError(cat("checkpoint ", c.resume,
+                        ": has no training state to resume from (it is a model only)"));
+    const io::Checkpoint ckpt = io::Checkpoint::load(c.resume);
+    check_resume_options(c, ckpt);
+    const io::FeatureOptions f = io::read_feature_options(ckpt);
     dopt.canonical = f.canonical;
     dopt.std_floor = f.std_floor;
   }
+  // --out must be writable now, not after hours of training (a missing
+  // folder, a folder or device at its name, an input); --out = --resume is
+  // the usual way to continue a run in place.
+  if (dist.root()) check_can_write(c.out);
   spdlog::info("reading {} from {}", set.key, dir);
   const io::Dataset ds = io::Dataset::build(dir, set, dopt);
   spdlog::info(
@@ -233,22 +291,26 @@ int train(Distributed& dist, int argc, char** argv) {
     if (tty) std::fprintf(stderr, "\r\033[K");
     spdlog::info("checkpoint written: {}", path);
   };
+  run.on_checkpoint_failed = [tty](const std::string& path, const std::string& why) {
+    if (tty) std::fprintf(stderr, "\r\033[K");
+    spdlog::warn("checkpoint not written ({}); {} keeps the last good one, retrying at the next "
+                 "period",
+                 why, path);
+  };
 
-  std::signal(SIGINT, on_sigint);
-  std::signal(SIGTERM, on_sigint);
+  // SIGINT / SIGTERM: the run stops at the next iteration, saves and exits 130 / 143.
+  const StopScope stop;
   const std::int64_t first_iteration = run.state().iterations;
   const double first_seconds = run.state().elapsed_seconds;
   RunEnd end;
   try {
-    end = run.run(&g_stop);
+    end = run.run(&stop.flag());
   } catch (const ValueError& e) {
     if (tty) std::fprintf(stderr, "\n");
     throw ValueError(cat("training stopped at epoch ", run.state().epoch + 1, " step ",
                          run.state().step, ": ", e.what(),
                          "; the last good checkpoint (if any) is ", c.out));
   }
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
   if (tty) std::fprintf(stderr, "\n");
   const char* how = end == RunEnd::Finished  ? "finished"
                     : end == RunEnd::Stopped ? "interrupted"
@@ -267,7 +329,8 @@ int train(Distributed& dist, int argc, char** argv) {
     spdlog::info("gradient allreduce: {} calls, {:.0f} bytes and {:.3f} ms per iteration", r.calls,
                  static_cast<double>(r.bytes) / done, r.seconds * 1e3 / done);
   }
-  return 0;
+  // Under mpirun another process's signal stopped this one too: it exits 0.
+  return end == RunEnd::Stopped && interrupt_signal() != 0 ? interrupted_exit_code() : 0;
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "nmd/core/write_file.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/eval/classifier_set.hpp"
 #include "nmd/eval/train_classifier.hpp"
@@ -79,6 +80,7 @@ int cmd_train_classifiers(int argc, char** argv) {
   TrainClassifiersConfig c;
   if (!parse_args(argc, argv, c)) return 0;
   const auto start = std::chrono::steady_clock::now();
+  check_can_write(c.out);  // now, not after the three classifiers have trained
 
   const io::DataSetName& set = io::data_set_by_key(c.set);
   const std::string dir = io::find_set_dir(io::resolve_data_dir(c.data), set);

@@ -55,7 +55,11 @@ void NmdConfig::validate() const {
   require(grid_contents >= 2, "grid_contents", grid_contents, "at least 2, so partners exist");
   require(batch >= 1 && batch % (grid_styles * grid_contents) == 0, "batch", batch,
           "a multiple of grid_styles * grid_contents");
-  require(batch <= 65536, "batch", batch, "at most 65536 windows (a batch of T x B frames)");
+  // At most 4,096 windows: an iteration then takes seconds, not minutes (a
+  // stop request waits for it), and a process about 4 GB (measured on the
+  // Bandai-Namco set, H = 128: 12 s and 4.2 GB RSS on one thread;
+  // docs/reliability.md). 1,600,000,000 reached 18.8 GB before this bound.
+  require(batch <= 4096, "batch", batch, "at most 4096 windows (a batch of T x B frames)");
 }
 
 }  // namespace nmd

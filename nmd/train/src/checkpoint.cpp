@@ -178,9 +178,34 @@ LoadedModel load_checkpoint(const std::string& path) {
     throw fail(e.what());
   }
 
+  // Before the model is built from the config, the tensors that carry its
+  // sizes must be in the file with those shapes: the model then allocates no
+  // more than the file holds (config.hidden = 6000 in a 2 MB file asked for
+  // gigabytes before any shape was checked).
+  {
+    using namespace schema;
+    const auto H = static_cast<std::uint64_t>(config.hidden);
+    const auto D = static_cast<std::uint64_t>(config.features);
+    auto expect_shape = [&](const std::string& name, std::uint64_t rows, std::uint64_t cols) {
+      const io::TensorInfo& t = c.info(name);
+      if (t.shape != std::vector<std::uint64_t>{rows, cols})
+        throw fail(cat("tensor '", name, "' has shape ", io::shape_string(t.shape), ", expected [",
+                       rows, ",", cols, "] from the config (hidden ", config.hidden, ", features ",
+                       config.features, ", codes ", config.content_dim, " and ", config.style_dim,
+                       ")"));
+    };
+    expect_shape(param(kContentLstm, kWeightHh), 4 * H, H);
+    expect_shape(param(kContentLstm, kWeightIh), 4 * H, D);
+    expect_shape(param(kContentMu, kWeight), static_cast<std::uint64_t>(config.content_dim), H);
+    expect_shape(param(kStyleOut, kWeight), static_cast<std::uint64_t>(config.style_dim), H);
+  }
+
   LoadedModel out;
   out.model = std::make_unique<Nmd>(config, 0);
-  for (ag::Param* p : out.model->params()) p->value = c.matrix(p->name, p->rows(), p->cols());
+  for (ag::Param* p : out.model->params()) {
+    p->value = c.matrix(p->name, p->rows(), p->cols());
+    if (!p->value.allFinite()) throw fail(cat("tensor '", p->name, "' has non-finite entries"));
+  }
   out.data = io::read_model_data(c, config.features);
 
   if (c.has("train.counters")) {

@@ -239,7 +239,15 @@ RunEnd TrainingRun::run(const std::atomic<bool>* stop) {
           std::chrono::duration<double>(Clock::now() - last_checkpoint).count() >
               60.0 * options_.checkpoint_minutes) {
         state_.elapsed_seconds = elapsed();
-        save(options_.out);
+        // One failed write (disk full, a folder in the way) must not cost the
+        // run: the last good checkpoint stays (the write is atomic) and the
+        // next period tries again; only the final or stop checkpoint must land.
+        try {
+          save(options_.out);
+        } catch (const IoError& e) {
+          ++failed_checkpoints_;
+          if (on_checkpoint_failed) on_checkpoint_failed(options_.out, e.what());
+        }
         last_checkpoint = Clock::now();
       }
     }

@@ -86,14 +86,21 @@ class TrainingRun {
   std::function<void(const Progress&)> on_progress;
   std::function<void(const EpochSummary&)> on_epoch;
   std::function<void(const std::string&)> on_checkpoint;  // path written
+  // A periodic checkpoint that could not be written (disk full, a folder in the
+  // way): the run goes on, the last good file stays, the next period retries.
+  // Without a handler the failure is only counted (failed_checkpoints()).
+  std::function<void(const std::string& path, const std::string& why)> on_checkpoint_failed;
 
   // Trains until the schedule ends, *stop becomes true (then checkpoints and
   // returns Stopped), or max_iterations. A non-finite loss throws ValueError
-  // (the last checkpoint on disk stays the last good one).
+  // (the last checkpoint on disk stays the last good one). A failed periodic
+  // checkpoint does not stop the run (on_checkpoint_failed); a failed final or
+  // stop checkpoint throws IoError.
   RunEnd run(const std::atomic<bool>* stop = nullptr);
 
   Nmd& model() { return *model_; }
   const TrainState& state() const { return state_; }
+  std::int64_t failed_checkpoints() const { return failed_checkpoints_; }
   // MSE of G_M(mu(E_C(M)), E_S(M)) against M over the validation batches.
   double validation_loss();
   void save(const std::string& path);
@@ -115,6 +122,7 @@ class TrainingRun {
   ag::Tape eval_tape_;
   Matrix eps_;                // C x (n*B): the global batch's noise, drawn by every process
   bool stop_agreed_ = false;  // a stop request seen by any process (data parallel)
+  std::int64_t failed_checkpoints_ = 0;
 };
 
 }  // namespace nmd
