@@ -5,4 +5,23 @@ if(TARGET nmd)
     COMMAND ${CMAKE_COMMAND} -DNMD=$<TARGET_FILE:nmd> -DREPO=${PROJECT_SOURCE_DIR}
             -DDATA=${NMD_DEFAULT_DATA_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/hostile
             -P ${CMAKE_CURRENT_SOURCE_DIR}/hostile_test.cmake)
+  # The generated corpus (docs/reliability.md): every file option of every
+  # command against folders, FIFOs and devices, crafted checkpoints, BVH and
+  # CSV files. AddressSanitizer reserves terabytes of address space, so the
+  # memory limit of each command applies outside the sanitizer build only.
+  set(limit "")
+  if(NMD_SANITIZE)
+    set(limit --no-memory-limit)
+  endif()
+  add_test(NAME "test_tools:hostile corpus"
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hostile_corpus.py --nmd $<TARGET_FILE:nmd>
+            --repo ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hostile-corpus ${limit})
+  set_tests_properties("test_tools:hostile corpus" PROPERTIES
+    ENVIRONMENT "NMD_DATA=${NMD_DEFAULT_DATA_DIR}" TIMEOUT 900)
+  add_test(NAME "test_tools:SIGINT and SIGTERM stop train and transfer --pairs"
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/signal_test.py --nmd $<TARGET_FILE:nmd>
+            --repo ${PROJECT_SOURCE_DIR} --data ${NMD_DEFAULT_DATA_DIR}
+            --work ${CMAKE_CURRENT_BINARY_DIR}/signals)
+  set_tests_properties("test_tools:SIGINT and SIGTERM stop train and transfer --pairs"
+    PROPERTIES TIMEOUT 1200)
 endif()
