@@ -122,3 +122,32 @@ TEST_CASE("write_file_atomic into a missing folder fails and names the path", "[
   CHECK_THROWS_WITH(nmd::write_file_atomic(p.string(), std::string("x")),
                     Catch::Contains(p.string()));
 }
+
+TEST_CASE("check_can_write refuses before the work what write_file_atomic would refuse after it",
+          "[core][file]") {
+  const fs::path ok = scratch("can-write.txt");
+  nmd::check_can_write(ok.string());
+  CHECK_FALSE(fs::exists(ok));  // the probe leaves nothing behind
+  CHECK_FALSE(fs::exists(ok.string() + ".tmp." + std::to_string(::getpid())));
+
+  const fs::path missing = scratch("can-write-missing") / "x.txt";
+  CHECK_THROWS_WITH(nmd::check_can_write(missing.string()), Catch::Contains("folder"));
+
+  const fs::path dir = scratch("can-write-dir");
+  fs::create_directories(dir);
+  CHECK_THROWS_WITH(nmd::check_can_write(dir.string()), Catch::Contains("not a regular file"));
+  CHECK_THROWS_WITH(nmd::check_can_write(dir.string() + "/"), Catch::Contains("not a file name"));
+
+  const fs::path file = scratch("can-write-file");
+  std::ofstream(file) << "x";
+  CHECK_THROWS_WITH(nmd::check_can_write((file / "y.txt").string()),
+                    Catch::Contains("is not a folder"));
+
+  // Something in the way of the temporary (a folder, which even root cannot
+  // open as a file) is found by the probe.
+  const fs::path blocked = scratch("can-write-blocked.txt");
+  const fs::path in_way = blocked.string() + ".tmp." + std::to_string(::getpid());
+  fs::create_directories(in_way);
+  CHECK_THROWS_WITH(nmd::check_can_write(blocked.string()), Catch::Contains("cannot create"));
+  fs::remove(in_way);
+}

@@ -18,10 +18,14 @@ if(TARGET nmd)
             --repo ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/hostile-corpus ${limit})
   set_tests_properties("test_tools:hostile corpus" PROPERTIES
     ENVIRONMENT "NMD_DATA=${NMD_DEFAULT_DATA_DIR}" TIMEOUT 900)
-  add_test(NAME "test_tools:SIGINT and SIGTERM stop train and transfer --pairs"
-    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/signal_test.py --nmd $<TARGET_FILE:nmd>
-            --repo ${PROJECT_SOURCE_DIR} --data ${NMD_DEFAULT_DATA_DIR}
-            --work ${CMAKE_CURRENT_BINARY_DIR}/signals)
-  set_tests_properties("test_tools:SIGINT and SIGTERM stop train and transfer --pairs"
-    PROPERTIES TIMEOUT 1200)
+  # The signal test reads the Bandai-Namco set three times (about 3 minutes in
+  # Release): slow, so, like the tests tagged [slow], not in the sanitizer build.
+  if(NOT NMD_SANITIZE)
+    add_test(NAME "test_tools:SIGINT and SIGTERM stop train and transfer --pairs"
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/signal_test.py --nmd $<TARGET_FILE:nmd>
+              --repo ${PROJECT_SOURCE_DIR} --data ${NMD_DEFAULT_DATA_DIR}
+              --work ${CMAKE_CURRENT_BINARY_DIR}/signals)
+    set_tests_properties("test_tools:SIGINT and SIGTERM stop train and transfer --pairs"
+      PROPERTIES TIMEOUT 1200 LABELS slow)
+  endif()
 endif()

@@ -2,6 +2,8 @@
 // uninterrupted).
 #include <catch2/catch.hpp>
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -198,4 +200,36 @@ TEST_CASE("checkpoint metadata is parsed strictly and sizes are bounded",
   c = NmdConfig{};
   c.batch = 1600000000;
   REQUIRE_THROWS_WITH(c.validate(), Catch::Contains("batch"));
+}
+
+TEST_CASE("a failed periodic checkpoint warns, keeps the last good one and retries",
+          "[nmd][pipeline][checkpoint]") {
+  const NmdConfig c = tiny_config(xia().data.layout.dim());
+  TrainOptions o;
+  o.out = temp_path("retry.safetensors");
+  o.threads = 1;
+  o.checkpoint_minutes = 1e-9;  // a checkpoint after every iteration
+  o.max_iterations = 7;
+  fs::remove(o.out);
+  // A folder at the writer's temporary makes every write fail (for root too)
+  // from iteration 2 until it is removed at iteration 5.
+  const std::string in_way = o.out + ".tmp." + std::to_string(::getpid());
+  fs::remove_all(in_way);
+  TrainingRun run(synthetic_data(c), c, o);
+  std::vector<std::int64_t> failed_at, on_disk_then;
+  run.on_progress = [&](const Progress& p) {
+    if (p.iterations == 2) fs::create_directory(in_way);
+    if (p.iterations == 5) fs::remove(in_way);
+  };
+  run.on_checkpoint_failed = [&](const std::string& path, const std::string& why) {
+    CHECK(path == o.out);
+    CHECK_THAT(why, Catch::Contains("cannot create"));
+    failed_at.push_back(run.state().iterations);
+    on_disk_then.push_back(load_checkpoint(o.out).state->iterations);
+  };
+  REQUIRE(run.run() == RunEnd::IterationLimit);
+  CHECK(failed_at == std::vector<std::int64_t>{2, 3, 4});
+  CHECK(on_disk_then == std::vector<std::int64_t>{1, 1, 1});  // the last good one stayed
+  CHECK(run.failed_checkpoints() == 3);
+  CHECK(load_checkpoint(o.out).state->iterations == 7);  // retried and written again
 }
