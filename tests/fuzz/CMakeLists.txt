@@ -20,3 +20,13 @@ nmd_add_fuzzer(fuzz_safetensors SOURCES fuzz_safetensors.cpp LIBS nmd::io)
 target_compile_options(nmd_io PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
 target_link_options(nmd_io INTERFACE -fsanitize=address,undefined)
 nmd_add_fuzzer(fuzz_bvh SOURCES fuzz_bvh.cpp LIBS nmd::io)
+
+# The three targets over checkpoints, the pairs CSV and the transfer path: the
+# pairs parser, the model-data reader and the Stylizer are instrumented too.
+# They link no training code (tiny_model.hpp writes its checkpoint with io),
+# which keeps this build to the inference side.
+target_compile_options(nmd_transfer PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+target_link_options(nmd_transfer INTERFACE -fsanitize=address,undefined)
+nmd_add_fuzzer(fuzz_checkpoint_metadata SOURCES fuzz_checkpoint_metadata.cpp LIBS nmd::transfer)
+nmd_add_fuzzer(fuzz_pairs_csv SOURCES fuzz_pairs_csv.cpp LIBS nmd::transfer)
+nmd_add_fuzzer(fuzz_transfer SOURCES fuzz_transfer.cpp LIBS nmd::transfer)

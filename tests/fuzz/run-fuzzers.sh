@@ -40,6 +40,14 @@ for f in "${fuzzers[@]}"; do
   dict=()
   [[ -f "$repo/tests/fuzz/$kind.dict" ]] && dict=(-dict="$repo/tests/fuzz/$kind.dict")
   echo "== $f: ${seconds}s, corpus $corpus"
+  # The whole log stays below the build folder; the summary is the last
+  # coverage line and the final statistics.
+  mkdir -p "$build/logs"
+  log="$build/logs/$f.log"
+  status=0
   "$build/tests/fuzz/$f" "$corpus" "${dict[@]}" -max_total_time="$seconds" -max_len=8192 \
-    -artifact_prefix="$build/crashes/$kind/" -print_final_stats=1 2>&1 | tail -n 12
+    -artifact_prefix="$build/crashes/$kind/" -print_final_stats=1 >"$log" 2>&1 || status=$?
+  grep -E '^#[0-9]+ +(DONE|pulse|NEW|REDUCE)' "$log" | tail -n 1 || true
+  grep -E '^(stat::|Done |==[0-9]+==ERROR|SUMMARY)' "$log" || true
+  echo "exit $status; log $log; findings in $build/crashes/$kind/: $(ls "$build/crashes/$kind" | wc -l)"
 done

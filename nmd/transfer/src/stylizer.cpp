@@ -40,10 +40,15 @@ std::unique_ptr<ClipModel> load_clip_model(const std::string& path) {
   std::vector<unsigned char> bytes;
   const Status read = read_file_bytes(path, bytes, io::kMaxSafetensorsBytes);
   if (!read) throw IoError(cat("checkpoint ", path, ": ", read.message));
+  return load_clip_model_bytes(std::move(bytes), path);
+}
+
+std::unique_ptr<ClipModel> load_clip_model_bytes(std::vector<unsigned char> bytes,
+                                                 const std::string& name) {
   auto m = std::make_unique<ClipModel>();
   const infer::Status s = m->weights.load_buffer(bytes.data(), bytes.size());
-  if (!s) throw IoError(cat(path, ": ", m->weights.error()));
-  const io::Checkpoint c = io::Checkpoint::from_bytes(std::move(bytes), path);
+  if (!s) throw IoError(cat(name, ": ", m->weights.error()));
+  const io::Checkpoint c = io::Checkpoint::from_bytes(std::move(bytes), name);
   m->data = io::read_model_data(c, m->weights.config().features);
   return m;
 }

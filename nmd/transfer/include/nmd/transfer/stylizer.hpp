@@ -42,6 +42,9 @@ struct ClipModel {
 
 // Throws IoError naming the file and what is wrong with it.
 std::unique_ptr<ClipModel> load_clip_model(const std::string& path);
+// The same from the file's bytes (name labels the messages; for the fuzzers).
+std::unique_ptr<ClipModel> load_clip_model_bytes(std::vector<unsigned char> bytes,
+                                                 const std::string& name);
 
 struct TransferOptions {
   Index hop = 8;          // window hop in frames (at 30 fps), 1 <= hop <= T
