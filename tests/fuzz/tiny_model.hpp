@@ -48,10 +48,10 @@ inline const std::vector<unsigned char>& tiny_checkpoint() {
     data.layout = io::make_feature_layout({&clip});
     const MatrixD f = io::motion_to_features(clip, data.layout);
     data.mean = f.rowwise().mean().cast<Scalar>();
-    data.stddev = ((f.colwise() - f.rowwise().mean()).array().square().rowwise().mean().sqrt() +
-                   0.1)
-                      .matrix()
-                      .cast<Scalar>();
+    data.stddev =
+        ((f.colwise() - f.rowwise().mean()).array().square().rowwise().mean().sqrt() + 0.1)
+            .matrix()
+            .cast<Scalar>();
     data.styles = {"calm", "brisk"};
     data.contents = {"walk", "wave"};
     data.data_set = "tiny";

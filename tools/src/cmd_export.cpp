@@ -2,7 +2,6 @@
 // generators, counters), the small file to ship or embed.
 #include <spdlog/spdlog.h>
 
-
 #include "cli.hpp"
 #include "commands.hpp"
 #include "nmd/core/error.hpp"

@@ -128,8 +128,8 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.run.checkpoint_minutes = a["checkpoint-minutes"].as<double>();
   c.run.max_iterations = a["max-iterations"].as<long>();
   if (c.run.max_iterations < -1)
-    throw UsageError(cat("--max-iterations must be -1 (no limit) or at least 0, got ",
-                         c.run.max_iterations));
+    throw UsageError(
+        cat("--max-iterations must be -1 (no limit) or at least 0, got ", c.run.max_iterations));
   c.run.check_every = a["check-every"].as<long>();
   c.run.triplet_groups = a["triplet-groups"].as<long>();
   if (c.run.check_every < 0) throw UsageError("--check-every must be >= 0");
@@ -146,7 +146,8 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
     throw UsageError("--std-floor and --legacy-features are the resumed checkpoint's own");
   c.progress = a.count("no-progress") == 0 && stderr_is_tty();
   for (const auto& kv : a.arguments()) c.given.push_back(kv.key());
-  if (!(c.run.checkpoint_minutes >= 0) || !std::isfinite(c.run.checkpoint_minutes)) throw UsageError("--checkpoint-minutes must be >= 0");
+  if (!(c.run.checkpoint_minutes >= 0) || !std::isfinite(c.run.checkpoint_minutes))
+    throw UsageError("--checkpoint-minutes must be a finite number >= 0");
   return true;
 }
 
@@ -293,9 +294,10 @@ int train(Distributed& dist, int argc, char** argv) {
   };
   run.on_checkpoint_failed = [tty](const std::string& path, const std::string& why) {
     if (tty) std::fprintf(stderr, "\r\033[K");
-    spdlog::warn("checkpoint not written ({}); {} keeps the last good one, retrying at the next "
-                 "period",
-                 why, path);
+    spdlog::warn(
+        "checkpoint not written ({}); {} keeps the last good one, retrying at the next "
+        "period",
+        why, path);
   };
 
   // SIGINT / SIGTERM: the run stops at the next iteration, saves and exits 130 / 143.

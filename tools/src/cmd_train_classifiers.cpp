@@ -9,8 +9,8 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "nmd/core/write_file.hpp"
 #include "nmd/core/error.hpp"
+#include "nmd/core/write_file.hpp"
 #include "nmd/eval/classifier_set.hpp"
 #include "nmd/eval/train_classifier.hpp"
 #include "nmd/io/data_path.hpp"

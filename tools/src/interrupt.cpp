@@ -10,9 +10,9 @@
 namespace nmd::tools {
 namespace {
 
-std::atomic<int> g_signal{0};       // the first signal that arrived
-std::atomic<bool> g_stop{false};    // g_signal != 0, as the flag loops poll
-std::atomic<int> g_scopes{0};       // live StopScopes
+std::atomic<int> g_signal{0};     // the first signal that arrived
+std::atomic<bool> g_stop{false};  // g_signal != 0, as the flag loops poll
+std::atomic<int> g_scopes{0};     // live StopScopes
 
 static_assert(std::atomic<int>::is_always_lock_free && std::atomic<bool>::is_always_lock_free,
               "the signal handler needs lock-free atomics");
@@ -27,8 +27,9 @@ extern "C" void on_interrupt(int sig) {
 }  // namespace
 
 Interrupted::Interrupted(int signal)
-    : std::runtime_error(std::string("interrupted by ") +
-                         (signal == SIGTERM ? "SIGTERM" : signal == SIGINT ? "SIGINT" : "a signal")),
+    : std::runtime_error(std::string("interrupted by ") + (signal == SIGTERM  ? "SIGTERM"
+                                                           : signal == SIGINT ? "SIGINT"
+                                                                              : "a signal")),
       signal_(signal) {}
 
 void install_interrupt_handlers() {

@@ -53,9 +53,9 @@ TEST_CASE("the pairs CSV: errors name the file and line", "[transfer][pairs]") {
 
 TEST_CASE("the pairs CSV: quoted cells, and malformed quoting with its line", "[transfer][pairs]") {
   using nmd::parse_pairs_csv;
-  const std::vector<nmd::PairFiles> rows = parse_pairs_csv(
-      "\"content\",style,out\n\"a, b.bvh\",\"say \"\"hi\"\".bvh\" , \" o.bvh\"\n", "q.csv", "in",
-      "r");
+  const std::vector<nmd::PairFiles> rows =
+      parse_pairs_csv("\"content\",style,out\n\"a, b.bvh\",\"say \"\"hi\"\".bvh\" , \" o.bvh\"\n",
+                      "q.csv", "in", "r");
   REQUIRE(rows.size() == 1);
   CHECK(rows[0].content == (fs::path("in") / "a, b.bvh").string());
   CHECK(rows[0].style == (fs::path("in") / "say \"hi\".bvh").string());
@@ -66,7 +66,7 @@ TEST_CASE("the pairs CSV: quoted cells, and malformed quoting with its line", "[
                     Catch::Contains("q.csv:2: text after a closing quote"));
   CHECK_THROWS_WITH(parse_pairs_csv("content,style,out\na\"x,b,c\n", "q.csv", "in", "r"),
                     Catch::Contains("q.csv:2: a quote inside an unquoted cell"));
-  CHECK_THROWS_WITH(parse_pairs_csv(std::string("content,style,out\na,b,c\0d\n", 26), "q.csv",
-                                    "in", "r"),
-                    Catch::Contains("q.csv:2: a path with a control character"));
+  CHECK_THROWS_WITH(
+      parse_pairs_csv(std::string("content,style,out\na,b,c\0d\n", 26), "q.csv", "in", "r"),
+      Catch::Contains("q.csv:2: a path with a control character"));
 }

@@ -109,7 +109,8 @@ inline void write_file_atomic(const std::string& path, const unsigned char* data
 // spelling, hard links, symlinks), else the same text once normalised. An
 // output that is one of a command's inputs is refused with it.
 inline bool same_file(const std::string& a, const std::string& b) {
-  struct stat sa {}, sb {};
+  struct stat sa {};
+  struct stat sb {};
   if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0)
     return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
   return std::filesystem::path(a).lexically_normal() == std::filesystem::path(b).lexically_normal();
@@ -133,8 +134,7 @@ inline void check_can_write(const std::string& path) {
       slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
   if (::stat(dir.c_str(), &st) != 0)
     throw IoError("cannot write " + path + ": folder " + dir + ": " + errno_text());
-  if (!S_ISDIR(st.st_mode))
-    throw IoError("cannot write " + path + ": " + dir + " is not a folder");
+  if (!S_ISDIR(st.st_mode)) throw IoError("cannot write " + path + ": " + dir + " is not a folder");
   const std::string probe = path + ".tmp." + std::to_string(::getpid());
   const file_detail::HoldInterrupts hold;
   ::unlink(probe.c_str());  // a stale temporary of ours
