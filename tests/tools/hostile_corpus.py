@@ -366,6 +366,7 @@ def main():
     ap.add_argument("--repo", required=True)
     ap.add_argument("--work", required=True)
     ap.add_argument("--no-memory-limit", action="store_true")
+    ap.add_argument("--show", action="store_true", help="print each case's message too")
     a = ap.parse_args()
     shutil.rmtree(a.work, ignore_errors=True)
     os.makedirs(a.work)
@@ -395,6 +396,8 @@ def main():
         line = "%-58s %5.2f s  %s" % (name, time.monotonic() - t0,
                                        "ok" if not why else "FAILED: " + "; ".join(why))
         print(line, flush=True)
+        if a.show and args is not None and text.strip():
+            print("    -> exit %s: %s" % (rc, text.strip().splitlines()[-1][:160]), flush=True)
         if why:
             failures.append(name)
             if args is not None:
