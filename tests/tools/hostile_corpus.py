@@ -17,6 +17,7 @@ one-frame BVH of the rig), so the corpus needs no data set.
 import argparse
 import json
 import os
+import re
 import resource
 import shutil
 import stat
@@ -296,7 +297,7 @@ def make_cases(w, model, classifiers):
 
     def pairs(name, text, code, needle, *checks):
         case("--pairs " + name, ["transfer", "--model", model, "--pairs",
-                                 f(os.path.join("csv", name.replace(" ", "_") + ".csv"), text),
+                                 f(os.path.join("csv", re.sub(r"[^A-Za-z0-9]+", "_", name) + ".csv"), text),
                                  "--out-dir", pairs_out], code, needle, *checks)
 
     pairs("BOM header", "\ufeffcontent,style,out\n%s,%s,bom.bvh\n" % (clip, clip), 0, "bom.bvh",
