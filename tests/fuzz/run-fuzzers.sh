@@ -47,7 +47,7 @@ for f in "${fuzzers[@]}"; do
   status=0
   "$build/tests/fuzz/$f" "$corpus" "${dict[@]}" -max_total_time="$seconds" -max_len=8192 \
     -artifact_prefix="$build/crashes/$kind/" -print_final_stats=1 >"$log" 2>&1 || status=$?
-  grep -E '^#[0-9]+ +(DONE|pulse|NEW|REDUCE)' "$log" | tail -n 1 || true
+  grep -E '^#[0-9]+[[:space:]]+(DONE|pulse|NEW|REDUCE)' "$log" | tail -n 1 || true
   grep -E '^(stat::|Done |==[0-9]+==ERROR|SUMMARY)' "$log" || true
   echo "exit $status; log $log; findings in $build/crashes/$kind/: $(ls "$build/crashes/$kind" | wc -l)"
 done
