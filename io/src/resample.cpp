@@ -1,6 +1,7 @@
 // Frame-rate conversion: decimation for integer ratios, interpolation otherwise.
 #include "nmd/io/resample.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "nmd/core/error.hpp"
@@ -40,6 +41,12 @@ void interpolate_frame(const Skeleton& sk, const double* a, const double* b, dou
 Motion resample(const Motion& motion, double fps) {
   if (!(fps > 0.0) || !(fps <= kMaxFps))
     throw ValueError(cat("resample: frame rate ", fps, " is outside (0, ", kMaxFps, "]"));
+  // The source's rate too: a frame time of 1e-95 s (the BVH reader takes any
+  // in (0, 1]) made the decimation step below a double out of the range of
+  // Index (undefined behaviour; fuzz_transfer found it).
+  if (!(motion.fps() > 0.0) || !(motion.fps() <= kMaxFps))
+    throw ValueError(cat("resample: the source frame rate ", motion.fps(), " is outside (0, ",
+                         kMaxFps, "] (frame time ", motion.frame_time, " s)"));
   const double ratio = motion.fps() / fps;  // source frames per output frame
   if (std::abs(ratio - 1.0) <= 1e-3) return motion;
   const Index F = motion.num_frames();
@@ -49,7 +56,9 @@ Motion resample(const Motion& motion, double fps) {
   out.frame_time = 1.0 / fps;
   const double k = std::round(ratio);
   if (k >= 2.0 && std::abs(ratio - k) <= 1e-3 * ratio) {
-    const Index step = static_cast<Index>(k);
+    // A step beyond the clip keeps its first frame (and stays an Index).
+    const Index step = k >= static_cast<double>(std::max<Index>(F, 1)) ? std::max<Index>(F, 1)
+                                                                       : static_cast<Index>(k);
     const Index n = F == 0 ? 0 : (F - 1) / step + 1;
     out.values.resize(n, C);
     for (Index i = 0; i < n; ++i) out.values.row(i) = motion.values.row(i * step);

@@ -113,3 +113,21 @@ TEST_CASE("resampling rejects a bad frame rate", "[io][resample]") {
   CHECK(resample(turning_root(1), 30.0).num_frames() == 1);
   CHECK(resample(turning_root(0), 30.0).num_frames() == 0);
 }
+
+TEST_CASE("resampling rejects a source rate above the bound and decimates past the clip's end",
+          "[io][resample]") {
+  // Frame Time 1e-95 (fuzz_transfer): the decimation step was a double of
+  // about 4e96 converted to an integer, undefined behaviour.
+  Motion fast = turning_root(5);
+  fast.frame_time = 1e-95;
+  CHECK_THROWS_WITH(resample(fast, 30.0), Catch::Contains("source frame rate"));
+  fast.frame_time = 1.0 / (kMaxFps * 1.5);
+  CHECK_THROWS_AS(resample(fast, 30.0), nmd::ValueError);
+  // A target rate so low that the integer step passes the last frame keeps
+  // the first frame alone.
+  Motion slow = turning_root(5);
+  slow.frame_time = 1.0 / 30.0;
+  const Motion one = resample(slow, 30.0 / 1e12);
+  REQUIRE(one.num_frames() == 1);
+  CHECK(one.values.row(0) == slow.values.row(0));
+}

@@ -279,6 +279,11 @@ def make_cases(w, model, classifiers):
     case("BVH Frame Time 1e300, convert --fps 30",
          ["convert", "--fps", "30", f("ft1e300.bvh", root_only("1e300")), o_bvh], 1,
          "the frame time must be in (0, 1]", absent(o_bvh))
+    case("BVH Frame Time 1e-95 (fuzz_transfer)",
+         ["transfer", "--model", model, "--content",
+          f("ft1e-95.bvh", clip_from_skeleton(meta["skeleton.bvh"], 40).replace(
+              "Frame Time: 0.0333333", "Frame Time: 1e-95")), "--style", clip, "--out", o_bvh],
+         1, "source frame rate", absent(o_bvh))
     case("convert --fps 1e300", ["convert", "--fps", "1e300", clip, o_bvh], 2,
          "--fps 1e+300: expected a rate in (0, 10000]",
          absent(o_bvh))

@@ -16,8 +16,8 @@ inline constexpr long kMaxResampledFrames = 1L << 22;
 
 // The output has frame time 1 / fps (the input unchanged when it is already at
 // fps), frames i = 0.. covering the input's duration (F - 1) * frame_time.
-// Throws ValueError for a rate outside (0, kMaxFps] or an output longer than
-// kMaxResampledFrames.
+// Throws ValueError for a target or source rate outside (0, kMaxFps] or an
+// output longer than kMaxResampledFrames.
 Motion resample(const Motion& motion, double fps);
 
 }  // namespace nmd::io
