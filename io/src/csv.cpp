@@ -13,13 +13,44 @@ std::string trim(const std::string& s) {
   return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
 }
 
-std::vector<std::string> cells_of(const std::string& line) {
+// The cells of one line, RFC 4180 quoting within the line: "a,b" is one cell,
+// "" inside quotes is one quote; unquoted cells are trimmed, quoted ones kept
+// as written. A quote that does not close, text after a closing quote or a
+// quote inside an unquoted cell throws IoError with `where` in front.
+std::vector<std::string> cells_of(const std::string& line, const std::string& where) {
   std::vector<std::string> cells;
-  for (std::size_t start = 0;;) {
-    const auto comma = line.find(',', start);
-    cells.push_back(trim(line.substr(start, comma == std::string::npos ? comma : comma - start)));
-    if (comma == std::string::npos) return cells;
-    start = comma + 1;
+  std::size_t i = 0;
+  for (;;) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+    std::string cell;
+    if (i < line.size() && line[i] == '"') {
+      const std::size_t opened = i++;
+      for (;; ++i) {
+        if (i >= line.size())
+          throw IoError(cat(where, "a quote opened at column ", opened + 1, " does not close"));
+        if (line[i] != '"') {
+          cell += line[i];
+        } else if (i + 1 < line.size() && line[i + 1] == '"') {
+          cell += '"';
+          ++i;
+        } else {
+          break;
+        }
+      }
+      ++i;  // past the closing quote
+      while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+      if (i < line.size() && line[i] != ',')
+        throw IoError(cat(where, "text after a closing quote at column ", i + 1));
+    } else {
+      const std::size_t comma = line.find(',', i);
+      cell = trim(line.substr(i, comma == std::string::npos ? std::string::npos : comma - i));
+      if (cell.find('"') != std::string::npos)
+        throw IoError(cat(where, "a quote inside an unquoted cell (quote the whole cell)"));
+      i = comma == std::string::npos ? line.size() : comma;
+    }
+    cells.push_back(std::move(cell));
+    if (i >= line.size()) return cells;
+    ++i;  // past the comma
   }
 }
 
@@ -54,11 +85,12 @@ CsvTable parse_csv(std::string text, const std::string& source) {
     at = end + 1;
     const std::string t = trim(line);
     if (t.empty() || t[0] == '#') continue;
+    std::vector<std::string> cells = cells_of(line, table.where(line_no));
     if (table.header_line == 0) {
       table.header_line = line_no;
-      table.header = cells_of(line);
+      table.header = std::move(cells);
     } else {
-      table.rows.push_back({line_no, cells_of(line)});
+      table.rows.push_back({line_no, std::move(cells)});
     }
   }
   return table;

@@ -2,8 +2,9 @@
 // transfer --pairs`, the labels of `nmd train --labels`, the joint map of
 // `--joints`): read through the guarded path (core/read_file.hpp), an optional
 // UTF-8 byte-order mark dropped, blank lines and '#' comment lines skipped, a
-// header line first, cells split at commas and trimmed of spaces, tabs and CR.
-// No quoting: the tables hold file names, labels and joint names.
+// header line first, cells split at commas and trimmed of spaces, tabs and CR,
+// a cell optionally quoted (RFC 4180 within one line: "a,b.bvh" is one cell,
+// "" inside quotes a quote), so any file name can be listed.
 #pragma once
 
 #include <cstdint>
@@ -32,7 +33,8 @@ struct CsvTable {
   std::string where(int line) const;
 };
 
-// Throws IoError "path: why" when the file cannot be read.
+// Throws IoError "path: why" when the file cannot be read, "path:line: why"
+// for a quote that does not close or stray text around one.
 CsvTable read_csv(const std::string& path, std::uint64_t max_bytes = kMaxCsvBytes);
 // The same on text already read; `source` stands for the path in messages.
 CsvTable parse_csv(std::string text, const std::string& source);
