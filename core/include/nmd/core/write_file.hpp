@@ -47,6 +47,17 @@ class HoldInterrupts {
  private:
   sigset_t saved_{};
 };
+// The folder of `path` ("." or "/" where it has none), once path is not
+// something a write must never replace (a folder, a device, a FIFO, a
+// symlink): that throws IoError.
+inline std::string folder_to_write(const std::string& path) {
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+    throw IoError("cannot write " + path + ": it exists and is not a regular file");
+  const std::size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+}
+
 }  // namespace file_detail
 
 // Writes bytes to path atomically. Throws IoError naming the path; on failure
@@ -54,12 +65,7 @@ class HoldInterrupts {
 inline void write_file_atomic(const std::string& path, const unsigned char* data,
                               std::size_t size) {
   const auto errno_text = file_detail::write_errno_text;
-  struct stat st {};
-  if (::lstat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
-    throw IoError("cannot write " + path + ": it exists and is not a regular file");
-  const std::size_t slash = path.find_last_of('/');
-  const std::string dir =
-      slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  const std::string dir = file_detail::folder_to_write(path);
   // Same folder, so the rename is atomic (one file system); created exclusively
   // and never through a symlink, so a planted name cannot redirect the write.
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
@@ -127,11 +133,7 @@ inline void check_can_write(const std::string& path) {
   if (path.empty() || path.back() == '/')
     throw IoError("cannot write '" + path + "': not a file name");
   struct stat st {};
-  if (::lstat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
-    throw IoError("cannot write " + path + ": it exists and is not a regular file");
-  const std::size_t slash = path.find_last_of('/');
-  const std::string dir =
-      slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  const std::string dir = file_detail::folder_to_write(path);
   if (::stat(dir.c_str(), &st) != 0)
     throw IoError("cannot write " + path + ": folder " + dir + ": " + errno_text());
   if (!S_ISDIR(st.st_mode)) throw IoError("cannot write " + path + ": " + dir + " is not a folder");
