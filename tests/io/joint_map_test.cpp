@@ -3,9 +3,9 @@
 // (the missing role and the skeleton's joints named), and the rows that travel
 // in a checkpoint.
 #include <catch2/catch.hpp>
-#include <cstdlib>
 #include <fstream>
 
+#include "io/motion_data.hpp"
 #include "io/scratch.hpp"
 #include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/error.hpp"
@@ -17,11 +17,6 @@ using namespace nmd::io;
 using Catch::Matchers::Contains;
 
 namespace {
-
-std::string data_dir() {
-  const char* env = std::getenv("NMD_TEST_DATA");
-  return env && *env ? env : NMD_DEFAULT_DATA_DIR;
-}
 
 // A biped: a root, the hips, a spine of `spine` joints up to a head, and two
 // legs of upper, lower, foot and toe joints; names from `n` (13 names: root,
@@ -108,7 +103,7 @@ TEST_CASE("joint map: Mixamo names in metres", "[io][joint_map]") {
 }
 
 TEST_CASE("joint map: CMU names on a real Xia clip", "[io][joint_map][real]") {
-  const Motion xia = read_bvh(data_dir() + "/xia-test/angry_01_000.bvh");
+  const Motion xia = read_bvh(nmd::test::data_dir() + "/xia-test/angry_01_000.bvh");
   const Skeleton& s = xia.skeleton;
   const JointMap m = find_joint_map(s);
   CHECK(m.scheme == "CMU");
@@ -203,7 +198,7 @@ TEST_CASE("joint map: errors name the role, the row and the joints", "[io][joint
 }
 
 TEST_CASE("joint map: a checkpoint carries the map file's rows", "[io][joint_map]") {
-  const Motion xia = read_bvh(data_dir() + "/xia-test/angry_01_000.bvh");
+  const Motion xia = read_bvh(nmd::test::data_dir() + "/xia-test/angry_01_000.bvh");
   ModelData data;
   FeatureLayout& l = data.layout;
   l.skeleton = xia.skeleton;
