@@ -89,6 +89,22 @@ Var matmul(Var a, Var b) {
   return out;
 }
 
+// y = a^T b (a: K x M, b: K x N -> M x N; a Gram matrix when b is a).
+// dL/da = b g^T  (y_ij = sum_k a_ki b_kj: dy_ij/da_ki = b_kj), dL/db = a g.
+static void matmul_tn_backward(Tape& t, const Node& self) {
+  const int ia = self.inputs[0], ib = self.inputs[1];
+  if (t.needs_grad(ia)) t.grad(ia).noalias() += t.value(ib) * self.grad.transpose();
+  if (t.needs_grad(ib)) t.grad(ib).noalias() += t.value(ia) * self.grad;
+}
+Var matmul_tn(Var a, Var b) {
+  Tape& t = tape_of(a, "matmul_tn");
+  if (a.rows() != b.rows())
+    throw_shapes("matmul_tn", a.value(), b.value(), "a.rows must equal b.rows");
+  Var out = t.push("matmul_tn", a.cols(), b.cols(), {a, b}, &matmul_tn_backward);
+  t.mutable_value(out).noalias() = t.value(a.id).transpose() * t.value(b.id);
+  return out;
+}
+
 // ---- element-wise with broadcasting ---------------------------------------------
 
 // y = a + s b (add: s = 1, sub: s = -1), b broadcast per iattr[0].

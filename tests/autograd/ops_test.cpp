@@ -91,6 +91,21 @@ TEST_CASE("matmul", "[autograd][matmul]") {
            });
 }
 
+TEST_CASE("matmul_tn", "[autograd][matmul_tn]") {
+  const auto [R, C] = test_shape();
+  Rng rng(41);
+  const Index K = 5;
+  check_op([](Tape&, const Vars& v) { return nmd::ag::matmul_tn(v[0], v[1]); },
+           {randn(K, R, rng), randn(K, C, rng)},
+           [](const std::vector<Matrix>& in) {
+             Matrix out = Matrix::Zero(in[0].cols(), in[1].cols());
+             for (Index i = 0; i < out.rows(); ++i)
+               for (Index j = 0; j < out.cols(); ++j)
+                 for (Index k = 0; k < in[0].rows(); ++k) out(i, j) += in[0](k, i) * in[1](k, j);
+             return out;
+           });
+}
+
 namespace {
 // add, sub and mul over the three broadcast modes.
 void check_binary(Var (*op)(Var, Var), double (*fn)(double, double), std::uint64_t seed) {

@@ -13,6 +13,7 @@ namespace nmd::ag {
 
 // ---- linear algebra ---------------------------------------------------------
 Var matmul(Var a, Var b);  // (M x K) (K x N) -> M x N
+Var matmul_tn(Var a, Var b);  // a^T b: (K x M) (K x N) -> M x N
 
 // ---- element-wise with broadcasting ------------------------------------------
 // b may have a's shape, be R x 1 (a column added to every column of a), or
