@@ -11,8 +11,10 @@ Files: step_tiny.txt (the full model, two iterations, both phases clipped, the
 clamp of the adversarial term not active), step_tiny_no_neutral.txt (ablation
 without G_N), step_tiny_no_clustering.txt (ablation without L_sty/L_cont, with
 tau small enough that the clamp is active and the adversarial term sends no
-gradient), step_tiny_segments.txt (4 content codes per window). The ablations
-and the segments case start from step_tiny.txt's initial weights.
+gradient), step_tiny_segments.txt (4 content codes per window), step_tiny_levers.txt (4
+codes, the supervised contrastive L_cont, the velocity term and the KL per
+window). The ablations, the segments and the levers cases start from
+step_tiny.txt's initial weights.
 """
 import argparse
 import dataclasses
@@ -32,10 +34,11 @@ BATCH = 8
 # A 2 styles x 2 contents grid, two windows per cell (what the batch sampler yields).
 STYLES = [0, 0, 1, 1, 0, 0, 1, 1]
 CONTENTS = [0, 1, 0, 1, 1, 0, 1, 0]
-LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "total"]
+LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "vel", "total"]
 CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "triplets", "w_kl",
                "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
-               "use_neutral_decoder", "use_clustering", "content_segments"]
+               "use_neutral_decoder", "use_clustering", "content_segments",
+               "content_temperature", "w_vel", "kl_per_window"]
 
 
 def make_case(cfg, seed, iterations, full):
@@ -63,7 +66,8 @@ def make_case(cfg, seed, iterations, full):
         t[p + "batch"] = to_columns(batch)  # D x (T*B)
         t[p + "eps"] = eps.t()              # C x (n*B)
         for k, v in trip.items():
-            t[p + k] = v.double()           # K x B, row k, column = anchor
+            # K x B, row k, column = anchor; contents: 1 x B labels
+            t[p + k] = v.double().reshape(1, -1) if k == "contents" else v.double()
         for k in LOSS_KEYS:
             if k in res:
                 t[p + "loss." + k] = res[k]
@@ -103,6 +107,9 @@ def main():
         "step_tiny_no_neutral": (NmdConfig(**TINY, use_neutral_decoder=False), 1, False),
         "step_tiny_no_clustering": (NmdConfig(**TINY, tau=0.3, use_clustering=False), 1, False),
         "step_tiny_segments": (NmdConfig(**TINY, content_segments=4), 1, False),
+        # The training levers of docs/training.md, all on.
+        "step_tiny_levers": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
+                                       w_vel=0.7, kl_per_window=True), 1, False),
     }
     for name, (cfg, iterations, full) in cases.items():
         t = make_case(cfg, seed, iterations, full)

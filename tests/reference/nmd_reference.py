@@ -34,6 +34,9 @@ class NmdConfig:
     clip_norm: float = 1.0      # global-norm clip, per phase
     use_neutral_decoder: bool = True
     use_clustering: bool = True
+    content_temperature: float = 0.0  # > 0: L_cont is the supervised contrastive loss
+    w_vel: float = 0.0                # weight of the velocity (frame-difference) MSE
+    kl_per_window: bool = False       # the KL summed over a window's n codes
 
 
 class ContentEncoder(nn.Module):
@@ -142,6 +145,26 @@ def clustering_loss(z, pos, neg):
     return (-cp + cn).mean()
 
 
+def supervised_contrastive_loss(z, labels, temperature):
+    """Khosla et al. 2020, L_out: z (B, C) unit rows, labels (B,). Anchors with at
+    least one other member of their label; the anchor left out of its softmax by
+    lowering its logit by 2 / t + 200 (as the C++ loss does)."""
+    b = z.shape[0]
+    eye = torch.eye(b, dtype=z.dtype)
+    logits = z @ z.t() / temperature - (2.0 / temperature + 200.0) * eye
+    logp = F.log_softmax(logits, dim=1)  # row a: log p(j | a)
+    pos = (labels.unsqueeze(0) == labels.unsqueeze(1)).to(z.dtype) * (1 - eye)
+    count = pos.sum(dim=1)
+    anchors = count > 0
+    per_anchor = -(pos * logp).sum(dim=1)[anchors] / count[anchors]
+    return per_anchor.mean()
+
+
+def velocity_mse(y, x):
+    """MSE of frame differences; y, x: (T, B, D)."""
+    return F.mse_loss(y[1:] - y[:-1], x[1:] - x[:-1])
+
+
 def _grads(params_by_name, names):
     return {n: params_by_name[n].grad.detach().clone() for n in names}
 
@@ -179,11 +202,15 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
     zc = mu + eps * torch.exp(0.5 * logvar)
     zs = model.style_encoder(batch)
     n = cfg.content_segments
-    rec = F.mse_loss(model.main_decoder(torch.cat([zc, zs.repeat(n, 1)], dim=1), frames), batch)
+    decoded = model.main_decoder(torch.cat([zc, zs.repeat(n, 1)], dim=1), frames)
+    rec = F.mse_loss(decoded, batch)
     kl = kl_normal(mu, logvar)
-    total = rec + cfg.w_kl * kl
+    total = rec + cfg.w_kl * (n if cfg.kl_per_window else 1) * kl
     zero = torch.zeros((), dtype=batch.dtype)
-    adv, sty, cont = zero, zero, zero
+    adv, sty, cont, vel = zero, zero, zero, zero
+    if cfg.w_vel > 0:
+        vel = velocity_mse(decoded, batch)
+        total = total + cfg.w_vel * vel
     if cfg.use_neutral_decoder:
         loss_n2 = F.mse_loss(model.neutral_decoder(zc, frames), batch)
         adv = -cfg.lambda_adv * torch.clamp(loss_n2, max=cfg.tau)
@@ -191,8 +218,12 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
         out["neutral_coupled"] = loss_n2.detach()
     if cfg.use_clustering:
         sty = clustering_loss(zs, trip["sty_pos"], trip["sty_neg"])
-        cont = clustering_loss(F.normalize(flatten_segments(mu, n), dim=1), trip["cont_pos"],
-                               trip["cont_neg"])
+        clip_codes = F.normalize(flatten_segments(mu, n), dim=1)
+        if cfg.content_temperature > 0:
+            cont = supervised_contrastive_loss(clip_codes, trip["contents"],
+                                               cfg.content_temperature)
+        else:
+            cont = clustering_loss(clip_codes, trip["cont_pos"], trip["cont_neg"])
         total = total + cfg.beta * (sty + cont)
     total.backward()
     out["grads"].update(_grads(named, rest_names))
@@ -201,7 +232,7 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
     for p in model.neutral_params():
         p.requires_grad_(True)
     out.update(rec=rec.detach(), kl=kl.detach(), adv=adv.detach(), sty=sty.detach(),
-               cont=cont.detach(), total=total.detach())
+               cont=cont.detach(), vel=vel.detach(), total=total.detach())
     return out
 
 
@@ -223,4 +254,5 @@ def random_triplets(styles, contents, k, gen):
         return m
 
     return {"sty_pos": draw(same_style), "sty_neg": draw(same_content),
-            "cont_pos": draw(same_content), "cont_neg": draw(same_style)}
+            "cont_pos": draw(same_content), "cont_neg": draw(same_style),
+            "contents": torch.tensor(contents, dtype=torch.long)}

@@ -99,6 +99,13 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       cxxopts::value<long>()->default_value(std::to_string(d.hidden)))(
       "content-segments", "content codes per window (a divisor of the window's 32 frames)",
       cxxopts::value<long>()->default_value(std::to_string(d.content_segments)))(
+      "content-temperature",
+      "L_cont as the supervised contrastive loss at this temperature, every other-content "
+      "window of the batch a negative (0: the cosine triplet loss)",
+      cxxopts::value<double>()->default_value("0"))(
+      "w-vel", "weight of the velocity (frame-difference) reconstruction term",
+      cxxopts::value<double>()->default_value("0"))(
+      "kl-per-window", "weigh the KL per window (summed over its content codes), not per code")(
       "no-neutral-decoder", "ablation: no neutral phase and no adversarial term")(
       "no-clustering-loss", "ablation: no L_sty and L_cont")(
       "validation", "fraction of takes held out for validation",
@@ -140,6 +147,9 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.content_segments = a["content-segments"].as<long>();
   c.model.use_neutral_decoder = a.count("no-neutral-decoder") == 0;
   c.model.use_clustering = a.count("no-clustering-loss") == 0;
+  c.model.content_temperature = a["content-temperature"].as<double>();
+  c.model.w_vel = a["w-vel"].as<double>();
+  c.model.kl_per_window = a.count("kl-per-window") != 0;
   c.run.out = c.out;
   c.run.seed = a["seed"].as<std::uint64_t>();
   c.run.threads = thread_count(a);
@@ -193,6 +203,11 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   same("beta", had.beta, g.beta);
   same("lr", had.lr, g.lr);
   same("lr-neutral", had.lr_neutral, g.lr_neutral);
+  same("content-temperature", had.content_temperature, g.content_temperature);
+  same("w-vel", had.w_vel, g.w_vel);
+  if (c.given_option("kl-per-window") && !had.kl_per_window)
+    throw UsageError(cat("--kl-per-window: the resumed checkpoint ", c.resume,
+                         " weighs the KL per code; start a new run without --resume"));
   if (c.given_option("no-neutral-decoder") && had.use_neutral_decoder)
     throw UsageError(cat("--no-neutral-decoder: the resumed checkpoint ", c.resume,
                          " has a neutral decoder; start a new run without --resume"));
@@ -209,11 +224,19 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
     spdlog::info("--epochs {} replaces the resumed checkpoint's {}", c.model.epochs, had.epochs);
 }
 
+// " vel X" when the velocity term is trained (w_vel > 0), else nothing.
+std::string vel_text(const IterationLosses& l) {
+  if (l.vel == 0) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, " vel %.4f", l.vel);
+  return buf;
+}
+
 std::string losses_text(const IterationLosses& l) {
   char buf[256];
   std::snprintf(buf, sizeof buf,
-                "rec %.4f kl %.3f neutral %.4f adv %.4f sty %.3f cont %.3f total %.4f", l.rec, l.kl,
-                l.neutral, l.adv, l.sty, l.cont, l.total);
+                "rec %.4f kl %.3f neutral %.4f adv %.4f sty %.3f cont %.3f%s total %.4f", l.rec,
+                l.kl, l.neutral, l.adv, l.sty, l.cont, vel_text(l).c_str(), l.total);
   return buf;
 }
 

@@ -48,4 +48,68 @@ ag::Var clustering_loss(ag::Var z, const std::vector<int>& pos, const std::vecto
   return ag::mean_all(ag::sub(cn, cp));
 }
 
+ag::Var supervised_contrastive_loss(ag::Var z, const std::vector<int>& labels, double temperature,
+                                    Index parts) {
+  if (!z.valid()) throw ValueError("supervised_contrastive_loss: empty input handle");
+  const Index b = z.cols();
+  if (static_cast<Index>(labels.size()) != b)
+    throw ShapeError(cat("supervised_contrastive_loss: ", labels.size(), " labels for a batch of ",
+                         b));
+  if (!(temperature > 0))
+    throw ValueError(cat("supervised_contrastive_loss: temperature ", temperature, ", needs > 0"));
+  if (parts < 1 || b % parts != 0)
+    throw ShapeError(cat("supervised_contrastive_loss: a batch of ", b, " in ", parts,
+                         " equal parts"));
+  const Index part = b / parts;
+  auto label = [&](Index i) { return labels[static_cast<std::size_t>(i)]; };
+  auto same_part = [&](Index i, Index j) { return i / part == j / part; };
+  // weight(p, a) = -1 / (parts |A_g| |P(a)|) for p in P(a), a in part g's anchors A_g:
+  // L = sum_pa weight(p, a) log_softmax_a(p) = mean over parts of each part's loss.
+  // The anchor itself, and every member of another part, is left out of the
+  // anchor's softmax: its logit is lowered by 2 / t + 200, so that it lies 200
+  // under every other (unit codes: logits in [-1/t, 1/t]) and exp of it is 0
+  // in float, under 1e-86 in double. The PyTorch reference lowers the anchor's
+  // own logit by the same constant.
+  Matrix weight = Matrix::Zero(b, b);
+  Matrix drop = Matrix::Zero(b, b);
+  const Scalar self_drop = static_cast<Scalar>(2.0 / temperature + 200.0);
+  for (Index g = 0; g < parts; ++g) {
+    Index anchors = 0;
+    for (Index a = g * part; a < (g + 1) * part; ++a) {
+      Index positives = 0;
+      for (Index j = g * part; j < (g + 1) * part; ++j) positives += j != a && label(j) == label(a);
+      if (positives == 0) continue;
+      ++anchors;
+      for (Index j = g * part; j < (g + 1) * part; ++j)
+        if (j != a && label(j) == label(a)) weight(j, a) = static_cast<Scalar>(1.0 / positives);
+    }
+    if (anchors == 0)
+      throw ValueError(cat("supervised_contrastive_loss: no two of the ", part, " members of part ",
+                           g, " share a label"));
+    weight.middleCols(g * part, part) *=
+        static_cast<Scalar>(-1.0 / (static_cast<double>(parts) * static_cast<double>(anchors)));
+  }
+  for (Index a = 0; a < b; ++a)
+    for (Index j = 0; j < b; ++j)
+      if (j == a || !same_part(j, a)) drop(j, a) = -self_drop;
+  ag::Tape& tape = *z.tape;
+  const ag::Var drop_logits = tape.constant(drop);
+  const ag::Var w = tape.constant(weight);
+  const ag::Var logits = ag::scale(ag::matmul_tn(z, z), static_cast<Scalar>(1.0 / temperature));
+  return ag::dot(ag::log_softmax_cols(ag::add(logits, drop_logits)), w);
+}
+
+ag::Var velocity_mse(ag::Var x, ag::Var target, Index batch) {
+  const Index cols = x.cols();
+  if (batch < 1 || cols % batch != 0 || cols / batch < 2 || target.cols() != cols ||
+      target.rows() != x.rows())
+    throw ShapeError(cat("velocity_mse: ", shape_str(x.rows(), cols), " against ",
+                         shape_str(target.rows(), target.cols()), " with batch ", batch,
+                         " (needs the same shapes, T B columns, T >= 2)"));
+  const Index n = cols - batch;  // (T - 1) B differences
+  const ag::Var dx = ag::sub(ag::slice_cols(x, batch, n), ag::slice_cols(x, 0, n));
+  const ag::Var dt = ag::sub(ag::slice_cols(target, batch, n), ag::slice_cols(target, 0, n));
+  return ag::mse(dx, dt);
+}
+
 }  // namespace nmd

@@ -37,6 +37,7 @@ Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& c
   Triplets t;
   t.batch = b;
   t.k = k;
+  t.contents = contents;
   for (auto* v : {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg})
     v->assign(static_cast<std::size_t>(b * k), -1);
   std::vector<int> same_style, same_content;  // the two partner sets of one anchor
@@ -74,6 +75,11 @@ Triplets slice_triplets(const Triplets& t, Index start, Index count) {
   Triplets out;
   out.batch = count;
   out.k = t.k;
+  if (!t.contents.empty())
+    out.contents.assign(t.contents.begin() + start, t.contents.begin() + start + count);
+  // The slice keeps the parts it holds whole (a process given two parts keeps both).
+  const Index part = t.parts > 0 ? t.batch / t.parts : t.batch;
+  if (t.parts > 1 && start % part == 0 && count % part == 0) out.parts = count / part;
   const std::vector<int>* from[] = {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg};
   std::vector<int>* to[] = {&out.sty_pos, &out.sty_neg, &out.cont_pos, &out.cont_neg};
   for (int role = 0; role < 4; ++role) {
@@ -256,6 +262,8 @@ Batch BatchSampler::next() {
           (*to[role])[static_cast<std::size_t>(kk * batch_ + g * part + a)] =
               (*from[role])[static_cast<std::size_t>(kk * part + a)] + static_cast<int>(g * part);
   }
+  t.contents = out.contents;
+  t.parts = groups_;
   return out;
 }
 

@@ -96,9 +96,17 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
   const ContentCode code = model_.encode_content(x, b);
   const ag::Var z_c = ag::reparameterize(code.mu, code.logvar, tape_.constant(eps));
   const ag::Var z_s = model_.encode_style(x, b);
-  const ag::Var rec = ag::mse(model_.decode_main(z_c, z_s), x);
-  const ag::Var kl = ag::kl_normal(code.mu, code.logvar);
-  ag::Var total = ag::add(rec, ag::scale(kl, static_cast<Scalar>(c.w_kl)));
+  const ag::Var decoded = model_.decode_main(z_c, z_s);
+  const ag::Var rec = ag::mse(decoded, x);
+  const ag::Var kl = ag::kl_normal(code.mu, code.logvar);  // mean over the n B codes
+  const double kl_weight =
+      c.w_kl * (c.kl_per_window ? static_cast<double>(c.content_segments) : 1.0);
+  ag::Var total = ag::add(rec, ag::scale(kl, static_cast<Scalar>(kl_weight)));
+  if (c.w_vel > 0) {
+    const ag::Var vel = velocity_mse(decoded, x, b);
+    total = ag::add(total, ag::scale(vel, static_cast<Scalar>(c.w_vel)));
+    out.vel = vel.item();
+  }
   if (c.use_neutral_decoder) {
     // The adversarial term: G_N is frozen, its input gradient reaches E_C.
     const ag::Var l_neutral = ag::mse(model_.decode_neutral(z_c), x);
@@ -111,8 +119,12 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
   if (c.use_clustering) {
     const ag::Var sty = clustering_loss(z_s, triplets.sty_pos, triplets.sty_neg);
     // A clip's n segment codes compared as one vector.
-    const ag::Var cont = clustering_loss(ag::l2_normalize_cols(model_.flatten_segments(code.mu)),
-                                         triplets.cont_pos, triplets.cont_neg);
+    const ag::Var clip_codes = ag::l2_normalize_cols(model_.flatten_segments(code.mu));
+    const ag::Var cont =
+        c.content_temperature > 0
+            ? supervised_contrastive_loss(clip_codes, triplets.contents, c.content_temperature,
+                                          triplets.parts)
+            : clustering_loss(clip_codes, triplets.cont_pos, triplets.cont_neg);
     total = ag::add(total, ag::scale(ag::add(sty, cont), static_cast<Scalar>(c.beta)));
     out.sty = sty.item();
     out.cont = cont.item();

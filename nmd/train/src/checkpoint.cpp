@@ -76,6 +76,10 @@ const std::vector<ConfigField>& config_fields() {
       field("grid_contents", &NmdConfig::grid_contents),
       field("use_neutral_decoder", &NmdConfig::use_neutral_decoder),
       field("use_clustering", &NmdConfig::use_clustering),
+      // Absent from checkpoints written before the levers: the defaults (off).
+      field("content_temperature", &NmdConfig::content_temperature),
+      field("w_vel", &NmdConfig::w_vel),
+      field("kl_per_window", &NmdConfig::kl_per_window),
   };
   return fields;
 }

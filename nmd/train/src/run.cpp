@@ -22,6 +22,7 @@ void accumulate(IterationLosses& sum, const IterationLosses& x) {
   sum.adv += x.adv;
   sum.sty += x.sty;
   sum.cont += x.cont;
+  sum.vel += x.vel;
   sum.total += x.total;
   sum.norm_neutral += x.norm_neutral;
   sum.norm_coupled += x.norm_coupled;
@@ -30,7 +31,7 @@ void accumulate(IterationLosses& sum, const IterationLosses& x) {
 IterationLosses divided(IterationLosses s, double n) {
   if (n <= 0) return s;
   for (double* v : {&s.neutral, &s.rec, &s.kl, &s.neutral_coupled, &s.adv, &s.sty, &s.cont,
-                    &s.total, &s.norm_neutral, &s.norm_coupled})
+                    &s.vel, &s.total, &s.norm_neutral, &s.norm_coupled})
     *v /= n;
   return s;
 }
@@ -145,14 +146,15 @@ IterationLosses TrainingRun::distributed_iteration(const Batch& batch,
     eps.middleCols(k * part, part) = eps_.middleCols(k * b + start, part);
   IterationLosses l =
       trainer_->train_iteration(x, eps, slice_triplets(batch.triplets, start, part));
-  double* fields[] = {&l.neutral, &l.rec, &l.kl,   &l.neutral_coupled,
-                      &l.adv,     &l.sty, &l.cont, &l.total};
-  std::vector<double> v;  // the 8 loss terms, then the stop request
+  double* fields[] = {&l.neutral, &l.rec,  &l.kl,  &l.neutral_coupled, &l.adv,
+                      &l.sty,     &l.cont, &l.vel, &l.total};
+  constexpr std::size_t kTerms = sizeof fields / sizeof fields[0];
+  std::vector<double> v;  // the loss terms, then the stop request
   for (const double* f : fields) v.push_back(*f);
   v.push_back(stop != nullptr && stop->load() ? 1.0 : 0.0);
   options_.distributed->sum(v);
-  for (std::size_t i = 0; i < 8; ++i) *fields[i] = v[i] / processes();
-  stop_agreed_ = v[8] > 0;
+  for (std::size_t i = 0; i < kTerms; ++i) *fields[i] = v[i] / processes();
+  stop_agreed_ = v[kTerms] > 0;
   return l;  // the norms were taken after the averaging: the same everywhere
 }
 

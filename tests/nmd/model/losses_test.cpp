@@ -1,7 +1,9 @@
-// The model's own tape ops (gather_cols, clustering_loss) by central differences in
-// double, reduced to a scalar through random weights so symmetric bugs cannot hide.
+// The model's own tape ops (gather_cols, clustering_loss, supervised_contrastive_loss,
+// velocity_mse) by central differences in double, reduced to a scalar through
+// random weights so symmetric bugs cannot hide.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <functional>
 
 #include "nmd/autograd/ops.hpp"
@@ -79,4 +81,97 @@ TEST_CASE("clustering_loss: value by hand and gradients", "[nmd][losses]") {
   REQUIRE(nmd::clustering_loss(tape.constant(z), pos, neg).item() == Approx(want).epsilon(1e-12));
   REQUIRE(grad_error(z, [&](nmd::ag::Var x) { return nmd::clustering_loss(x, pos, neg); }) < 1e-7);
   REQUIRE_THROWS_AS(nmd::clustering_loss(tape.constant(z), {1, 2}, {0, 1}), nmd::ShapeError);
+}
+
+TEST_CASE("supervised_contrastive_loss: value by hand and gradients", "[nmd][losses]") {
+  nmd::Rng rng(12);
+  const Index c = 5, b = 6;
+  Matrix raw(c, b);
+  rng.fill_normal(raw);
+  const Matrix z = raw.colwise().normalized();
+  // Labels 0 0 1 1 1 2: member 5 has no positive and is no anchor, only a negative.
+  const std::vector<int> labels = {0, 0, 1, 1, 1, 2};
+  const double t = 0.3;
+  double want = 0;
+  int anchors = 0;
+  for (Index a = 0; a < b; ++a) {
+    double denominator = 0;
+    for (Index j = 0; j < b; ++j)
+      if (j != a) denominator += std::exp(z.col(j).dot(z.col(a)) / t);
+    double sum = 0;
+    int positives = 0;
+    for (Index p = 0; p < b; ++p)
+      if (p != a && labels[static_cast<std::size_t>(p)] == labels[static_cast<std::size_t>(a)]) {
+        sum += std::log(std::exp(z.col(p).dot(z.col(a)) / t) / denominator);
+        ++positives;
+      }
+    if (positives == 0) continue;
+    want += -sum / positives;
+    ++anchors;
+  }
+  want /= anchors;
+  nmd::ag::Tape tape;
+  REQUIRE(nmd::supervised_contrastive_loss(tape.constant(z), labels, t).item() ==
+          Approx(want).epsilon(1e-12));
+  // Through the normalisation, as training uses it.
+  REQUIRE(grad_error(raw, [&](nmd::ag::Var x) {
+            return nmd::supervised_contrastive_loss(nmd::ag::l2_normalize_cols(x), labels, t);
+          }) < 1e-7);
+  REQUIRE_THROWS_AS(nmd::supervised_contrastive_loss(tape.constant(z), {0, 1, 2, 3, 4, 5}, t),
+                    nmd::ValueError);  // no two members share a label
+  REQUIRE_THROWS_AS(nmd::supervised_contrastive_loss(tape.constant(z), {0, 0}, t),
+                    nmd::ShapeError);
+  REQUIRE_THROWS_AS(nmd::supervised_contrastive_loss(tape.constant(z), labels, 0.0),
+                    nmd::ValueError);
+}
+
+TEST_CASE("supervised_contrastive_loss in parts is the mean of the parts' losses",
+          "[nmd][losses]") {
+  nmd::Rng rng(14);
+  const Index c = 4, part = 4;
+  Matrix raw(c, 2 * part);
+  rng.fill_normal(raw);
+  const Matrix z = raw.colwise().normalized();
+  const std::vector<int> labels = {0, 0, 1, 1, 1, 2, 2, 1};
+  const double t = 0.5;
+  nmd::ag::Tape tape;
+  const double whole = nmd::supervised_contrastive_loss(tape.constant(z), labels, t, 2).item();
+  const double first = nmd::supervised_contrastive_loss(
+                           tape.constant(z.leftCols(part)), {0, 0, 1, 1}, t).item();
+  const double second = nmd::supervised_contrastive_loss(
+                            tape.constant(z.rightCols(part)), {1, 2, 2, 1}, t).item();
+  REQUIRE(whole == Approx((first + second) / 2).epsilon(1e-12));
+  // Not the loss of the whole batch as one part: the parts' negatives are their own.
+  REQUIRE(std::abs(whole - nmd::supervised_contrastive_loss(tape.constant(z), labels, t).item()) >
+          1e-3);
+  REQUIRE(grad_error(raw, [&](nmd::ag::Var x) {
+            return nmd::supervised_contrastive_loss(nmd::ag::l2_normalize_cols(x), labels, t, 2);
+          }) < 1e-7);
+  REQUIRE_THROWS_AS(nmd::supervised_contrastive_loss(tape.constant(z), labels, t, 3),
+                    nmd::ShapeError);
+}
+
+TEST_CASE("velocity_mse: value by hand and gradients", "[nmd][losses]") {
+  nmd::Rng rng(13);
+  const Index d = 3, frames = 4, b = 2;
+  Matrix x(d, frames * b), target(d, frames * b);
+  rng.fill_normal(x);
+  rng.fill_normal(target);
+  double want = 0;
+  for (Index t = 1; t < frames; ++t)
+    for (Index k = 0; k < b; ++k)
+      for (Index i = 0; i < d; ++i) {
+        const double e = (x(i, t * b + k) - x(i, (t - 1) * b + k)) -
+                         (target(i, t * b + k) - target(i, (t - 1) * b + k));
+        want += e * e;
+      }
+  want /= static_cast<double>(d * (frames - 1) * b);
+  nmd::ag::Tape tape;
+  REQUIRE(nmd::velocity_mse(tape.constant(x), tape.constant(target), b).item() ==
+          Approx(want).epsilon(1e-12));
+  REQUIRE(grad_error(x, [&](nmd::ag::Var v) {
+            return nmd::velocity_mse(v, v.tape->constant(target), b);
+          }) < 1e-7);
+  REQUIRE_THROWS_AS(nmd::velocity_mse(tape.constant(x), tape.constant(target), 3),
+                    nmd::ShapeError);
 }

@@ -102,6 +102,7 @@ TEST_CASE("every batch is a full grid of real windows with valid triplets", "[nm
     REQUIRE(static_cast<Index>(styles.size()) == gs);
     REQUIRE(static_cast<Index>(contents.size()) == gc);
     REQUIRE(static_cast<Index>(cells.size()) == gs * gc);  // the whole grid
+    REQUIRE(b.triplets.contents == b.contents);  // the supervised contrastive loss's labels
     check_triplet_rules(b);
   }
 }
@@ -222,6 +223,11 @@ TEST_CASE("triplet groups: each part is the whole grid, its partners its own",
         for (const int p : *v) REQUIRE((p >= 0 && p < part));
       // Re-indexed, not copied: partner p of the part is member g * part + p.
       REQUIRE(t.sty_pos[0] + g * part == b.triplets.sty_pos[static_cast<std::size_t>(g * part)]);
+      REQUIRE(b.triplets.parts == groups);
+      REQUIRE(t.parts == 1);
+      // The part's content labels are its members' own.
+      REQUIRE(t.contents == std::vector<int>(b.contents.begin() + g * part,
+                                             b.contents.begin() + (g + 1) * part));
     }
   }
   if (groups == 2) {

@@ -47,6 +47,9 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.use_clustering = fl("use_clustering") != 0;
   c.batch = ix("batch");
   if (f.has("config.content_segments")) c.content_segments = ix("content_segments");
+  c.content_temperature = fl("content_temperature");
+  c.w_vel = fl("w_vel");
+  c.kl_per_window = fl("kl_per_window") != 0;
   c.grid_styles = 2;
   c.grid_contents = 2;
   return c;
@@ -67,6 +70,7 @@ nmd::Triplets triplets_of(const Fixture& f, const std::string& it) {
   t.sty_neg = indices(f.get(it + "sty_neg"));
   t.cont_pos = indices(f.get(it + "cont_pos"));
   t.cont_neg = indices(f.get(it + "cont_neg"));
+  t.contents = indices(f.get(it + "contents"));
   return t;
 }
 
@@ -93,7 +97,8 @@ void check_losses(const nmd::IterationLosses& got, const Fixture& f, const std::
                   const nmd::NmdConfig& c) {
   const std::pair<const char*, double> terms[] = {{"rec", got.rec},   {"kl", got.kl},
                                                   {"adv", got.adv},   {"sty", got.sty},
-                                                  {"cont", got.cont}, {"total", got.total}};
+                                                  {"cont", got.cont}, {"vel", got.vel},
+                                                  {"total", got.total}};
   for (const auto& [name, value] : terms) {
     INFO(it << "loss." << name << ": C++ " << value << " vs torch "
             << f.scalar(it + "loss." + name));
@@ -182,4 +187,10 @@ TEST_CASE("the no-clustering ablation (adversarial clamp active) matches PyTorch
 
 TEST_CASE("four content segments per window match PyTorch", "[nmd][train_step]") {
   run_case("step_tiny_segments.txt", 1);
+}
+
+TEST_CASE("the training levers match PyTorch: supervised contrastive L_cont, velocity term, "
+          "KL per window",
+          "[nmd][train_step]") {
+  run_case("step_tiny_levers.txt", 1);
 }

@@ -31,6 +31,18 @@ struct NmdConfig {
   double beta = 1.0;        // weight of L_sty + L_cont
   Index triplets = 4;       // K partner pairs per anchor and clustering loss
 
+  // ---- training levers (issue 13; each off by default, docs/training.md) -----------
+  // L_cont as the supervised contrastive loss at this temperature, every
+  // other-content window of the batch a negative (losses.hpp); 0: the
+  // paper's cosine triplet loss on K sampled partners.
+  double content_temperature = 0;
+  // Weight of the velocity term MSE(diff_t G_M(z_c, z_s), diff_t M) in the
+  // coupled objective (losses.hpp, velocity_mse); 0: pose-only reconstruction.
+  double w_vel = 0;
+  // The KL per window (the sum over its n segment codes) rather than per
+  // code: w_kl then weighs a window's whole bottleneck, not 1/n of it.
+  bool kl_per_window = false;
+
   // ---- optimisation ------------------------------------------------------------------
   double lr = 1e-3;          // Adam, encoders + main decoder
   double lr_neutral = 5e-3;  // Adam, neutral decoder

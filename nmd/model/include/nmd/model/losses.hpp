@@ -19,4 +19,25 @@ ag::Var gather_cols(ag::Var a, const std::vector<int>& index);
 // (borrowed until backward). Returns 1 x 1.
 ag::Var clustering_loss(ag::Var z, const std::vector<int>& pos, const std::vector<int>& neg);
 
+// The supervised contrastive loss (Khosla et al. 2020, L_out) with a
+// temperature: every batch member a with at least one other member of its
+// label is an anchor A, its positives P(a) the other members of its label,
+//   L = 1/|A| sum_{a in A} -1/|P(a)| sum_{p in P(a)}
+//         log( exp(z_p . z_a / t) / sum_{j != a} exp(z_j . z_a / t) ).
+// Unlike clustering_loss's K sampled partners, every other-label member of
+// the batch is a negative, and a small t weighs the nearest (hardest) ones
+// most. z: C x B, unit columns; labels: B. With parts > 1 the batch is that
+// many equal contiguous parts, each its own batch, and the loss is the mean of
+// their losses: what `parts` processes of a data-parallel run, one part each,
+// average (sampler.hpp, Triplets::parts). Throws ValueError when no member
+// shares a label within its part, or t <= 0. Returns 1 x 1.
+ag::Var supervised_contrastive_loss(ag::Var z, const std::vector<int>& labels, double temperature,
+                                    Index parts = 1);
+
+// MSE of the frame-to-frame differences of a decoded sequence and its target,
+// mean over D x (T - 1) B entries: a pose-only MSE lets an oscillation (a
+// wave's swing) shrink towards its mean pose at little cost, a velocity term
+// does not. x, target: D x (T B), step t in columns [t B, (t + 1) B).
+ag::Var velocity_mse(ag::Var x, ag::Var target, Index batch);
+
 }  // namespace nmd

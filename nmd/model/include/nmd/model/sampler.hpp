@@ -25,6 +25,13 @@ struct Triplets {
   std::vector<int> sty_neg;   // same content, other style   (L_sty negative)
   std::vector<int> cont_pos;  // same content, other style   (L_cont positive)
   std::vector<int> cont_neg;  // same style, other content   (L_cont negative)
+  // The content label of every batch member (B): the supervised contrastive
+  // content loss takes every same-content member as a positive and every
+  // other-content member as a negative (losses.hpp).
+  std::vector<int> contents;
+  // The batch's independent parts (BatchSampler::set_triplet_groups): every
+  // partner, and every contrastive negative, lies in its anchor's part.
+  Index parts = 1;
 };
 
 struct Batch {

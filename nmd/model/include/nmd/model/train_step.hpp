@@ -3,7 +3,9 @@
 //     clip G_N's gradients, Adam step on G_N alone (lr_neutral);
 //  2. coupled phase, G_N frozen after its update:
 //     L = MSE(G_M(z_c, z_s), M) + w_kl KL - lambda_adv min(L_neutral', tau)
-//         + beta (L_sty + L_cont);
+//         + beta (L_sty + L_cont) [+ w_vel L_vel];
+//     (config.hpp's levers: L_cont may be the supervised contrastive loss, the
+//     KL weighed per window);
 //     clip the encoders' and G_M's gradients, Adam step on them (lr).
 // One tape, cleared and reused by every phase of every iteration. In a
 // data-parallel run a GradientReducer averages each phase's gradients over the
@@ -31,6 +33,7 @@ struct IterationLosses {
   double adv = 0;              // -lambda_adv * min(L_neutral', tau), weighted
   double sty = 0;              // L_sty, unweighted
   double cont = 0;             // L_cont, unweighted
+  double vel = 0;              // the velocity term, unweighted (0 when w_vel = 0)
   double total = 0;            // the coupled objective L
   double norm_neutral = 0;     // G_N's global gradient norm before clipping
   double norm_coupled = 0;     // E_C + E_S + G_M's, before clipping
