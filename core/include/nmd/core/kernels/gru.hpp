@@ -54,29 +54,32 @@ struct GruWorkspace {
   }
 };
 
-// Forward over the whole sequence; h0: H x B column-major, or null for zeros.
-template <typename S>
-void gru_forward(const GruParams<S>& p, const ConstMatRef<S>& x, const SeqShape& s, const S* h0,
-                 MatRef<S> y, GruWorkspace<S>& ws) noexcept {
+// gru_forward on a workspace already sized for at least s.B columns (sized
+// for a larger batch than this pass runs: the inference stream batch decodes a
+// varying number of segments per frame without re-sizing). mul: the product
+// policy (common.hpp).
+template <typename S, typename Mul = EigenProduct>
+void gru_forward_sized(const GruParams<S>& p, const ConstMatRef<S>& x, const SeqShape& s,
+                       const S* h0, MatRef<S> y, GruWorkspace<S>& ws,
+                       const Mul& mul = Mul{}) noexcept {
   const Index H = s.H, B = s.B, T = s.T;
-  ws.size(s);
   // The input projection of all steps as one GEMM (or once for a constant input).
   if (s.constant_input)
-    ws.gx.noalias() = p.w_ih * x;
+    mul(ws.gx.leftCols(B), p.w_ih, x, false);
   else
-    ws.act.noalias() = p.w_ih * x;
+    mul(ws.act.leftCols(T * B), p.w_ih, x, false);
   const S* bi = p.b_ih.data();
   const S* bh = p.b_hh.data();
   for (Index t = 0; t < T; ++t) {
     auto a = ws.act.middleCols(t * B, B);
-    if (s.constant_input) a = ws.gx;
+    if (s.constant_input) a = ws.gx.leftCols(B);
     // The three gate products of the step as one GEMM.
     if (t > 0)
-      ws.gh.noalias() = p.w_hh * y.middleCols((t - 1) * B, B);
+      mul(ws.gh.leftCols(B), p.w_hh, y.middleCols((t - 1) * B, B), false);
     else if (h0 != nullptr)
-      ws.gh.noalias() = p.w_hh * ConstMap<S>(h0, H, B);
+      mul(ws.gh.leftCols(B), p.w_hh, ConstMap<S>(h0, H, B), false);
     else
-      ws.gh.setZero();
+      ws.gh.leftCols(B).setZero();
     for (Index b = 0; b < B; ++b) {  // the element-wise gate math, one fused pass per column
       const Index col = t * B + b;
       S* ac = ws.act.col(col).data();
@@ -95,6 +98,14 @@ void gru_forward(const GruParams<S>& p, const ConstMatRef<S>& x, const SeqShape&
         h = n - z * n;
     }
   }
+}
+
+// Forward over the whole sequence; h0: H x B column-major, or null for zeros.
+template <typename S>
+void gru_forward(const GruParams<S>& p, const ConstMatRef<S>& x, const SeqShape& s, const S* h0,
+                 MatRef<S> y, GruWorkspace<S>& ws) noexcept {
+  ws.size(s);
+  gru_forward_sized(p, x, s, h0, y, ws);
 }
 
 // Back-propagation through time. dy: H x (T*B) from outside (the final state's

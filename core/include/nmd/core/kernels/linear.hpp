@@ -9,11 +9,11 @@
 
 namespace nmd::kernels {
 
-// y = W x + b (y written).
-template <typename S>
+// y = W x + b (y written); mul: the product policy (common.hpp).
+template <typename S, typename Mul = EigenProduct>
 void linear_forward(const ConstMatRef<S>& w, const ConstMatRef<S>& b, const ConstMatRef<S>& x,
-                    MatRef<S> y) noexcept {
-  y.noalias() = w * x;
+                    MatRef<S> y, const Mul& mul = Mul{}) noexcept {
+  mul(y, w, x, false);
   y.colwise() += b.col(0);
 }
 

@@ -59,10 +59,12 @@ struct LstmWorkspace {
 // The recurrence of lstm_forward, once ws (sized for s) holds the input
 // projection W_ih x in ws.gates (ws.gx with constant_input). For callers that
 // share one projection between sequences: the inference stream steps several
-// windows on the same frame. h0, c0: H x B column-major, or null for zeros.
-template <typename S>
+// windows on the same frame. h0, c0: H x B column-major, or null for zeros;
+// mul: the product policy (common.hpp).
+template <typename S, typename Mul = EigenProduct>
 void lstm_forward_recurrence(const LstmParams<S>& p, const SeqShape& s, const S* h0, const S* c0,
-                             MatRef<S> y, MatRef<S> c_last, LstmWorkspace<S>& ws) noexcept {
+                             MatRef<S> y, MatRef<S> c_last, LstmWorkspace<S>& ws,
+                             const Mul& mul = Mul{}) noexcept {
   const Index H = s.H, B = s.B, T = s.T;
   ws.bias = p.b_ih + p.b_hh;
   const S* bias = ws.bias.data();
@@ -71,9 +73,9 @@ void lstm_forward_recurrence(const LstmParams<S>& p, const SeqShape& s, const S*
     if (s.constant_input) g = ws.gx;
     // The four gate products of the step as one GEMM.
     if (t > 0)
-      g.noalias() += p.w_hh * y.middleCols((t - 1) * B, B);
+      mul(g, p.w_hh, y.middleCols((t - 1) * B, B), true);
     else if (h0 != nullptr)
-      g.noalias() += p.w_hh * ConstMap<S>(h0, H, B);
+      mul(g, p.w_hh, ConstMap<S>(h0, H, B), true);
     for (Index b = 0; b < B; ++b) {  // the element-wise gate math, one fused pass per column
       const Index col = t * B + b;
       S* gc = ws.gates.col(col).data();
