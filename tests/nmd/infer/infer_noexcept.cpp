@@ -55,7 +55,14 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
   }
   nmd::infer::Session session;
   nmd::infer::Stream stream;
-  if (!session.init(model) || !stream.init(model)) {
+  // A batch large enough that every product is a tiled GEMM (40 characters:
+  // 160 encoder columns, about 40 segments a decoding round), delays of its own.
+  constexpr Index kBatch = 40;
+  std::vector<Index> delays(kBatch);
+  for (Index i = 0; i < kBatch; ++i) delays[static_cast<std::size_t>(i)] = 7 + i % 25;
+  nmd::infer::StreamBatch batch;
+  if (!session.init(model) || !stream.init(model) ||
+      !batch.init(model, kBatch, {}, delays.data())) {
     r.error = "init failed";
     return r;
   }
@@ -75,6 +82,8 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
   std::vector<float> code(static_cast<std::size_t>(S)), blended(code.size());
   std::vector<float> codes(static_cast<std::size_t>(C * n));
   std::vector<float> out(content.size()), frame(static_cast<std::size_t>(D));
+  std::vector<float> batch_in(static_cast<std::size_t>(D * kBatch)), batch_out(batch_in.size());
+  bool batch_stylised[kBatch];
   r.transfer.assign(content.size(), 0.0f);
   std::vector<float> bad(static_cast<std::size_t>(D), std::numeric_limits<float>::quiet_NaN());
   // A root walking forward at 1.2 m/s at hip height (cm), 30 fps.
@@ -105,6 +114,21 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
   }
   stream.reset();
   expect(stream.push_frame(content.data(), frame.data()), Code::kOk);
+  // The batch: every character its own stretch of the clip, one reset and
+  // one style change half-way, then a frame with a NaN (refused).
+  for (Index i = 0; i < kBatch; ++i) expect(batch.set_style(i, i % 2 ? code.data() : blended.data()), Code::kOk);
+  for (Index t = 0; t < 100; ++t) {
+    for (Index i = 0; i < kBatch; ++i)
+      std::memcpy(batch_in.data() + i * D, content.data() + ((t + 2 * i) % 200) * D,
+                  sizeof(float) * static_cast<std::size_t>(D));
+    if (t == 50) {
+      expect(batch.reset(3), Code::kOk);
+      expect(batch.set_style(4, code.data()), Code::kOk);
+    }
+    expect(batch.push(batch_in.data(), batch_out.data(), batch_stylised), Code::kOk);
+  }
+  std::memcpy(batch_in.data() + 5 * D, bad.data(), sizeof(float) * static_cast<std::size_t>(D));
+  expect(batch.push(batch_in.data(), batch_out.data(), batch_stylised), Code::kNumericError);
   if (model.has_rig()) {
     // After the transfer of 200 frames above: the lock in place, and on a
     // shorter clip into another buffer.

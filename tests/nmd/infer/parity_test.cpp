@@ -7,6 +7,8 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <limits>
+#include <tuple>
 #include <thread>
 
 #include "io/motion_data.hpp"
@@ -341,6 +343,96 @@ TEST_CASE("a stream warms up by passing frames through, then stylises - reset st
     }
   }
   CHECK(first == second);
+}
+
+// N characters in one StreamBatch against N single Streams, frame by frame:
+// each with its own style (codes of different clips), content (different
+// stretches of the walk), delay, and resets at its own frames (so windows
+// start on different frames for different characters). The batch runs its
+// products as GEMMs (12 characters: 48 encoder columns, about 12 segments a
+// decoding round), the single streams as GEMVs: the same sums in another
+// order, so they agree to float rounding, not bit for bit. The tolerance is
+// the one whole-clip transfer and the stream keep (1e-5 on unit quaternion
+// components): a rounding of 1e-7 relative per product, carried through at
+// most T = 32 encoder and L decoder steps of contractive gates.
+TEST_CASE("a stream batch equals one stream per character", "[infer][stream][batch]") {
+  // hop 5 does not divide T (slots outlast their windows); unspread decodes
+  // n segments of one window on its last frame: n rounds.
+  const auto [path, hop, spread] = GENERATE(std::make_tuple(shipped_model(), Index(8), true),
+                                            std::make_tuple(shipped_model(), Index(8), false),
+                                            std::make_tuple(segments4_model(), Index(5), true),
+                                            std::make_tuple(canonical_model(), Index(8), true));
+  const nmd::infer::Model model = load(path);
+  TrainingSide train(path, walk());
+  const Index D = model.config().features, T = model.config().frames;
+  const Index S = model.config().style_dim, N = 12, F = 160;
+  REQUIRE(train.raw.cols() >= F + 3 * N);
+  nmd::infer::Session session;
+  REQUIRE(session.init(model).ok());
+  Matrix styles(S, N);
+  for (Index i = 0; i < N; ++i)
+    REQUIRE(session.encode_style(train.raw.data() + (20 + 9 * i) * D, 40, styles.col(i).data())
+                .ok());
+  // Delays: the default, the shortest, the longest and two between.
+  const Index choices[] = {-1, hop - 1, T - 1, hop + 2, 2 * hop};
+  std::vector<Index> delays(static_cast<std::size_t>(N));
+  for (Index i = 0; i < N; ++i) delays[static_cast<std::size_t>(i)] = choices[i % 5];
+  nmd::infer::StreamBatch batch;
+  REQUIRE(batch.init(model, N, {hop, -1, spread}, delays.data()).ok());
+  std::vector<nmd::infer::Stream> singles(static_cast<std::size_t>(N));
+  for (Index i = 0; i < N; ++i) {
+    nmd::infer::Stream& one = singles[static_cast<std::size_t>(i)];
+    REQUIRE(one.init(model, {hop, delays[static_cast<std::size_t>(i)], spread}).ok());
+    REQUIRE(batch.set_style(i, styles.col(i).data()).ok());
+    REQUIRE(one.set_style(styles.col(i).data()).ok());
+    REQUIRE(batch.delay(i) == one.delay());
+  }
+  // A push before character N - 1 has a style is refused.
+  nmd::infer::StreamBatch unstyled;
+  REQUIRE(unstyled.init(model, 2, {hop, -1, spread}).ok());
+  REQUIRE(unstyled.set_style(0, styles.col(0).data()).ok());
+  Matrix in(D, N), got(D, N), want(D, N);
+  CHECK(unstyled.push(in.data(), got.data()).code == nmd::infer::Code::kNotReady);
+
+  float worst = 0;
+  Index stylised_frames = 0, resets = 0;
+  for (Index t = 0; t < F; ++t) {
+    for (Index i = 0; i < N; ++i) {
+      // Character i plays the walk from frame 3 i on; every third one is cut
+      // (reset) at a frame of its own, and the style of character 1 changes.
+      if (i % 3 == 0 && t == 40 + 7 * i) {
+        REQUIRE(batch.reset(i).ok());
+        singles[static_cast<std::size_t>(i)].reset();
+        ++resets;
+      }
+      if (i == 1 && t == 90) {
+        REQUIRE(batch.set_style(i, styles.col(5).data()).ok());
+        REQUIRE(singles[1].set_style(styles.col(5).data()).ok());
+      }
+      in.col(i) = train.raw.col(3 * i + t);
+    }
+    bool flags[N];
+    REQUIRE(batch.push(in.data(), got.data(), flags).ok());
+    for (Index i = 0; i < N; ++i) {
+      nmd::infer::Stream& one = singles[static_cast<std::size_t>(i)];
+      bool flag = false;
+      REQUIRE(one.push_frame(in.col(i).data(), want.col(i).data(), &flag).ok());
+      INFO("character " << i << ", frame " << t << ", delay " << one.delay());
+      REQUIRE(flags[i] == flag);
+      REQUIRE(batch.frames(i) == one.frames());
+      stylised_frames += flag ? 1 : 0;
+    }
+    worst = std::max(worst, (got - want).cwiseAbs().maxCoeff());
+  }
+  INFO("hop " << hop << (spread ? ", spread" : ", unspread") << ": worst " << worst);
+  CHECK(worst < kTol);
+  CHECK(resets == 4);
+  CHECK(stylised_frames > N * (F - 2 * T));  // most frames were stylised, so compared
+  // A non-finite frame refuses the push and advances no character.
+  in(2, 5) = std::numeric_limits<float>::quiet_NaN();
+  CHECK(batch.push(in.data(), got.data()).code == nmd::infer::Code::kNumericError);
+  for (Index i = 0; i < N; ++i) CHECK(batch.frames(i) == singles[static_cast<std::size_t>(i)].frames());
+  CHECK(batch.reset(N).code == nmd::infer::Code::kInvalidArgument);
 }
 
 TEST_CASE("sessions on two threads give what one session gives", "[infer][threads]") {

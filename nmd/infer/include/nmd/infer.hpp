@@ -17,4 +17,5 @@
 #include "nmd/infer/session.hpp"
 #include "nmd/infer/status.hpp"
 #include "nmd/infer/stream.hpp"
+#include "nmd/infer/stream_batch.hpp"
 #include "nmd/infer/style.hpp"

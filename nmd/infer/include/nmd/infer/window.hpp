@@ -113,6 +113,19 @@ inline void l2_normalize(float* x, Index n) noexcept {
   v /= std::max(v.norm(), 1e-12f);
 }
 
+// out (D x cols) = the raw features of decoder states y (H x cols): the
+// output layer, de-normalised (x = z .* std + mean).
+template <typename Mul = kernels::EigenProduct>
+void decoder_output(const Model& m, const ConstMatRef<float>& y,
+                    MatRef<float> out, const Mul& mul = Mul{}) noexcept {
+  const LinearWeights& w = m.decoder_out();
+  kernels::linear_forward<float>(w.w, w.b, y, out, mul);
+  const Mat& mean = m.mean();
+  const Mat& sd = m.stddev();
+  for (Index k = 0; k < out.cols(); ++k)
+    out.col(k) = (out.col(k).array() * sd.array() + mean.array()).matrix();
+}
+
 // The model's forward pass over one window with buffers sized by init().
 class WindowRunner {
  public:
@@ -145,8 +158,7 @@ class WindowRunner {
   }
 
   // The content codes from the encoder's hidden states at the n segment ends
-  // (H x n), for a caller that ran the encoder itself (the stream does, a step
-  // per frame).
+  // (H x n). (A stream decodes a segment at a time: SegmentDecoder.)
   void content_from_hidden(const float* segment_h) noexcept {
     const LinearWeights& mu = model_->content_mu();
     kernels::linear_forward<float>(mu.w, mu.b, CMap(segment_h, H_, n_), codes_);
@@ -170,22 +182,6 @@ class WindowRunner {
       decoder_segment(k, codes_.col(k).data(), style,
                       k == 0 ? nullptr : gru_y_.col(k * L_ - 1).data());
     project(first, T_);
-  }
-
-  // One segment k of G_M for a caller that decodes a window a segment at a
-  // time (the stream spreads a window's decoding over its frames): the code
-  // z_c(k) = mu(segment_h) from the encoder's hidden state at the segment's
-  // last frame (H), the decoder state h (H) in (the end of segment k - 1;
-  // not read for k = 0) and out (the end of segment k). decoded() columns
-  // [max(k L, first), (k + 1) L) become raw features. The same arithmetic as
-  // decode(), segment by segment.
-  void decode_segment(Index k, const float* segment_h, const float* style, float* h,
-                      Index first) noexcept {
-    const LinearWeights& mu = model_->content_mu();
-    kernels::linear_forward<float>(mu.w, mu.b, CMap(segment_h, H_, 1), codes_.col(k));
-    decoder_segment(k, codes_.col(k).data(), style, k == 0 ? nullptr : h);
-    MMap(h, H_, 1) = gru_y_.col((k + 1) * L_ - 1);
-    project(std::max(k * L_, first), (k + 1) * L_);
   }
 
   // Bytes of the buffers (the kernels' workspaces include their backward
@@ -226,14 +222,8 @@ class WindowRunner {
   // decoded() columns [from, to) = the de-normalised output layer of gru_y_'s.
   void project(Index from, Index to) noexcept {
     if (from >= to) return;
-    const LinearWeights& out = model_->decoder_out();
-    const Index cols = to - from;
-    kernels::linear_forward<float>(out.w, out.b, CMap(gru_y_.col(from).data(), H_, cols),
-                                   decoded_.middleCols(from, cols));
-    const Mat& mean = model_->mean();
-    const Mat& sd = model_->stddev();
-    for (Index k = from; k < to; ++k)
-      decoded_.col(k) = (decoded_.col(k).array() * sd.array() + mean.array()).matrix();
+    decoder_output(*model_, CMap(gru_y_.col(from).data(), H_, to - from),
+                   decoded_.middleCols(from, to - from));
   }
 
   kernels::SeqShape lstm_shape() const noexcept { return {D_, H_, 1, T_, false}; }
@@ -251,6 +241,87 @@ class WindowRunner {
   Mat gru_y_;      // H x T: the decoder's hidden states
   kernels::GruWorkspace<float> gru_ws_;
   Mat decoded_;  // D x T: raw output features
+};
+
+
+// G_M on M window segments at once, M <= the capacity init() sizes for: the
+// segments a stream batch decodes on one frame across its characters, so each
+// decoder step's gate products are one GEMM over the M segments instead of a
+// GEMV each (a single stream runs it at M = 1: GEMVs, as before). Segment b of
+// a pass is segment k of some window: its code z_c = mu(h_k), h_k the content
+// encoder's hidden state at the segment's last frame; the window's style code
+// z_s; and the decoder state at the end of the window's segment k - 1, or for
+// k = 0 h0 = tanh(init([z_c; z_s])). Its L steps read [z_c; z_s] (a constant
+// input). Every product goes through kernels::StackProduct: no pass allocates.
+class SegmentDecoder {
+ public:
+  // Sizes the buffers for up to `capacity` segments a pass (the only allocation).
+  void init(const Model& m, Index capacity) {
+    model_ = &m;
+    const ModelConfig& c = m.config();
+    D_ = c.features, H_ = c.hidden, C_ = c.content_dim, S_ = c.style_dim;
+    L_ = c.segment_frames(), capacity_ = capacity;
+    encoder_h_.resize(H_, capacity_);
+    code_in_.resize(C_ + S_, capacity_);
+    state_.resize(H_, capacity_);
+    gru_ws_.size(shape(capacity_));
+    gru_y_.resize(H_, L_ * capacity_);
+    decoded_.resize(D_, L_ * capacity_);
+  }
+
+  // The inputs of segment b, set before run(): the encoder's state h_k (H),
+  // the style code (S), and for a segment past a window's first its decoder
+  // state in (H; after run(), the state at the segment's end).
+  float* encoder_h(Index b) noexcept { return encoder_h_.col(b).data(); }
+  float* style(Index b) noexcept { return code_in_.col(b).data() + C_; }
+  float* state(Index b) noexcept { return state_.col(b).data(); }
+
+  // Decodes segments [0, M); those in [0, fresh) are their window's first
+  // (their state is h0 from the code), the others continue from state(b).
+  // Step j of segment b then sits in frame(b, j): D raw features.
+  void run(Index M, Index fresh) noexcept {
+    M_ = M;
+    if (M == 0) return;
+    const kernels::StackProduct mul;
+    const LinearWeights& mu = model_->content_mu();
+    kernels::linear_forward<float>(mu.w, mu.b, encoder_h_.leftCols(M),
+                                   code_in_.topRows(C_).leftCols(M), mul);
+    if (fresh > 0) {
+      const LinearWeights& init = model_->decoder_init();
+      kernels::linear_forward<float>(init.w, init.b, code_in_.leftCols(fresh),
+                                     state_.leftCols(fresh), mul);
+      state_.leftCols(fresh) = state_.leftCols(fresh).array().tanh().matrix();
+    }
+    // Steps in column blocks of M: step j of segment b in column j M + b.
+    kernels::gru_forward_sized<float>(model_->decoder_gru().params(), code_in_.leftCols(M),
+                                      shape(M), state_.data(), gru_y_.leftCols(L_ * M), gru_ws_,
+                                      mul);
+    state_.leftCols(M) = gru_y_.middleCols((L_ - 1) * M, M);
+    decoder_output(*model_, gru_y_.leftCols(L_ * M), decoded_.leftCols(L_ * M), mul);
+  }
+
+  const float* frame(Index b, Index j) const noexcept { return decoded_.col(j * M_ + b).data(); }
+
+  std::size_t bytes() const noexcept {
+    std::size_t n = 0;
+    for (const Mat* m : {&encoder_h_, &code_in_, &state_, &gru_ws_.act, &gru_ws_.hn, &gru_ws_.gh,
+                         &gru_ws_.gx, &gru_ws_.dgx, &gru_ws_.dgh, &gru_ws_.dgsum, &gru_ws_.dh,
+                         &gru_ws_.db, &gru_y_, &decoded_})
+      n += static_cast<std::size_t>(m->size()) * sizeof(float);
+    return n;
+  }
+
+ private:
+  kernels::SeqShape shape(Index M) const noexcept { return {C_ + S_, H_, M, L_, true}; }
+
+  const Model* model_ = nullptr;
+  Index D_ = 0, H_ = 0, C_ = 0, S_ = 0, L_ = 0, capacity_ = 0, M_ = 0;
+  Mat encoder_h_;  // H x capacity: h_k of each segment
+  Mat code_in_;    // (C+S) x capacity: [z_c; z_s] of each segment
+  Mat state_;      // H x capacity: decoder state in (and out)
+  kernels::GruWorkspace<float> gru_ws_;
+  Mat gru_y_;    // H x (L capacity): decoder states, step j of segment b in column j M + b
+  Mat decoded_;  // D x (L capacity): their raw features, the same columns
 };
 
 }  // namespace nmd::infer::detail
