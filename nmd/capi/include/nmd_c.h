@@ -44,6 +44,7 @@ enum {
 typedef struct nmd_model nmd_model;
 typedef struct nmd_session nmd_session;
 typedef struct nmd_stream nmd_stream;
+typedef struct nmd_stream_batch nmd_stream_batch;
 
 typedef struct nmd_model_info {
   int32_t features;         /* D = 4 J floats per frame */
@@ -118,6 +119,31 @@ NMD_C_API int nmd_stream_push_locked(nmd_stream* stream, const float* frame,
 NMD_C_API int nmd_stream_reset(nmd_stream* stream);
 /* The stream's delay in frames, or -1 for a null stream. */
 NMD_C_API int32_t nmd_stream_delay(const nmd_stream* stream);
+
+/* Stream batches: `characters` independent streams (each its own style,
+ * delay, frames and reset, as nmd_stream's) stepped in one call that shares
+ * the weights and runs them as matrix-matrix products: cheaper per character
+ * than one nmd_stream each (docs/embedding.md). hop 0 = 8, the batch's;
+ * delays: `characters` delays (each -1 = 2 hop - 1), or NULL for the default
+ * for all. Threads: a batch belongs to one thread at a time; batches on
+ * different threads may share one model. */
+NMD_C_API int nmd_stream_batch_create(const nmd_model* model, int32_t characters, int32_t hop,
+                                      const int32_t* delays, nmd_stream_batch** out);
+NMD_C_API void nmd_stream_batch_destroy(nmd_stream_batch* batch);
+/* Character c's style code (S floats), from its next window on. */
+NMD_C_API int nmd_stream_batch_set_style(nmd_stream_batch* batch, int32_t character,
+                                         const float* code);
+/* Pushes frame t_c of every character c: frames is characters * D floats,
+ * character c's at c * D; out (the same size) gets each character's frame
+ * t_c - delay_c, stylised (stylised[c] = 1) once its first window has run.
+ * stylised (characters flags) may be NULL. Every character needs a style;
+ * a non-finite frame refuses the whole push (no character advances). */
+NMD_C_API int nmd_stream_batch_push(nmd_stream_batch* batch, const float* frames, float* out,
+                                    int32_t* stylised);
+/* Forgets character c's frames (a cut); keeps its style. */
+NMD_C_API int nmd_stream_batch_reset(nmd_stream_batch* batch, int32_t character);
+/* Character c's delay in frames, or -1 for a null batch or a bad index. */
+NMD_C_API int32_t nmd_stream_batch_delay(const nmd_stream_batch* batch, int32_t character);
 
 #ifdef __cplusplus
 }

@@ -5,6 +5,7 @@
 #include "nmd_c.h"
 
 #include <cstdio>
+#include <memory>
 #include <new>
 #include <vector>
 
@@ -19,6 +20,10 @@ struct nmd_session {
 struct nmd_stream {
   nmd::infer::Stream stream;
   nmd::infer::FootLockStream lock;  // ready when the model has a rig
+};
+struct nmd_stream_batch {
+  nmd::infer::StreamBatch batch;
+  std::unique_ptr<bool[]> stylised;  // characters: push's flags
 };
 
 namespace {
@@ -263,6 +268,61 @@ int nmd_stream_reset(nmd_stream* stream) {
 
 int32_t nmd_stream_delay(const nmd_stream* stream) {
   return stream == nullptr ? -1 : static_cast<int32_t>(stream->stream.delay());
+}
+
+int nmd_stream_batch_create(const nmd_model* model, int32_t characters, int32_t hop,
+                            const int32_t* delays, nmd_stream_batch** out) {
+  if (model == nullptr || out == nullptr) return invalid("nmd_stream_batch_create: null argument");
+  *out = nullptr;
+  if (characters < 1) return invalid("nmd_stream_batch_create: characters must be at least 1");
+  auto* b = new (std::nothrow) nmd_stream_batch;
+  if (b == nullptr) return invalid("nmd_stream_batch_create: out of memory");
+  nmd::infer::StreamOptions options;
+  if (hop != 0) options.hop = hop;
+  std::vector<nmd::infer::Index> d;
+  if (delays != nullptr) d.assign(delays, delays + characters);
+  b->stylised.reset(new (std::nothrow) bool[static_cast<std::size_t>(characters)]);
+  if (b->stylised == nullptr) {
+    delete b;
+    return invalid("nmd_stream_batch_create: out of memory");
+  }
+  const nmd::infer::Status st =
+      b->batch.init(model->model, characters, options, delays != nullptr ? d.data() : nullptr);
+  if (!st) {
+    delete b;
+    return report(st);
+  }
+  *out = b;
+  return NMD_OK;
+}
+
+void nmd_stream_batch_destroy(nmd_stream_batch* batch) {
+  delete batch;
+}
+
+int nmd_stream_batch_set_style(nmd_stream_batch* batch, int32_t character, const float* code) {
+  if (batch == nullptr) return invalid("nmd_stream_batch_set_style: batch is null");
+  return report(batch->batch.set_style(character, code));
+}
+
+int nmd_stream_batch_push(nmd_stream_batch* batch, const float* frames, float* out,
+                          int32_t* stylised) {
+  if (batch == nullptr) return invalid("nmd_stream_batch_push: batch is null");
+  bool* flags = batch->stylised.get();
+  const int code = report(batch->batch.push(frames, out, flags));
+  if (stylised != nullptr)
+    for (nmd::infer::Index i = 0; i < batch->batch.size(); ++i) stylised[i] = flags[i] ? 1 : 0;
+  return code;
+}
+
+int nmd_stream_batch_reset(nmd_stream_batch* batch, int32_t character) {
+  if (batch == nullptr) return invalid("nmd_stream_batch_reset: batch is null");
+  return report(batch->batch.reset(character));
+}
+
+int32_t nmd_stream_batch_delay(const nmd_stream_batch* batch, int32_t character) {
+  if (batch == nullptr || character < 0 || character >= batch->batch.size()) return -1;
+  return static_cast<int32_t>(batch->batch.delay(character));
 }
 
 }  // extern "C"

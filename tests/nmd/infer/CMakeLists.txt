@@ -48,3 +48,8 @@ nmd_add_test(test_foot_lock
 nmd_add_test(test_capi_foot_lock
   SOURCES capi_foot_lock_test.cpp
   LIBS nmd::c nmd::transfer)
+
+# nmd_stream_batch_* through the C ABI against one nmd_stream per character.
+nmd_add_test(test_capi_batch
+  SOURCES capi_batch_test.cpp
+  LIBS nmd::c)
