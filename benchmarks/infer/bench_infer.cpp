@@ -72,6 +72,8 @@ int main(int argc, char** argv) {
                          std::string(NMD_SOURCE_DIR) + "/docs/models/nmd-bandai2.safetensors"))(
       "reps", "repetitions", cxxopts::value<int>()->default_value("2000"))(
       "frames", "frames streamed", cxxopts::value<int>()->default_value("4000"))(
+      "batch-frames", "frames pushed to each stream batch",
+      cxxopts::value<int>()->default_value("400"))(
       "json", "one JSON object instead of a table")("h,help", "help");
   const auto args = opts.parse(argc, argv);
   if (args.count("help")) {
@@ -189,6 +191,47 @@ int main(int argc, char** argv) {
     lock_timed = stream_frames - stream.delay();  // the frames the lock emitted
   }
 
+  // Stream batches: N characters, each its own stretch of the clip (so their
+  // windows hold different frames), all with one style; a reset half-way for
+  // every fourth character shifts its windows against the others', as cuts
+  // in a game do. Each push is timed after the batch's warm-up.
+  struct BatchRun {
+    Index characters = 0;
+    Stats frame, per_character;
+    std::size_t bytes = 0;
+  };
+  std::vector<BatchRun> batches;
+  const Index batch_frames = args["batch-frames"].as<int>();
+  for (const Index N : {Index(1), Index(8), Index(64), Index(256)}) {
+    nmd::infer::StreamBatch batch;
+    if (!batch.init(model, N)) {
+      std::fprintf(stderr, "nmd_bench_infer: batch init failed\n");
+      return 1;
+    }
+    for (Index i = 0; i < N; ++i) batch.set_style(i, code.data());
+    std::vector<float> in(static_cast<std::size_t>(D * N)), res(in.size());
+    std::vector<double> us;
+    const Index available = static_cast<Index>(content.size()) / D;
+    for (Index t = 0; t < batch_frames + 2 * T; ++t) {
+      for (Index i = 0; i < N; ++i) {
+        const Index f = (t + 5 * i) % available;
+        std::copy(content.begin() + f * D, content.begin() + (f + 1) * D, in.begin() + i * D);
+        if (i % 4 == 3 && t == T + batch_frames / 2) batch.reset(i);
+      }
+      const auto t0 = Clock::now();
+      batch.push(in.data(), res.data());
+      const double elapsed = micros(t0, Clock::now());
+      if (t >= 2 * T) us.push_back(elapsed);
+    }
+    BatchRun run;
+    run.characters = N;
+    run.frame = stats(us);
+    for (double& u : us) u /= static_cast<double>(N);
+    run.per_character = stats(us);
+    run.bytes = batch.memory_bytes();
+    batches.push_back(run);
+  }
+
   if (args.count("json")) {
     std::printf(
         "{\"transfer_clip_us\": %.3f, \"transfer_clip_min_us\": %.3f, \"style_clip_us\": %.3f, "
@@ -203,7 +246,7 @@ int main(int argc, char** argv) {
         "\"locked_stream_frame_median_us\": %.3f, \"locked_stream_frame_p99_us\": %.3f, "
         "\"burst_frame_median_us\": %.3f, \"burst_frame_amortised_us\": %.3f, "
         "\"burst_window_frame_us\": %.3f, \"burst_other_frame_us\": %.3f, "
-        "\"burst_frame_p99_us\": %.3f, \"burst_frame_max_us\": %.3f}\n",
+        "\"burst_frame_p99_us\": %.3f, \"burst_frame_max_us\": %.3f, \"batches\": [",
         transfer.median, transfer.min, style.median, style.min, long_clip.median, frame.median,
         frame.mean, amortised.median, win.median, plain.median, frame.p99, frame.max,
         static_cast<long long>(T), static_cast<long long>(stream.hop()),
@@ -211,6 +254,17 @@ int main(int argc, char** argv) {
         stream.memory_bytes(), lock_frame.median, lock_frame.p99, lock_frame.max,
         locked_stream.median, locked_stream.p99, burst_frame.median, burst_amortised.median,
         burst_win.median, burst_plain.median, burst_frame.p99, burst_frame.max);
+    for (std::size_t k = 0; k < batches.size(); ++k) {
+      const BatchRun& b = batches[k];
+      std::printf(
+          "%s{\"characters\": %lld, \"frame_median_us\": %.3f, \"frame_p99_us\": %.3f, "
+          "\"frame_max_us\": %.3f, \"character_median_us\": %.3f, \"character_mean_us\": %.3f, "
+          "\"character_p99_us\": %.3f, \"character_max_us\": %.3f, \"bytes\": %zu}",
+          k ? ", " : "", static_cast<long long>(b.characters), b.frame.median, b.frame.p99,
+          b.frame.max, b.per_character.median, b.per_character.mean, b.per_character.p99,
+          b.per_character.max, b.bytes);
+    }
+    std::printf("]}\n");
     return 0;
   }
   std::printf("NMD inference, one thread, %s (T=%lld, D=%lld), %d reps\n",
@@ -239,6 +293,12 @@ int main(int argc, char** argv) {
         "%.1f us\n",
         static_cast<long long>(lock_locked), static_cast<long long>(2 * lock_timed),
         lock_frame.median, lock_frame.p99, lock_frame.max, locked_stream.median, locked_stream.p99);
+  for (const BatchRun& b : batches)
+    std::printf(
+        "  stream batch of %3lld characters: per push median %9.1f us, p99 %9.1f us, max %9.1f "
+        "us; per character per frame median %6.2f us, p99 %6.2f us, max %6.2f us (%zu bytes)\n",
+        static_cast<long long>(b.characters), b.frame.median, b.frame.p99, b.frame.max,
+        b.per_character.median, b.per_character.p99, b.per_character.max, b.bytes);
   std::printf("  memory: model %zu bytes, a session %zu bytes, a stream %zu bytes\n",
               model.weight_bytes(), session.memory_bytes(), stream.memory_bytes());
   return 0;
