@@ -1,7 +1,8 @@
 /* Example host in C: loads the shipped model through the C ABI (from a file and
  * from memory), encodes the style of one synthetic clip, transfers another to
  * it, blends two styles, locks the feet of the transfer (when the checkpoint
- * carries a rig) and streams frames, plain and foot-locked. Exits 1 if any call fails or an
+ * carries a rig), streams frames, plain and foot-locked, and a crowd of
+ * characters in one stream batch. Exits 1 if any call fails or an
  * output is not a unit quaternion, so CI catches a broken ABI.
  * Usage: nmd_example_c MODEL.safetensors */
 #include <math.h>
@@ -149,6 +150,39 @@ int main(int argc, char** argv) {
     ok = 0;
   }
   if (ok && has_rig) printf("stream with the feet locked: %d frames ok\n", stream_frames);
+
+  /* A crowd: 4 characters in one batch, each with its own style and delay,
+   * all stepped by one call per frame (character c plays the content from
+   * frame 8 c, wrapping round). */
+  enum { kCrowd = 4 };
+  const int32_t delays[kCrowd] = {-1, 7, 31, 15};
+  nmd_stream_batch* crowd = NULL;
+  float* poses = (float*)malloc(sizeof(float) * (size_t)(kCrowd * D));
+  float* styled = (float*)malloc(sizeof(float) * (size_t)(kCrowd * D));
+  int crowd_stylised = 0;
+  ok = ok && poses != NULL && styled != NULL &&
+       check(nmd_stream_batch_create(model, kCrowd, 0, delays, &crowd), "nmd_stream_batch_create");
+  for (int c = 0; ok && c < kCrowd; ++c)
+    ok = check(nmd_stream_batch_set_style(crowd, c, c % 2 ? own : code),
+               "nmd_stream_batch_set_style");
+  for (int f = 0; ok && f < stream_frames; ++f) {
+    int32_t flags[kCrowd];
+    for (int c = 0; c < kCrowd; ++c)
+      for (int i = 0; i < D; ++i)
+        poses[c * D + i] = content[(size_t)((f + 8 * c) % stream_frames) * (size_t)D + (size_t)i];
+    ok = check(nmd_stream_batch_push(crowd, poses, styled, flags), "nmd_stream_batch_push") &&
+         all_unit(styled, kCrowd, J);
+    for (int c = 0; c < kCrowd; ++c) crowd_stylised += flags[c];
+  }
+  if (ok && crowd_stylised == 0) {
+    fprintf(stderr, "nmd_example_c: the crowd was never stylised\n");
+    ok = 0;
+  }
+  if (ok)
+    printf("crowd of %d characters in one batch: %d of %d character-frames stylised\n", kCrowd,
+           crowd_stylised, kCrowd * stream_frames);
+  nmd_stream_batch_destroy(crowd);
+  free(poses), free(styled);
 
   nmd_stream_destroy(stream);
   nmd_session_destroy(session);
