@@ -197,7 +197,7 @@ int main(int argc, char** argv) {
   // in a game do. Each push is timed after the batch's warm-up.
   struct BatchRun {
     Index characters = 0;
-    Stats frame, per_character;
+    Stats frame, per_character, amortised;
     std::size_t bytes = 0;
   };
   std::vector<BatchRun> batches;
@@ -226,6 +226,8 @@ int main(int argc, char** argv) {
     BatchRun run;
     run.characters = N;
     run.frame = stats(us);
+    run.amortised = amortise(us);  // over hop-frame cycles, as the stream's (and PyTorch's)
+    run.amortised.median /= static_cast<double>(N);
     for (double& u : us) u /= static_cast<double>(N);
     run.per_character = stats(us);
     run.bytes = batch.memory_bytes();
@@ -259,10 +261,11 @@ int main(int argc, char** argv) {
       std::printf(
           "%s{\"characters\": %lld, \"frame_median_us\": %.3f, \"frame_p99_us\": %.3f, "
           "\"frame_max_us\": %.3f, \"character_median_us\": %.3f, \"character_mean_us\": %.3f, "
-          "\"character_p99_us\": %.3f, \"character_max_us\": %.3f, \"bytes\": %zu}",
+          "\"character_p99_us\": %.3f, \"character_max_us\": %.3f, \"character_amortised_us\": "
+          "%.3f, \"bytes\": %zu}",
           k ? ", " : "", static_cast<long long>(b.characters), b.frame.median, b.frame.p99,
           b.frame.max, b.per_character.median, b.per_character.mean, b.per_character.p99,
-          b.per_character.max, b.bytes);
+          b.per_character.max, b.amortised.median, b.bytes);
     }
     std::printf("]}\n");
     return 0;

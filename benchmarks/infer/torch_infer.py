@@ -9,7 +9,11 @@ independent reader tests/reference/safetensors_py.py), and times, with torch.set
   - a stream frame, done the way the C++ stream does it (the content LSTM of the
     ceil(T/hop) windows in flight steps once per frame as one batch, a window's
     decoder runs the frame it ends), amortised over a hop (the median over
-    hop-frame cycles of their mean cost).
+    hop-frame cycles of their mean cost);
+  - the same for N = 1, 8, 64, 256 characters at once (nmd::infer::StreamBatch):
+    one LSTM step over the N ceil(T/hop) windows in flight, and the N windows
+    that end on a frame decoded as one GRU batch (the characters' windows in
+    step: PyTorch's best case, one call per hop), per character.
 Prints both medians and the ratio PyTorch / NMD. The machine is shared: quote ratios.
 
 Usage: /usr/bin/python3 benchmarks/infer/torch_infer.py [--bench PATH] [--model PATH] [--reps N]
@@ -72,6 +76,15 @@ class TorchNmd(torch.nn.Module):
         q = (self.out(y[:, 0]) * self.std + self.mean).view(self.T, -1, 4)
         return (q / q.norm(dim=2, keepdim=True)).view(self.T, self.D)
 
+    def decode_batch(self, codes, style):  # N x n x C, N x S -> T x N x D, N windows at once
+        N, L = codes.shape[0], self.T // self.n
+        inp = torch.cat([codes, style[:, None, :].expand(N, self.n, self.S)], 2)
+        inp = inp.repeat_interleave(L, 1).transpose(0, 1)  # T x N x (C+S)
+        h0 = torch.tanh(self.init(inp[:1]))
+        y, _ = self.gru(inp, h0)
+        q = (self.out(y) * self.std + self.mean).view(self.T, N, -1, 4)
+        return (q / q.norm(dim=3, keepdim=True)).view(self.T, N, self.D)
+
     def transfer(self, clip, style):  # one window, T x D -> T x D
         y, _ = self.content_lstm(((clip - self.mean) / self.std)[:, None, :])
         L = self.T // self.n
@@ -124,6 +137,45 @@ def torch_stream_frame_us(m, clip, hop, frames):
     return statistics.median(cycles)
 
 
+def torch_batch_frame_us(m, clip, hop, frames, N):
+    """torch_stream_frame_us for N characters stepped together, per character:
+    window q = i slots + w of character i in one LSTM batch, the N windows that
+    end on a frame decoded as one GRU batch. Character i plays the clip from
+    frame 5 i, as nmd_bench_infer's batches do."""
+    T, n, L = m.T, m.n, m.T // m.n
+    slots = -(-T // hop)
+    h = torch.zeros(1, N * slots, m.H)
+    c = torch.zeros(1, N * slots, m.H)
+    seg = torch.zeros(N, slots, n, m.H)
+    starts = [-1] * slots
+    style = m.encode_style(clip[:T]).expand(N, m.S)
+    rows = torch.arange(N) * 5
+    per_frame = []
+    for t in range(frames):
+        frames_now = clip[(rows + t) % clip.shape[0]]  # N x D
+        t0 = time.perf_counter()
+        if t % hop == 0:
+            w = (t // hop) % slots
+            starts[w] = t
+            h[0, w::slots] = 0
+            c[0, w::slots] = 0
+        x = ((frames_now - m.mean) / m.std).repeat_interleave(slots, 0)[None]
+        y, (h, c) = m.content_lstm(x, (h, c))
+        hv = h[0].view(N, slots, m.H)
+        for w in range(slots):
+            if starts[w] < 0:
+                continue
+            p = t - starts[w]
+            if (p + 1) % L == 0:
+                seg[:, w, (p + 1) // L - 1] = hv[:, w]
+            if p == T - 1:
+                m.decode_batch(m.content_codes(seg[:, w]), style)
+        if t >= T:
+            per_frame.append((time.perf_counter() - t0) * 1e6 / N)
+    cycles = [sum(per_frame[i:i + hop]) / hop for i in range(0, len(per_frame) - hop + 1, hop)]
+    return statistics.median(cycles)
+
+
 def find_bench(path):
     if path:
         return path
@@ -155,6 +207,8 @@ def main():
         t_transfer = time_us(lambda: m.transfer(clip[:m.T], style), args.reps)
         t_style = time_us(lambda: m.encode_style(clip[:m.T]), args.reps)
         t_frame = torch_stream_frame_us(m, clip, ours["hop"], max(400, args.reps // 2))
+        t_batches = {b["characters"]: torch_batch_frame_us(m, clip, ours["hop"], 12 * m.T, b["characters"])
+                     for b in ours.get("batches", [])}
 
     print(f"NMD inference, batch 1, one thread: {os.path.basename(args.model)} "
           f"(D={m.D} T={m.T} H={m.H} n={m.n}); PyTorch {torch.__version__} set_num_threads(1), no_grad; "
@@ -167,6 +221,15 @@ def main():
             (f"stream, per frame (hop {ours['hop']})", t_frame, ours["stream_frame_amortised_us"])]
     for name, t, n in rows:
         print(f"{name:34} | {t:>10.1f} | {n:>8.1f} | {t / n:>7.1f}x")
+    for b in ours.get("batches", []):
+        N = b["characters"]
+        t, n = t_batches[N], b["character_amortised_us"]
+        print(f"{'stream batch, N = ' + str(N) + ', per char':34} | {t:>10.2f} | {n:>8.2f} | {t / n:>7.1f}x")
+    for b in ours.get("batches", []):
+        print(f"NMD stream batch of {b['characters']}: per character per frame median "
+              f"{b['character_median_us']:.2f} us, p99 {b['character_p99_us']:.2f} us, "
+              f"max {b['character_max_us']:.2f} us; per push median {b['frame_median_us']:.1f} us, "
+              f"p99 {b['frame_p99_us']:.1f} us, max {b['frame_max_us']:.1f} us; {b['bytes'] / 1e6:.2f} MB")
     print(f"NMD stream frames (delay {ours['delay']}): median {ours['stream_frame_median_us']:.2f} us, "
           f"mean {ours['stream_frame_mean_us']:.2f} us, "
           f"frames that decode a window {ours['stream_window_frame_us']:.1f} us, "
