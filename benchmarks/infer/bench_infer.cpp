@@ -73,8 +73,8 @@ int main(int argc, char** argv) {
       "reps", "repetitions", cxxopts::value<int>()->default_value("2000"))(
       "frames", "frames streamed", cxxopts::value<int>()->default_value("4000"))(
       "batch-frames", "frames pushed to each stream batch",
-      cxxopts::value<int>()->default_value("400"))(
-      "json", "one JSON object instead of a table")("h,help", "help");
+      cxxopts::value<int>()->default_value("400"))("json", "one JSON object instead of a table")(
+      "h,help", "help");
   const auto args = opts.parse(argc, argv);
   if (args.count("help")) {
     std::printf("%s\n", opts.help().c_str());

@@ -13,7 +13,8 @@
 
 namespace {
 
-const std::string kModel = std::string(NMD_FIXTURE_DIR) + "/../../docs/models/nmd-bandai2.safetensors";
+const std::string kModel =
+    std::string(NMD_FIXTURE_DIR) + "/../../docs/models/nmd-bandai2.safetensors";
 
 // Character c's frame f: unit quaternions that wander at a speed of its own.
 void frame_of(int c, int f, int joints, float* q) {
@@ -51,8 +52,10 @@ TEST_CASE("nmd_stream_batch steps N characters as N nmd_streams do", "[capi][bat
   std::vector<nmd_stream*> singles(N, nullptr);
   for (int c = 0; c < N; ++c) {
     REQUIRE(nmd_stream_create(m, 0, delays[c], &singles[static_cast<std::size_t>(c)]) == NMD_OK);
-    REQUIRE(nmd_stream_batch_delay(batch, c) == nmd_stream_delay(singles[static_cast<std::size_t>(c)]));
-    REQUIRE(nmd_stream_set_style(singles[static_cast<std::size_t>(c)], codes.data() + c * S) == NMD_OK);
+    REQUIRE(nmd_stream_batch_delay(batch, c) ==
+            nmd_stream_delay(singles[static_cast<std::size_t>(c)]));
+    REQUIRE(nmd_stream_set_style(singles[static_cast<std::size_t>(c)], codes.data() + c * S) ==
+            NMD_OK);
     if (c + 1 < N) REQUIRE(nmd_stream_batch_set_style(batch, c, codes.data() + c * S) == NMD_OK);
   }
   std::vector<float> in(static_cast<std::size_t>(D * N)), got(in.size()), want(in.size());
@@ -78,7 +81,8 @@ TEST_CASE("nmd_stream_batch steps N characters as N nmd_streams do", "[capi][bat
       REQUIRE(flags[static_cast<std::size_t>(c)] == flag);
       stylised += flag;
     }
-    for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(got[i] - want[i]));
+    for (std::size_t i = 0; i < got.size(); ++i)
+      worst = std::max(worst, std::abs(got[i] - want[i]));
   }
   INFO("worst " << worst);
   CHECK(worst < 1e-5f);

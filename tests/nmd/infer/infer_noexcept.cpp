@@ -116,7 +116,8 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
   expect(stream.push_frame(content.data(), frame.data()), Code::kOk);
   // The batch: every character its own stretch of the clip, one reset and
   // one style change half-way, then a frame with a NaN (refused).
-  for (Index i = 0; i < kBatch; ++i) expect(batch.set_style(i, i % 2 ? code.data() : blended.data()), Code::kOk);
+  for (Index i = 0; i < kBatch; ++i)
+    expect(batch.set_style(i, i % 2 ? code.data() : blended.data()), Code::kOk);
   for (Index t = 0; t < 100; ++t) {
     for (Index i = 0; i < kBatch; ++i)
       std::memcpy(batch_in.data() + i * D, content.data() + ((t + 2 * i) % 200) * D,

@@ -8,8 +8,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <limits>
-#include <tuple>
 #include <thread>
+#include <tuple>
 
 #include "io/motion_data.hpp"
 #include "nmd/infer.hpp"
@@ -371,8 +371,8 @@ TEST_CASE("a stream batch equals one stream per character", "[infer][stream][bat
   REQUIRE(session.init(model).ok());
   Matrix styles(S, N);
   for (Index i = 0; i < N; ++i)
-    REQUIRE(session.encode_style(train.raw.data() + (20 + 9 * i) * D, 40, styles.col(i).data())
-                .ok());
+    REQUIRE(
+        session.encode_style(train.raw.data() + (20 + 9 * i) * D, 40, styles.col(i).data()).ok());
   // Delays: the default, the shortest, the longest and two between.
   const Index choices[] = {-1, hop - 1, T - 1, hop + 2, 2 * hop};
   std::vector<Index> delays(static_cast<std::size_t>(N));
@@ -431,7 +431,8 @@ TEST_CASE("a stream batch equals one stream per character", "[infer][stream][bat
   // A non-finite frame refuses the push and advances no character.
   in(2, 5) = std::numeric_limits<float>::quiet_NaN();
   CHECK(batch.push(in.data(), got.data()).code == nmd::infer::Code::kNumericError);
-  for (Index i = 0; i < N; ++i) CHECK(batch.frames(i) == singles[static_cast<std::size_t>(i)].frames());
+  for (Index i = 0; i < N; ++i)
+    CHECK(batch.frames(i) == singles[static_cast<std::size_t>(i)].frames());
   CHECK(batch.reset(N).code == nmd::infer::Code::kInvalidArgument);
 }
 

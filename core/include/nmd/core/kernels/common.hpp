@@ -66,8 +66,9 @@ struct StackProduct {
       for (Index j = 0; j < n; ++j) EigenProduct{}(dst.col(j), a, b.col(j), accumulate);
       return;
     }
-    const Index r = std::max<Index>(
-        16, static_cast<Index>(EIGEN_STACK_ALLOCATION_LIMIT / (2 * sizeof(S))) / std::max<Index>(k, 1) / 16 * 16);
+    const Index r =
+        std::max<Index>(16, static_cast<Index>(EIGEN_STACK_ALLOCATION_LIMIT / (2 * sizeof(S))) /
+                                std::max<Index>(k, 1) / 16 * 16);
     for (Index j = 0; j < n; j += r) {
       const Index nj = std::min(r, n - j);
       for (Index i = 0; i < m; i += r) {

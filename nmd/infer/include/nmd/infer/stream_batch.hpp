@@ -205,14 +205,9 @@ class StreamBatch {
   Index segments_decoded() const noexcept { return last_segments_; }
   // Bytes of the batch's buffers (the model's weights not included).
   std::size_t memory_bytes() const noexcept {
-    std::size_t n = decoder_.bytes();
-    for (const Mat* m :
-         {&x_, &projection_, &h_, &c_, &h_next_, &c_next_, &segment_h_, &decoder_h_, &slot_style_,
-          &lstm_ws_.gates, &lstm_ws_.cell, &lstm_ws_.tcell, &lstm_ws_.gx, &lstm_ws_.dgates,
-          &lstm_ws_.dgsum, &lstm_ws_.dh, &lstm_ws_.dc, &lstm_ws_.bias, &lstm_ws_.dbias, &raw_,
-          &acc_, &weight_, &yaw_, &style_})
-      n += static_cast<std::size_t>(m->size()) * sizeof(float);
-    return n;
+    return decoder_.bytes() + detail::bytes_of(lstm_ws_) +
+           detail::bytes_of({&x_, &projection_, &h_, &c_, &h_next_, &c_next_, &segment_h_,
+                             &decoder_h_, &slot_style_, &raw_, &acc_, &weight_, &yaw_, &style_});
   }
 
  private:
@@ -357,17 +352,17 @@ class StreamBatch {
 
   const Model* model_ = nullptr;
   Index D_ = 0, T_ = 0, S_ = 0, H_ = 0, n_ = 1, L_ = 0, hop_ = 8, N_ = 0;
-  Index slots_ = 0;                // windows in flight per character, ceil(T / hop)
-  std::vector<Index> delay_;       // N: each character's delay
-  std::vector<Index> frames_;      // N: frames pushed since init or reset
-  std::vector<char> has_style_;    // N
-  std::vector<Index> starts_;      // N slots: first frame of the window in each (-1: none yet)
-  std::vector<Index> ready_;       // N slots: segments whose encoder state is in
-  std::vector<Index> decoded_;     // N slots: segments decoded into acc_
-  std::vector<Index> done_;        // N: segments decoded on this frame
-  std::vector<Index> picks_;       // N: a round's windows, one per character at most
-  std::vector<Index> order_;       // N: the same, windows' first segments first
-  Index last_segments_ = 0;        // segments the last push decoded
+  Index slots_ = 0;              // windows in flight per character, ceil(T / hop)
+  std::vector<Index> delay_;     // N: each character's delay
+  std::vector<Index> frames_;    // N: frames pushed since init or reset
+  std::vector<char> has_style_;  // N
+  std::vector<Index> starts_;    // N slots: first frame of the window in each (-1: none yet)
+  std::vector<Index> ready_;     // N slots: segments whose encoder state is in
+  std::vector<Index> decoded_;   // N slots: segments decoded into acc_
+  std::vector<Index> done_;      // N: segments decoded on this frame
+  std::vector<Index> picks_;     // N: a round's windows, one per character at most
+  std::vector<Index> order_;     // N: the same, windows' first segments first
+  Index last_segments_ = 0;      // segments the last push decoded
   Index budget_ = 1;  // segments decoded a frame beyond those due: ceil(n / hop), 0 unspread
   Mat x_;             // D x N: the z-scored frames
   Mat projection_;    // 4H x N: W_ih x of each frame
@@ -378,8 +373,8 @@ class StreamBatch {
   Mat slot_style_;  // S x (N slots): each window's style code
   kernels::LstmWorkspace<float> lstm_ws_;
   detail::SegmentDecoder decoder_;
-  Mat raw_;     // D x (T N) rings: each character's last T frames, prepared (frame f at i T + f % T)
-  Mat acc_;     // D x (T N) rings: weighted sums of the frames not yet emitted
+  Mat raw_;  // D x (T N) rings: each character's last T frames, prepared (frame f at i T + f % T)
+  Mat acc_;  // D x (T N) rings: weighted sums of the frames not yet emitted
   Mat weight_;  // T x N rings: their weights
   Mat yaw_;     // T x N rings: the heading removed from each input frame (0: none)
   Mat style_;   // S x N

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 
 #include "nmd/core/kernels/gru.hpp"
 #include "nmd/core/kernels/linear.hpp"
@@ -113,11 +114,27 @@ inline void l2_normalize(float* x, Index n) noexcept {
   v /= std::max(v.norm(), 1e-12f);
 }
 
+// Bytes of matrices, and of the kernels' workspaces (which include their
+// backward buffers, which inference leaves untouched): what memory_bytes()
+// reports.
+inline std::size_t bytes_of(std::initializer_list<const Mat*> ms) noexcept {
+  std::size_t n = 0;
+  for (const Mat* m : ms) n += static_cast<std::size_t>(m->size()) * sizeof(float);
+  return n;
+}
+inline std::size_t bytes_of(const kernels::LstmWorkspace<float>& w) noexcept {
+  return bytes_of(
+      {&w.gates, &w.cell, &w.tcell, &w.gx, &w.dgates, &w.dgsum, &w.dh, &w.dc, &w.bias, &w.dbias});
+}
+inline std::size_t bytes_of(const kernels::GruWorkspace<float>& w) noexcept {
+  return bytes_of({&w.act, &w.hn, &w.gh, &w.gx, &w.dgx, &w.dgh, &w.dgsum, &w.dh, &w.db});
+}
+
 // out (D x cols) = the raw features of decoder states y (H x cols): the
 // output layer, de-normalised (x = z .* std + mean).
 template <typename Mul = kernels::EigenProduct>
-void decoder_output(const Model& m, const ConstMatRef<float>& y,
-                    MatRef<float> out, const Mul& mul = Mul{}) noexcept {
+void decoder_output(const Model& m, const ConstMatRef<float>& y, MatRef<float> out,
+                    const Mul& mul = Mul{}) noexcept {
   const LinearWeights& w = m.decoder_out();
   kernels::linear_forward<float>(w.w, w.b, y, out, mul);
   const Mat& mean = m.mean();
@@ -187,16 +204,9 @@ class WindowRunner {
   // Bytes of the buffers (the kernels' workspaces include their backward
   // buffers, which inference leaves untouched).
   std::size_t bytes() const noexcept {
-    std::size_t n = 0;
-    for (const Mat* m :
-         {&lstm_y_,       &lstm_c_,         &lstm_ws_.gates, &lstm_ws_.cell, &lstm_ws_.tcell,
-          &lstm_ws_.gx,   &lstm_ws_.dgates, &lstm_ws_.dgsum, &lstm_ws_.dh,   &lstm_ws_.dc,
-          &lstm_ws_.bias, &lstm_ws_.dbias,  &segment_h_,     &codes_,        &code_in_,
-          &h0_,           &gru_y_,          &gru_ws_.act,    &gru_ws_.hn,    &gru_ws_.gh,
-          &gru_ws_.gx,    &gru_ws_.dgx,     &gru_ws_.dgh,    &gru_ws_.dgsum, &gru_ws_.dh,
-          &gru_ws_.db,    &decoded_})
-      n += static_cast<std::size_t>(m->size()) * sizeof(float);
-    return n;
+    return bytes_of(
+               {&lstm_y_, &lstm_c_, &segment_h_, &codes_, &code_in_, &h0_, &gru_y_, &decoded_}) +
+           bytes_of(lstm_ws_) + bytes_of(gru_ws_);
   }
 
   const Mat& codes() const noexcept { return codes_; }      // C x n
@@ -242,7 +252,6 @@ class WindowRunner {
   kernels::GruWorkspace<float> gru_ws_;
   Mat decoded_;  // D x T: raw output features
 };
-
 
 // G_M on M window segments at once, M <= the capacity init() sizes for: the
 // segments a stream batch decodes on one frame across its characters, so each
@@ -303,12 +312,7 @@ class SegmentDecoder {
   const float* frame(Index b, Index j) const noexcept { return decoded_.col(j * M_ + b).data(); }
 
   std::size_t bytes() const noexcept {
-    std::size_t n = 0;
-    for (const Mat* m : {&encoder_h_, &code_in_, &state_, &gru_ws_.act, &gru_ws_.hn, &gru_ws_.gh,
-                         &gru_ws_.gx, &gru_ws_.dgx, &gru_ws_.dgh, &gru_ws_.dgsum, &gru_ws_.dh,
-                         &gru_ws_.db, &gru_y_, &decoded_})
-      n += static_cast<std::size_t>(m->size()) * sizeof(float);
-    return n;
+    return bytes_of({&encoder_h_, &code_in_, &state_, &gru_y_, &decoded_}) + bytes_of(gru_ws_);
   }
 
  private:
