@@ -213,6 +213,35 @@ TEST_CASE("Linear kernel: reference agreement and central differences", "[layers
   CHECK(fd_check(x, dx, loss) < 1e-7);
 }
 
+// StackProduct (the products inference runs) against Eigen's product as
+// written: tiles of r = limit / (2 k sizeof(S)) rows and columns, a multiple
+// of 16 (in double with k = 300: 131072 / 4800 = 27, so 16; with k = 7: 1168),
+// on odd sizes so tile edges are ragged, written and accumulated, and the
+// column-by-column path below min_cols = 8. The same products summed in
+// another order (GEMVs against a GEMM, or another blocking of k): in double,
+// |error| <= k eps sum_k |a||b| = 300 x 1.1e-16 x 75, under 3e-12 (seen:
+// 6e-15). The inference tests check that it never allocates.
+TEST_CASE("StackProduct equals Eigen's product, tiled or column by column", "[layers][product]") {
+  const Index m = GENERATE(5, 131, 517), kk = GENERATE(7, 300), n = GENERATE(1, 7, 8, 77, 301);
+  nmd::Rng rng(9);
+  const MatrixD a = randu(rng, m, kk), b = randu(rng, kk, n), c0 = randu(rng, m, n);
+  INFO(m << " x " << kk << " times " << kk << " x " << n);
+  MatrixD want = c0, got = c0;
+  k::EigenProduct{}(want, a, b, true);
+  k::StackProduct{}(got, a, b, true);
+  CHECK((got - want).cwiseAbs().maxCoeff() < 3e-12);
+  k::EigenProduct{}(want, a, b, false);
+  k::StackProduct{}(got, a, b, false);
+  CHECK((got - want).cwiseAbs().maxCoeff() < 3e-12);
+  CHECK((got - c0).cwiseAbs().maxCoeff() > 1e-3);  // written, not accumulated
+  // A block of a larger matrix as the destination, as the kernels pass it.
+  MatrixD big = MatrixD::Zero(m + 3, n + 2);
+  k::StackProduct{}(big.block(1, 2, m, n), a, b, false);
+  CHECK((big.block(1, 2, m, n) - want).cwiseAbs().maxCoeff() < 3e-12);
+  CHECK(big.row(0).cwiseAbs().maxCoeff() == 0.0);
+  CHECK(big.leftCols(2).cwiseAbs().maxCoeff() == 0.0);
+}
+
 TEST_CASE("The forward kernels built without exceptions or RTTI match the references",
           "[layers][noexcept]") {
   using M = nmd::MatrixT<float>;
