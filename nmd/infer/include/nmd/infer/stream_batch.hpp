@@ -39,9 +39,11 @@
 // n = 8 = hop) a frame is one round of about N segments. The hop is the
 // batch's (every character has the same slots, so the column blocks are
 // uniform, and the same per-frame budget); the delay is each character's.
-// Products go through kernels::StackProduct, so no push allocates; at few
-// columns they are Eigen's GEMVs, which makes a batch of one exactly the
-// single stream it replaced. Slots whose window has ended (hop not dividing T)
+// Products go through kernels::StackProduct, so no push allocates; below 8
+// columns they are one Eigen GEMV per column, so a batch of one runs the
+// matrix-vector products the single stream ran before it became a batch of
+// one (its output layer, 4 columns, was a small GEMM; now 4 GEMVs, the same
+// to rounding). Slots whose window has ended (hop not dividing T)
 // step with the others and are never read: a GEMM over all columns is cheaper
 // than gathering the live ones.
 //
