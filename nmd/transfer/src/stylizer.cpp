@@ -3,6 +3,7 @@
 #include "nmd/transfer/stylizer.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "nmd/core/error.hpp"
@@ -28,7 +29,64 @@ void check(const infer::Status& s, const std::string& what) {
   if (!s) throw ValueError(cat(what, ": ", s.message));
 }
 
+// Adds the seconds from construction to destruction to *sum (nothing when
+// sum is null: timing off costs one branch).
+class Timed {
+ public:
+  explicit Timed(double* sum) : sum_(sum) {
+    if (sum_ != nullptr) start_ = std::chrono::steady_clock::now();
+  }
+  ~Timed() {
+    if (sum_ != nullptr)
+      *sum_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+  Timed(const Timed&) = delete;
+  Timed& operator=(const Timed&) = delete;
+
+ private:
+  double* sum_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+// Field by field: a rig derived again from a clip of the same performer is
+// equal to the last one, and the lock initialised for it can be reused.
+bool same_rig(const RigD& a, const RigD& b) {
+  auto same_quats = [](const std::vector<RigD::Quat>& x, const std::vector<RigD::Quat>& y) {
+    if (x.size() != y.size()) return false;
+    for (std::size_t i = 0; i < x.size(); ++i)
+      if (x[i].coeffs() != y[i].coeffs()) return false;
+    return true;
+  };
+  if (a.parents != b.parents || a.offsets != b.offsets || !same_quats(a.pre, b.pre) ||
+      a.above_rotation.coeffs() != b.above_rotation.coeffs() ||
+      a.above_translation != b.above_translation || a.up != b.up ||
+      a.unit_scale != b.unit_scale || a.legs.size() != b.legs.size())
+    return false;
+  for (std::size_t l = 0; l < a.legs.size(); ++l) {
+    const RigD::Leg &x = a.legs[l], &y = b.legs[l];
+    if (x.upper != y.upper || x.lower != y.lower || x.foot != y.foot || x.toe != y.toe)
+      return false;
+  }
+  return true;
+}
+
+bool same_options(const infer::FootLockOptions& a, const infer::FootLockOptions& b) {
+  return a.thresholds.height == b.thresholds.height && a.thresholds.speed == b.thresholds.speed &&
+         a.blend == b.blend && a.reach_epsilon == b.reach_epsilon && a.slack == b.slack &&
+         a.pin_height == b.pin_height;
+}
+
 }  // namespace
+
+TransferTimings& TransferTimings::operator+=(const TransferTimings& o) {
+  prepare += o.prepare;
+  style += o.style;
+  model += o.model;
+  rig += o.rig;
+  foot_lock += o.foot_lock;
+  convert += o.convert;
+  return *this;
+}
 
 io::Motion at_model_rate(const io::Motion& clip) {
   return at_rate(clip, kModelFps) ? clip : io::resample(clip, kModelFps);
@@ -109,10 +167,31 @@ MatrixT<float> Stylizer::frames_of(const io::Motion& clip30, const std::string& 
 }
 
 Vector Stylizer::style_code(const io::Motion& clip, Index hop, const std::string& what) {
-  const MatrixT<float> x = frames_of(at_model_rate(clip), what);
+  MatrixT<float> x;
+  {
+    const Timed t(timings_ != nullptr ? &timings_->prepare : nullptr);
+    x = frames_of(at_model_rate(clip), what);
+  }
+  const Timed t(timings_ != nullptr ? &timings_->style : nullptr);
   VectorT<float> code(model_.weights.config().style_dim);
   check(session(hop).encode_style(x.data(), x.cols(), code.data()), what);
   return code.cast<Scalar>();
+}
+
+infer::FootLockT<double>& Stylizer::foot_lock(const RigD& rig, Index frames,
+                                              const infer::FootLockOptions& options,
+                                              const std::string& what) {
+  if (lock_frames_ == 0 || frames > lock_frames_ || !same_options(options, lock_options_) ||
+      !same_rig(rig, lock_rig_)) {
+    // Sized for the longest clip so far: a shorter clip after it reuses the buffers.
+    const Index capacity = std::max(frames, lock_frames_);
+    lock_frames_ = 0;  // until init succeeds
+    check(lock_.init(rig, capacity, options), what);
+    lock_rig_ = rig;
+    lock_options_ = options;
+    lock_frames_ = capacity;
+  }
+  return lock_;
 }
 
 Matrix Stylizer::content_codes(const io::Motion& clip, Index hop, std::vector<Index>* starts,
@@ -149,12 +228,22 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
         cat("transfer: a style code of ", style.size(), " entries, the model's has ", c.style_dim));
   if (!(options.strength >= 0.0 && options.strength <= 1.0))
     throw UsageError(cat("transfer: strength must be in [0, 1], got ", options.strength));
-  const io::Motion content30 = at_model_rate(content);
-  const MatrixT<float> x = frames_of(content30, what);
+  // Where a step's seconds go (null: not timed).
+  auto in = [this](double TransferTimings::*step) {
+    return timings_ != nullptr ? &(timings_->*step) : nullptr;
+  };
+  io::Motion content30;
+  MatrixT<float> x;
+  {
+    const Timed t(in(&TransferTimings::prepare));
+    content30 = at_model_rate(content);
+    x = frames_of(content30, what);
+  }
   infer::Session& s = session(options.hop);
   VectorT<float> code = style.cast<float>();
   if (options.strength < 1.0) {
     // Blended with the content clip's own style code (infer/style.hpp).
+    const Timed t(in(&TransferTimings::style));
     VectorT<float> own(c.style_dim);
     check(s.encode_style(x.data(), x.cols(), own.data()), what);
     check(infer::blend_styles(own.data(), code.data(), static_cast<float>(options.strength),
@@ -162,28 +251,37 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
           what);
   }
   MatrixT<float> y(x.rows(), x.cols());
-  check(s.transfer(x.data(), x.cols(), code.data(), y.data()), what);
+  {
+    const Timed t(in(&TransferTimings::model));
+    check(s.transfer(x.data(), x.cols(), code.data(), y.data()), what);
+  }
   MatrixD yd = y.cast<double>();
   if (options.foot_lock) {
     // The content clip's contacts and skeleton (its offsets, its constant
     // channels from frame 0), its root trajectory, which the output keeps.
     const io::FeatureLayout& layout = model_.data.layout;
-    RigD rig;
-    try {
-      rig = make_rig(layout, content30.skeleton, content30.frame(0));
-    } catch (const ValueError& e) {
-      throw ValueError(cat(what, ": foot lock: ", e.what(), " (--no-foot-lock turns it off)"));
+    infer::FootLockT<double>* lock = nullptr;
+    {
+      const Timed t(in(&TransferTimings::rig));
+      RigD rig;
+      try {
+        rig = make_rig(layout, content30.skeleton, content30.frame(0));
+      } catch (const ValueError& e) {
+        throw ValueError(cat(what, ": foot lock: ", e.what(), " (--no-foot-lock turns it off)"));
+      }
+      infer::FootLockOptions lock_options;
+      lock_options.pin_height = options.foot_lock_height;
+      lock = &foot_lock(rig, x.cols(), lock_options, what);
     }
+    const Timed t(in(&TransferTimings::foot_lock));
     const MatrixD root = root_translations(layout, content30);
     const MatrixD xd = x.cast<double>();
-    infer::FootLockT<double> lock;
-    infer::FootLockOptions lock_options;
-    lock_options.pin_height = options.foot_lock_height;
-    check(lock.init(rig, xd.cols(), lock_options), what);
-    check(lock.apply(root.data(), xd.data(), yd.data(), xd.cols(), content30.frame_time, yd.data()),
-          what);
+    check(
+        lock->apply(root.data(), xd.data(), yd.data(), xd.cols(), content30.frame_time, yd.data()),
+        what);
   }
 
+  const Timed t(in(&TransferTimings::convert));
   const io::Motion out30 = io::features_to_motion(yd, model_.data.layout, content30);
   // Back at the content clip's rate, its rotations go into a copy of the
   // content clip: trajectory, constant channels, length and rate stay its own.

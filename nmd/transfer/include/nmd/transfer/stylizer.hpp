@@ -26,10 +26,12 @@
 #include <vector>
 
 #include "nmd/core/types.hpp"
+#include "nmd/infer/foot_lock.hpp"
 #include "nmd/infer/model.hpp"
 #include "nmd/infer/session.hpp"
 #include "nmd/io/model_data.hpp"
 #include "nmd/io/motion.hpp"
+#include "nmd/transfer/rig.hpp"
 
 namespace nmd {
 
@@ -56,6 +58,19 @@ struct TransferOptions {
   // decoded height is kept above the ground and only the sliding is removed,
   // which keeps more of the style's leg posture (docs/grounding.md).
   bool foot_lock_height = true;
+};
+
+// Seconds spent in each step of Stylizer's calls, summed over calls (the
+// breakdown of `nmd transfer --timings`); a stylizer adds to the one given to
+// set_timings. Plain doubles: one per thread, added up by the caller.
+struct TransferTimings {
+  double prepare = 0;    // at_model_rate, check_skeleton, motion -> raw quaternion frames
+  double style = 0;      // Session::encode_style (style codes, and the own code of strength < 1)
+  double model = 0;      // Session::transfer: content encoding, decoding, window blend
+  double rig = 0;        // the foot lock's rig of the content clip (make_rig) and FootLock::init
+  double foot_lock = 0;  // root translations and FootLock::apply
+  double convert = 0;    // features -> motion, back to the clip's rate, into the content clip
+  TransferTimings& operator+=(const TransferTimings& o);
 };
 
 // One per thread: a Stylizer owns an inference Session; the ClipModel it reads
@@ -85,6 +100,8 @@ class Stylizer {
                       const TransferOptions& options);
 
   const ClipModel& model() const { return model_; }
+  // Adds each call's step times to *t from now on (null: no timing).
+  void set_timings(TransferTimings* t) { timings_ = t; }
 
  private:
   // The clip at 30 fps, checked, as raw quaternion frames (D x F floats, frame
@@ -92,9 +109,22 @@ class Stylizer {
   MatrixT<float> frames_of(const io::Motion& clip30, const std::string& what) const;
   infer::Session& session(Index hop);
 
+  // lock_ ready for `rig` and clips of `frames` frames: initialised again only
+  // when the rig or the options differ from the last clip's or the clip is
+  // longer than any before (apply() keeps nothing from one clip to the next,
+  // so a reused lock gives the same result as a fresh one).
+  infer::FootLockT<double>& foot_lock(const RigD& rig, Index frames,
+                                      const infer::FootLockOptions& options,
+                                      const std::string& what);
+
   const ClipModel& model_;
   infer::Session session_;
   Index session_hop_ = 0;  // the hop session_ was initialised with (0: none)
+  infer::FootLockT<double> lock_;
+  RigD lock_rig_;                       // the rig lock_ was initialised with
+  infer::FootLockOptions lock_options_;  // and its options
+  Index lock_frames_ = 0;                // and its max_frames (0: not initialised)
+  TransferTimings* timings_ = nullptr;
 };
 
 // The clip at the model's 30 fps: itself when it already is, else resampled.
