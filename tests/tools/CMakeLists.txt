@@ -30,6 +30,16 @@ if(TARGET nmd)
   endif()
 endif()
 
+# `nmd transfer --pairs` on 2 threads with repeated styles (each encoded once):
+# every output byte for byte the file of its pair transferred alone, and a
+# failing pair still fails the command (pairs_test.py). Reads the shipped
+# model and a few set-2 clips.
+if(TARGET nmd)
+  add_test(NAME "test_tools:nmd transfer --pairs writes the bytes of each pair alone"
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/pairs_test.py $<TARGET_FILE:nmd>
+            ${PROJECT_SOURCE_DIR} ${NMD_DEFAULT_DATA_DIR} ${CMAKE_CURRENT_BINARY_DIR}/pairs)
+endif()
+
 # `nmd convert --rig` (io/retarget.hpp) checked with an independent BVH reader:
 # a Bandai-Namco clip on a Mixamo-named rig in metres and back, within 0.1 cm.
 # Debian's python3 (numpy), as the viewer's tests.

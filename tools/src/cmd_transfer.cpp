@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -37,6 +39,8 @@ struct TransferConfig {
   std::string out_dir;  // with --pairs: where the outputs and the index page go
   TransferOptions options;
   int threads = 2;
+  bool timings = false;  // --timings: where the time went, printed at the end
+  bool viewer = true;    // --pairs: the index page and a viewer page per pair
   // --rig: the results on this file's rig (io/retarget.hpp), whose roles come
   // from --rig-joints when its names are not found.
   std::string rig, rig_joints;
@@ -49,7 +53,8 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "  nmd transfer --model M --content C.bvh --style S.bvh --out O.bvh\n"
       "  nmd transfer --model M --pairs pairs.csv --out-dir D   (columns content,style,out)\n"
       "  ... --rig target.bvh: the results on another rig of the same topology\n"
-      "The feet are pinned where the content clip plants them (--no-foot-lock: not).");
+      "The feet are pinned where the content clip plants them (--no-foot-lock: not).\n"
+      "With --pairs each distinct style file is encoded once and the pairs run on --threads.");
   add_common_options(o);
   o.add_options()("model", "trained model (.safetensors)", cxxopts::value<std::string>())(
       "content", "clip whose action is kept", cxxopts::value<std::string>())(
@@ -72,7 +77,13 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       cxxopts::value<std::string>()->default_value(""))(
       "foot-lock-planar",
       "pin the feet horizontally only, keeping their decoded height above the ground (more of "
-      "the style's leg posture, feet less exactly on the ground; docs/grounding.md)");
+      "the style's leg posture, feet less exactly on the ground; docs/grounding.md)")(
+      "no-viewer",
+      "with --pairs: no index page and no viewer pages (each page inlines the viewer and the "
+      "three clips, about 1.5 MB a pair)")(
+      "timings",
+      "print where the time went: seconds per step (parse, style codes, model, foot lock, "
+      "conversion, BVH text, writing, viewer pages) summed over the threads, and pairs/s");
   cxxopts::ParseResult a;
   if (!parse_or_help(o, argc, argv, a)) return false;
   apply_log_level(a);
@@ -86,6 +97,8 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   c.options.hop = a["hop"].as<long>();
   c.options.foot_lock = a.count("no-foot-lock") == 0;
   c.options.foot_lock_height = a.count("foot-lock-planar") == 0;
+  c.timings = a.count("timings") > 0;
+  c.viewer = a.count("no-viewer") == 0;
   if (a.count("no-foot-lock") && a.count("foot-lock-planar"))
     throw UsageError("--no-foot-lock and --foot-lock-planar exclude each other");
   if (!(c.options.strength >= 0 && c.options.strength <= 1))
@@ -99,6 +112,7 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   } else {
     if (!a.count("content") || !a.count("style") || !a.count("out"))
       throw UsageError("give --content, --style and --out (or --pairs)");
+    if (!c.viewer) throw UsageError("--no-viewer goes with --pairs");
     c.pairs.push_back(
         {a["content"].as<std::string>(), a["style"].as<std::string>(), a["out"].as<std::string>()});
     const Pair& p = c.pairs.back();
@@ -106,6 +120,92 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       throw UsageError(cat("--out ", p.out, " is one of the inputs"));
   }
   return true;
+}
+
+// The style code of each distinct style file, computed by the first pair that
+// needs it and shared by the rest (a set of pairs usually has few styles).
+// A style that fails fails every pair that uses it, with the same error as
+// when each pair encoded its own: the order of events is the one-pair path's.
+class StyleCodes {
+ public:
+  explicit StyleCodes(const std::vector<Pair>& pairs) {
+    for (const Pair& p : pairs) slots_.emplace(key(p.style), std::make_unique<Slot>());
+  }
+
+  // The code of p.style at `hop`; parse_seconds gets the time of reading it.
+  Vector get(const Pair& p, Index hop, Stylizer& stylizer, double& parse_seconds) {
+    Slot& slot = *slots_.at(key(p.style));
+    std::lock_guard<std::mutex> lock(slot.mutex);  // another pair of this style waits
+    if (!slot.done) {
+      slot.done = true;
+      try {
+        const auto start = std::chrono::steady_clock::now();
+        const io::Motion style = io::read_bvh(p.style);
+        parse_seconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        slot.code = stylizer.style_code(style, hop, p.style);
+      } catch (...) {
+        slot.error = std::current_exception();
+      }
+    }
+    if (slot.error) std::rethrow_exception(slot.error);
+    return slot.code;
+  }
+
+ private:
+  struct Slot {
+    std::mutex mutex;
+    bool done = false;
+    Vector code;
+    std::exception_ptr error;
+  };
+  // One file named two ways ("a/../s.bvh", "s.bvh") is still one style.
+  static std::string key(const std::string& path) {
+    return std::filesystem::path(path).lexically_normal().string();
+  }
+  std::map<std::string, std::unique_ptr<Slot>> slots_;
+};
+
+// The command's own steps, beside the Stylizer's (TransferTimings).
+struct CommandTimings {
+  double parse = 0, retarget = 0, format = 0, write = 0;
+  CommandTimings& operator+=(const CommandTimings& o) {
+    parse += o.parse, retarget += o.retarget, format += o.format, write += o.write;
+    return *this;
+  }
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// --timings: one line per step, thread-seconds and the share of their sum.
+void print_timings(const TransferTimings& s, const CommandTimings& c, double wall,
+                   double viewer, std::size_t pairs, long long frames, int threads) {
+  const std::pair<const char*, double> rows[] = {
+      {"parse BVH (content and style files)", c.parse},
+      {"prepare (rate, skeleton check, quaternion frames)", s.prepare},
+      {"style codes (distinct style files)", s.style},
+      {"model (content encoding, decoding, window blend)", s.model},
+      {"foot lock rig and init", s.rig},
+      {"foot lock (FK, contacts, IK)", s.foot_lock},
+      {"convert (features -> motion, rate, copy)", s.convert},
+      {"retarget (--rig)", c.retarget},
+      {"format BVH text", c.format},
+      {"write (atomic)", c.write},
+  };
+  double sum = 0;
+  for (const auto& r : rows) sum += r.second;
+  std::printf("timings: %zu pairs, %lld content frames, %d threads\n", pairs, frames, threads);
+  std::printf("  %-52s %9s %7s\n", "step", "thread-s", "share");
+  for (const auto& r : rows)
+    std::printf("  %-52s %9.3f %6.1f%%\n", r.first, r.second,
+                sum > 0 ? 100.0 * r.second / sum : 0.0);
+  std::printf("  %-52s %9.3f\n", "sum over the threads", sum);
+  std::printf("  pairs: %.3f s wall, %.1f pairs/s, %.0f frames/s\n", wall,
+              static_cast<double>(pairs) / wall, static_cast<double>(frames) / wall);
+  if (viewer >= 0) std::printf("  viewer pages: %.3f s wall\n", viewer);
+  std::fflush(stdout);
 }
 
 }  // namespace
@@ -123,16 +223,26 @@ int cmd_transfer(int argc, char** argv) {
   }
   const auto start = std::chrono::steady_clock::now();
   // Pairs run on c.threads workers, each with its own Stylizer (an inference
-  // Session) over the one shared model; a failure stops the others at their
-  // next pair and is rethrown here.
+  // Session and a foot lock) over the one shared model, taking the next pair
+  // as they finish one; a failure stops the others at their next pair and is
+  // rethrown here. Each output is written as its pair finishes, to its own
+  // name (atomically), so the order of the pairs does not change any file.
   // SIGINT / SIGTERM: no new pair starts and no result is written after it;
   // the outputs already written are whole (atomic), the command exits 130 / 143.
   const StopScope stop;
+  StyleCodes styles(c.pairs);
   std::atomic<std::size_t> next{0};
+  std::atomic<long long> frames_done{0};
   std::mutex failure_mutex;
   std::exception_ptr failure;
-  auto worker = [&] {
+  const int workers = static_cast<int>(
+      std::min<std::size_t>(static_cast<std::size_t>(std::max(c.threads, 1)), c.pairs.size()));
+  std::vector<TransferTimings> step_times(static_cast<std::size_t>(workers));
+  std::vector<CommandTimings> command_times(static_cast<std::size_t>(workers));
+  auto worker = [&](int w) {
     Stylizer stylizer(*model);
+    CommandTimings& times = command_times[static_cast<std::size_t>(w)];
+    if (c.timings) stylizer.set_timings(&step_times[static_cast<std::size_t>(w)]);
     for (;;) {
       const std::size_t i = next++;
       if (i >= c.pairs.size()) return;
@@ -143,15 +253,26 @@ int cmd_transfer(int argc, char** argv) {
       const Pair& p = c.pairs[i];
       try {
         stop_if_interrupted();
+        auto t = std::chrono::steady_clock::now();
         const io::Motion content = io::read_bvh(p.content);
-        const io::Motion style = io::read_bvh(p.style);
-        io::Motion out = stylizer.transfer(
-            content, stylizer.style_code(style, c.options.hop, p.style), c.options, p.content);
-        if (!c.rig.empty()) out = io::retarget(out, rig, model->data.layout.joint_map, rig_map);
+        times.parse += seconds_since(t);
+        const Vector style = styles.get(p, c.options.hop, stylizer, times.parse);
+        io::Motion out = stylizer.transfer(content, style, c.options, p.content);
+        if (!c.rig.empty()) {
+          t = std::chrono::steady_clock::now();
+          out = io::retarget(out, rig, model->data.layout.joint_map, rig_map);
+          times.retarget += seconds_since(t);
+        }
+        t = std::chrono::steady_clock::now();
+        const std::string text = io::format_bvh(out);
+        times.format += seconds_since(t);
         stop_if_interrupted();
+        t = std::chrono::steady_clock::now();
         const auto parent = std::filesystem::path(p.out).parent_path();
         if (!parent.empty()) std::filesystem::create_directories(parent);
-        io::write_bvh(p.out, out);
+        write_file_atomic(p.out, text);  // io::write_bvh's write, timed apart from the text
+        times.write += seconds_since(t);
+        frames_done += content.num_frames();
         spdlog::info("{} in the style of {} -> {} ({} frames)", p.content, p.style, p.out,
                      out.num_frames());
       } catch (...) {
@@ -161,17 +282,17 @@ int cmd_transfer(int argc, char** argv) {
       }
     }
   };
-  const int workers = static_cast<int>(
-      std::min<std::size_t>(static_cast<std::size_t>(std::max(c.threads, 1)), c.pairs.size()));
   std::vector<std::thread> pool;
-  for (int t = 1; t < workers; ++t) pool.emplace_back(worker);
-  worker();
+  for (int t = 1; t < workers; ++t) pool.emplace_back(worker, t);
+  worker(0);
   for (std::thread& t : pool) t.join();
   if (failure) std::rethrow_exception(failure);
   stop_if_interrupted();
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double s = seconds_since(start);
   if (c.pairs.size() > 1) spdlog::info("{} pairs in {:.2f} s", c.pairs.size(), s);
-  if (!c.out_dir.empty()) {
+  double viewer_seconds = -1;
+  if (!c.out_dir.empty() && c.viewer) {
+    const auto viewer_start = std::chrono::steady_clock::now();
     // An index page beside the outputs, each row opening content, style and
     // result side by side (docs/viewer.md).
     std::vector<view::IndexRow> rows;
@@ -183,6 +304,14 @@ int cmd_transfer(int argc, char** argv) {
     } catch (const Error& e) {  // e.g. no viewer bundle: the BVH outputs are done
       spdlog::warn("no viewer pages: {}", e.what());
     }
+    viewer_seconds = seconds_since(viewer_start);
+  }
+  if (c.timings) {
+    TransferTimings steps;
+    CommandTimings own;
+    for (const TransferTimings& t : step_times) steps += t;
+    for (const CommandTimings& t : command_times) own += t;
+    print_timings(steps, own, s, viewer_seconds, c.pairs.size(), frames_done.load(), workers);
   }
   return 0;
 }
