@@ -6,10 +6,13 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -166,11 +169,96 @@ class StyleCodes {
   std::map<std::string, std::unique_ptr<Slot>> slots_;
 };
 
+// The outputs written on threads of their own: the atomic write's fsync waits
+// for the disk (milliseconds a file on a busy machine), not for a CPU, so the
+// transfer threads go on with their next pair meanwhile. Outputs are written
+// in the order their pairs finish, each through write_file_atomic to its own
+// name; a write that fails goes to `fail`, as a failing pair does. After an
+// interrupt nothing more is written. At most `capacity` texts wait.
+class OutputWriter {
+ public:
+  struct Item {
+    std::string path, text, content, style;
+    Index frames = 0;
+  };
+
+  OutputWriter(int threads, std::size_t capacity, std::function<void(std::exception_ptr)> fail)
+      : capacity_(capacity), seconds_(static_cast<std::size_t>(threads), 0.0),
+        fail_(std::move(fail)) {
+    for (int t = 0; t < threads; ++t) pool_.emplace_back([this, t] { run(t); });
+  }
+  ~OutputWriter() { finish(); }
+  OutputWriter(const OutputWriter&) = delete;
+  OutputWriter& operator=(const OutputWriter&) = delete;
+
+  void push(Item item) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    room_.wait(lock, [this] { return queue_.size() < capacity_; });
+    queue_.push_back(std::move(item));
+    ready_.notify_one();
+  }
+
+  // Writes what is queued, then ends the threads.
+  void finish() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      closed_ = true;
+    }
+    ready_.notify_all();
+    for (std::thread& t : pool_)
+      if (t.joinable()) t.join();
+  }
+
+  // Seconds spent writing, summed over the writer threads (after finish()).
+  double seconds() const {
+    double s = 0;
+    for (double x : seconds_) s += x;
+    return s;
+  }
+
+ private:
+  void run(int t) {
+    for (;;) {
+      Item item;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        ready_.wait(lock, [this] { return closed_ || !queue_.empty(); });
+        if (queue_.empty()) return;
+        item = std::move(queue_.front());
+        queue_.pop_front();
+      }
+      room_.notify_one();
+      const auto start = std::chrono::steady_clock::now();
+      try {
+        stop_if_interrupted();
+        const auto parent = std::filesystem::path(item.path).parent_path();
+        if (!parent.empty()) std::filesystem::create_directories(parent);
+        write_file_atomic(item.path, item.text);  // io::write_bvh's write of format_bvh's text
+        spdlog::info("{} in the style of {} -> {} ({} frames)", item.content, item.style,
+                     item.path, item.frames);
+      } catch (...) {
+        fail_(std::current_exception());
+      }
+      seconds_[static_cast<std::size_t>(t)] +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+  }
+
+  const std::size_t capacity_;
+  std::vector<double> seconds_;
+  std::function<void(std::exception_ptr)> fail_;
+  std::mutex mutex_;
+  std::condition_variable ready_, room_;
+  std::deque<Item> queue_;
+  bool closed_ = false;
+  std::vector<std::thread> pool_;
+};
+
 // The command's own steps, beside the Stylizer's (TransferTimings).
 struct CommandTimings {
-  double parse = 0, retarget = 0, format = 0, write = 0;
+  double parse = 0, retarget = 0, format = 0;
   CommandTimings& operator+=(const CommandTimings& o) {
-    parse += o.parse, retarget += o.retarget, format += o.format, write += o.write;
+    parse += o.parse, retarget += o.retarget, format += o.format;
     return *this;
   }
 };
@@ -179,9 +267,10 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-// --timings: one line per step, thread-seconds and the share of their sum.
-void print_timings(const TransferTimings& s, const CommandTimings& c, double wall,
-                   double viewer, std::size_t pairs, long long frames, int threads) {
+// --timings: one line per step of the transfer threads, thread-seconds and
+// the share of their sum; the writer threads' seconds (which overlap them) apart.
+void print_timings(const TransferTimings& s, const CommandTimings& c, double write, int writers,
+                   double wall, double viewer, std::size_t pairs, long long frames, int threads) {
   const std::pair<const char*, double> rows[] = {
       {"parse BVH (content and style files)", c.parse},
       {"prepare (rate, skeleton check, quaternion frames)", s.prepare},
@@ -192,7 +281,6 @@ void print_timings(const TransferTimings& s, const CommandTimings& c, double wal
       {"convert (features -> motion, rate, copy)", s.convert},
       {"retarget (--rig)", c.retarget},
       {"format BVH text", c.format},
-      {"write (atomic)", c.write},
   };
   double sum = 0;
   for (const auto& r : rows) sum += r.second;
@@ -201,7 +289,9 @@ void print_timings(const TransferTimings& s, const CommandTimings& c, double wal
   for (const auto& r : rows)
     std::printf("  %-52s %9.3f %6.1f%%\n", r.first, r.second,
                 sum > 0 ? 100.0 * r.second / sum : 0.0);
-  std::printf("  %-52s %9.3f\n", "sum over the threads", sum);
+  std::printf("  %-52s %9.3f\n", "sum over the transfer threads", sum);
+  std::printf("  %-52s %9.3f  (%d writer threads, beside the above)\n", "write (atomic, fsync)",
+              write, writers);
   std::printf("  pairs: %.3f s wall, %.1f pairs/s, %.0f frames/s\n", wall,
               static_cast<double>(pairs) / wall, static_cast<double>(frames) / wall);
   if (viewer >= 0) std::printf("  viewer pages: %.3f s wall\n", viewer);
@@ -225,8 +315,8 @@ int cmd_transfer(int argc, char** argv) {
   // Pairs run on c.threads workers, each with its own Stylizer (an inference
   // Session and a foot lock) over the one shared model, taking the next pair
   // as they finish one; a failure stops the others at their next pair and is
-  // rethrown here. Each output is written as its pair finishes, to its own
-  // name (atomically), so the order of the pairs does not change any file.
+  // rethrown here. Each output is written (atomically, by OutputWriter) as its
+  // pair finishes, to its own name, so the order of the pairs changes no file.
   // SIGINT / SIGTERM: no new pair starts and no result is written after it;
   // the outputs already written are whole (atomic), the command exits 130 / 143.
   const StopScope stop;
@@ -239,6 +329,12 @@ int cmd_transfer(int argc, char** argv) {
       std::min<std::size_t>(static_cast<std::size_t>(std::max(c.threads, 1)), c.pairs.size()));
   std::vector<TransferTimings> step_times(static_cast<std::size_t>(workers));
   std::vector<CommandTimings> command_times(static_cast<std::size_t>(workers));
+  auto fail = [&](std::exception_ptr e) {
+    std::lock_guard<std::mutex> lock(failure_mutex);
+    if (!failure) failure = e;
+  };
+  const int writers = workers;
+  OutputWriter writer(writers, 4 * static_cast<std::size_t>(writers), fail);
   auto worker = [&](int w) {
     Stylizer stylizer(*model);
     CommandTimings& times = command_times[static_cast<std::size_t>(w)];
@@ -264,20 +360,13 @@ int cmd_transfer(int argc, char** argv) {
           times.retarget += seconds_since(t);
         }
         t = std::chrono::steady_clock::now();
-        const std::string text = io::format_bvh(out);
+        std::string text = io::format_bvh(out);
         times.format += seconds_since(t);
         stop_if_interrupted();
-        t = std::chrono::steady_clock::now();
-        const auto parent = std::filesystem::path(p.out).parent_path();
-        if (!parent.empty()) std::filesystem::create_directories(parent);
-        write_file_atomic(p.out, text);  // io::write_bvh's write, timed apart from the text
-        times.write += seconds_since(t);
         frames_done += content.num_frames();
-        spdlog::info("{} in the style of {} -> {} ({} frames)", p.content, p.style, p.out,
-                     out.num_frames());
+        writer.push({p.out, std::move(text), p.content, p.style, out.num_frames()});
       } catch (...) {
-        std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
+        fail(std::current_exception());
         return;
       }
     }
@@ -286,6 +375,7 @@ int cmd_transfer(int argc, char** argv) {
   for (int t = 1; t < workers; ++t) pool.emplace_back(worker, t);
   worker(0);
   for (std::thread& t : pool) t.join();
+  writer.finish();
   if (failure) std::rethrow_exception(failure);
   stop_if_interrupted();
   const double s = seconds_since(start);
@@ -311,7 +401,8 @@ int cmd_transfer(int argc, char** argv) {
     CommandTimings own;
     for (const TransferTimings& t : step_times) steps += t;
     for (const CommandTimings& t : command_times) own += t;
-    print_timings(steps, own, s, viewer_seconds, c.pairs.size(), frames_done.load(), workers);
+    print_timings(steps, own, writer.seconds(), writers, s, viewer_seconds, c.pairs.size(),
+                  frames_done.load(), workers);
   }
   return 0;
 }
