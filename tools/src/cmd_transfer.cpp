@@ -183,7 +183,8 @@ class OutputWriter {
   };
 
   OutputWriter(int threads, std::size_t capacity, std::function<void(std::exception_ptr)> fail)
-      : capacity_(capacity), seconds_(static_cast<std::size_t>(threads), 0.0),
+      : capacity_(capacity),
+        seconds_(static_cast<std::size_t>(threads), 0.0),
         fail_(std::move(fail)) {
     for (int t = 0; t < threads; ++t) pool_.emplace_back([this, t] { run(t); });
   }
@@ -234,8 +235,8 @@ class OutputWriter {
         const auto parent = std::filesystem::path(item.path).parent_path();
         if (!parent.empty()) std::filesystem::create_directories(parent);
         write_file_atomic(item.path, item.text);  // io::write_bvh's write of format_bvh's text
-        spdlog::info("{} in the style of {} -> {} ({} frames)", item.content, item.style,
-                     item.path, item.frames);
+        spdlog::info("{} in the style of {} -> {} ({} frames)", item.content, item.style, item.path,
+                     item.frames);
       } catch (...) {
         fail_(std::current_exception());
       }

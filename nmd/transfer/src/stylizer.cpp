@@ -59,8 +59,8 @@ bool same_rig(const RigD& a, const RigD& b) {
   };
   if (a.parents != b.parents || a.offsets != b.offsets || !same_quats(a.pre, b.pre) ||
       a.above_rotation.coeffs() != b.above_rotation.coeffs() ||
-      a.above_translation != b.above_translation || a.up != b.up ||
-      a.unit_scale != b.unit_scale || a.legs.size() != b.legs.size())
+      a.above_translation != b.above_translation || a.up != b.up || a.unit_scale != b.unit_scale ||
+      a.legs.size() != b.legs.size())
     return false;
   for (std::size_t l = 0; l < a.legs.size(); ++l) {
     const RigD::Leg &x = a.legs[l], &y = b.legs[l];

@@ -60,9 +60,9 @@ TEST_CASE("a reused Stylizer and cached style codes give the bytes of one Styliz
   // A short clip after a long one (the lock's buffers reused), another rig and
   // back, other options and back, and styles that repeat.
   const std::vector<Case> cases = {
-      {&walk, &raise, {}},   {&run, &raise, {}},     {&turn, &wave, {}},  {&other, &wave, {}},
-      {&turn, &raise, {}},   {&wave, &run, planar},  {&run, &wave, {}},   {&raise, &walk, unlocked},
-      {&walk, &wave, half},  {&other, &raise, {}},
+      {&walk, &raise, {}},  {&run, &raise, {}},    {&turn, &wave, {}}, {&other, &wave, {}},
+      {&turn, &raise, {}},  {&wave, &run, planar}, {&run, &wave, {}},  {&raise, &walk, unlocked},
+      {&walk, &wave, half}, {&other, &raise, {}},
   };
 
   Stylizer reused(*model);

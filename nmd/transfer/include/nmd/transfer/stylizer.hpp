@@ -121,7 +121,7 @@ class Stylizer {
   infer::Session session_;
   Index session_hop_ = 0;  // the hop session_ was initialised with (0: none)
   infer::FootLockT<double> lock_;
-  RigD lock_rig_;                       // the rig lock_ was initialised with
+  RigD lock_rig_;                        // the rig lock_ was initialised with
   infer::FootLockOptions lock_options_;  // and its options
   Index lock_frames_ = 0;                // and its max_frames (0: not initialised)
   TransferTimings* timings_ = nullptr;
