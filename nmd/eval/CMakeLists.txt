@@ -9,6 +9,7 @@ add_library(nmd_eval
   src/pairs.cpp
   src/metrics.cpp
   src/grounding.cpp
+  src/decisive.cpp
   src/foot_figure.cpp
   src/protocol.cpp
   src/report.cpp

@@ -56,14 +56,6 @@ double angle_diff(double a, double b) {
   return std::remainder(a - b, 2 * kPi);
 }
 
-// Facing change from frame 0 to frame n-1, unwrapped: the sum of the wrapped
-// frame-to-frame differences (a turn of more than 180 degrees is counted whole).
-double total_turn(const std::vector<double>& facing, std::size_t n) {
-  double t = 0;
-  for (std::size_t f = 1; f < n; ++f) t += angle_diff(facing[f], facing[f - 1]);
-  return t;
-}
-
 double ratio(double a, double b) {
   return std::abs(b) > 1e-9 && std::isfinite(a) ? a / b : kNaN;
 }
@@ -106,9 +98,13 @@ GroundingJoints find_grounding_joints(const io::Skeleton& s, const io::JointMapR
 }
 
 GroundingTrack grounding_track(const io::Motion& motion, const io::JointMapRows& rows) {
+  return grounding_track(motion, io::forward_kinematics(motion), rows);
+}
+
+GroundingTrack grounding_track(const io::Motion& motion, const io::Pose& pose,
+                               const io::JointMapRows& rows) {
   const io::JointMap map = io::joint_map_for(motion.skeleton, rows);
   const GroundingJoints g = grounding_joints(map);
-  const io::Pose pose = io::forward_kinematics(motion);
   GroundingTrack t;
   t.frames = pose.frames;
   t.frame_time = motion.frame_time;
@@ -135,6 +131,13 @@ std::vector<double> grounding_values(const GroundingMetrics& m) {
   return {m.skate_planted,     m.skate_floor,  m.height_planted, m.heading_error,
           m.pelvis_turn_error, m.lean_side,    m.lean_forward,   m.sway_side,
           m.sway_forward,      m.pace_content, m.pace_style};
+}
+
+double total_turn(const std::vector<double>& facing, std::size_t n) {
+  double t = 0;
+  for (std::size_t f = 1; f < std::min(n, facing.size()); ++f)
+    t += angle_diff(facing[f], facing[f - 1]);
+  return t;
 }
 
 std::vector<double> facing_angles(const GroundingTrack& t) {

@@ -15,6 +15,7 @@
 
 #include "nmd/core/types.hpp"
 #include "nmd/io/joint_map.hpp"
+#include "nmd/io/kinematics.hpp"
 #include "nmd/io/motion.hpp"
 
 namespace nmd::eval {
@@ -43,6 +44,10 @@ struct GroundingTrack {
   double unit_scale = 1.0;
 };
 GroundingTrack grounding_track(const io::Motion& motion, const io::JointMapRows& map = {});
+// The same from the motion's forward kinematics already computed (the
+// decisive-feature checks read the same pose).
+GroundingTrack grounding_track(const io::Motion& motion, const io::Pose& pose,
+                               const io::JointMapRows& map = {});
 
 // The metrics of one pair (content clip, style clip, output). NaN where a
 // metric is undefined for the pair (no planted frame, a content tilt that
@@ -78,6 +83,10 @@ GroundingMetrics grounding_metrics(const io::Motion& content, const io::Motion& 
 // Facing in radians about +Y, atan2(forward.x, forward.z), where forward =
 // up x (right up-leg - left up-leg) projected on the ground.
 std::vector<double> facing_angles(const GroundingTrack& track);
+// The facing change from frame 0 to frame n-1 in radians, unwrapped: the sum
+// of the wrapped frame-to-frame differences (a turn of more than 180 degrees
+// is counted whole).
+double total_turn(const std::vector<double>& facing, std::size_t n);
 // Pelvis tilt from vertical in radians, side (along the hip line, positive
 // toward the right up-leg) and forward (along the facing).
 void pelvis_tilt(const GroundingTrack& track, std::vector<double>& side,
