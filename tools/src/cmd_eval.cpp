@@ -6,17 +6,21 @@
 // PCA plots and filmstrips, written as report.md, report.json and pairs.csv.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <sstream>
 
 #include "cli.hpp"
 #include "commands.hpp"
 #include "interrupt.hpp"
 #include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/error.hpp"
+#include "nmd/core/write_file.hpp"
+#include "nmd/eval/decisive.hpp"
 #include "nmd/eval/figures.hpp"
 #include "nmd/eval/report.hpp"
 #include "nmd/io/bvh.hpp"
@@ -42,6 +46,10 @@ struct EvalConfig {
   std::uint64_t seed = 0;
   int threads = 2;
   TransferOptions transfer;
+  // A row per strength per model (1: the style clip's code); the strength-0
+  // row (the self-reconstruction) is added when the list lacks it.
+  std::vector<double> strengths{1.0};
+  bool calibrate_checks = false;
   bool figures = true;
   Index filmstrip_pairs = 4;
   std::string command_line;
@@ -90,17 +98,24 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
       "hop", "window hop of the transfers in frames", cxxopts::value<long>()->default_value("8"))(
       "no-foot-lock", "transfer without the foot lock (docs/grounding.md), for comparison")(
       "foot-lock-planar", "lock the feet horizontally only (docs/grounding.md)")(
-      "strength",
-      "style strength of the transfers: 1 the style clip's, 0 each content clip's own (the "
-      "self-reconstruction the sway ratio is read on)",
-      cxxopts::value<double>()->default_value("1"))(
+      "strengths",
+      "style strengths, a row per strength per model (comma-separated in [0, 1]; 1 the style "
+      "clip's code, 0 each content clip's own: the self-reconstruction row, always added)",
+      cxxopts::value<std::string>()->default_value("1"))(
+      "strength", "one style strength (the same as --strengths with one value)",
+      cxxopts::value<double>())(
+      "calibrate-checks",
+      "print the decisive-feature checks' figures and pass rates on the real takes of the "
+      "training split (where their thresholds were chosen) into OUT/check-calibration.md; no "
+      "model or classifiers needed")(
       "filmstrip-pairs", "pairs shown in each model's filmstrip (0: none)",
       cxxopts::value<long>()->default_value("4"))("no-figures", "skip the PNG figures")(
       "no-progress", "plain log lines even on a terminal");
   cxxopts::ParseResult a;
   if (!parse_or_help(o, argc, argv, a)) return false;
   apply_log_level(a);
-  if (!a.count("classifiers"))
+  c.calibrate_checks = a.count("calibrate-checks") > 0;
+  if (!a.count("classifiers") && !c.calibrate_checks)
     throw UsageError("--classifiers is required (train them with nmd train-classifiers)");
   if (!a.count("out")) throw UsageError("--out is required (the report folder)");
   if (a.count("model"))
@@ -110,7 +125,7 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
     for (std::size_t j = 0; j < i; ++j)
       if (c.models[i].name == c.models[j].name)
         throw UsageError(cat("two models named '", c.models[i].name, "' (use NAME=PATH)"));
-  c.classifiers = a["classifiers"].as<std::string>();
+  if (a.count("classifiers")) c.classifiers = a["classifiers"].as<std::string>();
   c.out = a["out"].as<std::string>();
   c.data = a["data"].as<std::string>();
   c.set = a["set"].as<std::string>();
@@ -130,9 +145,31 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   c.transfer.foot_lock_height = a.count("foot-lock-planar") == 0;
   if (a.count("no-foot-lock") && a.count("foot-lock-planar"))
     throw UsageError("--no-foot-lock and --foot-lock-planar exclude each other");
-  c.transfer.strength = a["strength"].as<double>();
-  if (!(c.transfer.strength >= 0.0 && c.transfer.strength <= 1.0))
-    throw UsageError(cat("--strength must be in [0, 1], got ", c.transfer.strength));
+  if (a.count("strength") && a.count("strengths"))
+    throw UsageError("--strength and --strengths exclude each other");
+  if (a.count("strength")) {
+    c.strengths = {a["strength"].as<double>()};
+  } else {
+    c.strengths.clear();
+    std::stringstream list(a["strengths"].as<std::string>());
+    for (std::string item; std::getline(list, item, ',');) {
+      char* end = nullptr;
+      const double v = std::strtod(item.c_str(), &end);
+      if (item.empty() || end == item.c_str() || *end != '\0')
+        throw UsageError(cat("--strengths: '", item, "' is not a number"));
+      c.strengths.push_back(v);
+    }
+    if (c.strengths.empty()) throw UsageError("--strengths: an empty list");
+  }
+  for (std::size_t i = 0; i < c.strengths.size(); ++i) {
+    if (!(c.strengths[i] >= 0.0 && c.strengths[i] <= 1.0))
+      throw UsageError(cat("--strengths must be in [0, 1], got ", c.strengths[i]));
+    for (std::size_t k = 0; k < i; ++k)
+      if (c.strengths[k] == c.strengths[i])
+        throw UsageError(cat("--strengths: ", c.strengths[i], " twice"));
+  }
+  // The figures and the filmstrip show the strongest transfer of the list.
+  c.transfer.strength = *std::max_element(c.strengths.begin(), c.strengths.end());
   c.figures = a.count("no-figures") == 0;
   c.filmstrip_pairs = a["filmstrip-pairs"].as<long>();
   if (c.pairs < 1) throw UsageError(cat("--pairs must be at least 1, got ", c.pairs));
@@ -169,13 +206,54 @@ std::string config_summary(const std::string& path) {
   return s;
 }
 
+// The name of a model's row at a strength: the model's own name at 1 (as
+// before strengths had rows), "self-reconstruction" at 0.
+std::string strength_row_name(const std::string& model, double strength) {
+  if (strength == 1.0) return model;
+  if (strength == 0.0) return model + " self-reconstruction";
+  char buf[32];
+  return model + " strength " + std::string(buf, std::to_chars(buf, buf + sizeof buf, strength).ptr);
+}
+
 void log_row(const eval::RowResult& r) {
-  spdlog::info("{:<24} CRA {:5.1f} ± {:4.1f}  SRA {:5.1f} ± {:4.1f}  SRA-dyn {:5.1f} ± {:4.1f}",
-               r.name, 100 * r.cra_stat.mean, 100 * r.cra_stat.std, 100 * r.sra_stat.mean,
-               100 * r.sra_stat.std, 100 * r.sra_dyn_stat.mean, 100 * r.sra_dyn_stat.std);
+  spdlog::info(
+      "{:<24} CRA {:5.1f} ± {:4.1f}  SRA {:5.1f} ± {:4.1f}  SRA-dyn {:5.1f} ± {:4.1f}  own style "
+      "{:5.1f}",
+      r.name, 100 * r.cra_stat.mean, 100 * r.cra_stat.std, 100 * r.sra_stat.mean,
+      100 * r.sra_stat.std, 100 * r.sra_dyn_stat.mean, 100 * r.sra_dyn_stat.std,
+      100 * r.own_style_stat.mean);
+  if (r.checks.pairs > 0)
+    spdlog::info("{:<24} decisive checks pass on {:.1f}% of {} pairs, with the content judge {:.1f}%",
+                 "", 100.0 * static_cast<double>(r.checks.all_passed) / static_cast<double>(r.checks.pairs),
+                 r.checks.pairs,
+                 100.0 * static_cast<double>(r.checks.judge_and_checks) / static_cast<double>(r.checks.pairs));
   if (r.grounding.pairs > 0)  // mean[0..3]: skate_planted, skate_floor, height_planted, heading
     spdlog::info("{:<24} skate {:.2f} cm/s on planted frames, height {:.2f} cm, heading {:.1f} deg",
                  "", r.grounding.mean[0], r.grounding.mean[2], r.grounding.mean[3]);
+}
+
+// --calibrate-checks: the checks' figures on the real (original) takes of the
+// training split, the split their thresholds were chosen on.
+int calibrate_checks(const EvalConfig& c) {
+  const io::DataSetName& set = io::data_set_by_key(c.set);
+  const std::string dir = io::find_set_dir(io::resolve_data_dir(c.data), set);
+  spdlog::info("reading {} from {}", set.key, dir);
+  const io::Dataset ds = io::Dataset::build(dir, set, io::DatasetOptions{});
+  const std::vector<eval::EvalClip> clips = eval::split_clips(ds, io::Split::Train, dir, true);
+  std::vector<eval::LabelledFeatures> takes;
+  for (const eval::EvalClip& clip : clips) {
+    takes.push_back({ds.contents()[static_cast<std::size_t>(clip.label.content)],
+                     eval::decisive_features(clip.motion)});
+  }
+  const std::string md = cat("# Decisive-feature checks on the ", clips.size(),
+                             " original training takes of ", set.key, "\n\n",
+                             eval::check_calibration_markdown(takes));
+  std::filesystem::create_directories(c.out);
+  const std::string path = (std::filesystem::path(c.out) / "check-calibration.md").string();
+  nmd::write_file_atomic(path, reinterpret_cast<const unsigned char*>(md.data()), md.size());
+  std::fputs(md.c_str(), stdout);
+  spdlog::info("written to {}", path);
+  return 0;
 }
 
 }  // namespace
@@ -184,6 +262,7 @@ int cmd_eval(int argc, char** argv) {
   EvalConfig c;
   if (!parse_args(argc, argv, c)) return 0;
   const auto start = std::chrono::steady_clock::now();
+  if (c.calibrate_checks) return calibrate_checks(c);
 
   // Missing inputs fail now, not after the data set and the calibration rows.
   for (const ModelArg& m : c.models) {
@@ -239,6 +318,11 @@ int cmd_eval(int argc, char** argv) {
   report.files.push_back({"classifiers", c.classifiers, eval::sha256_file(c.classifiers)});
 
   eval::Protocol protocol(classifiers, clips, trials);
+  if (protocol.has_checks())
+    report.check_definitions = eval::check_definitions(protocol.check_thresholds());
+  else
+    report.remarks.push_back(
+        "no decisive-feature checks: the clips' skeleton has no hand joints the checks know");
   report.rows.push_back(protocol.real_mocap());
   report.rows.push_back(protocol.output_content_clip());
   report.rows.push_back(protocol.output_style_clip());
@@ -265,18 +349,29 @@ int cmd_eval(int argc, char** argv) {
                                    stats_gap, " (trained on another split or data?)"));
     report.model_configs[m.name] = config_summary(m.path);
     Stylizer stylizer(*loaded);
-    eval::RowResult row =
-        protocol.model_row(m.name, stylizer, ds.layout(), c.transfer, [&](Index done, Index total) {
-          stop_if_interrupted();
-          if (tty && (done % 10 == 0 || done == total)) {
-            std::fprintf(stderr, "\r\033[K%s: %ld/%ld pairs", m.name.c_str(),
-                         static_cast<long>(done), static_cast<long>(total));
-            std::fflush(stderr);
-          }
-        });
-    if (tty) std::fprintf(stderr, "\r\033[K");
-    log_row(row);
-    report.rows.push_back(std::move(row));
+    // A row per strength on the same pairs, then the self-reconstruction
+    // (strength 0) when the list lacks it: it costs one transfer per content
+    // clip, not per pair.
+    std::vector<double> strengths = c.strengths;
+    if (std::find(strengths.begin(), strengths.end(), 0.0) == strengths.end())
+      strengths.push_back(0.0);
+    for (double strength : strengths) {
+      TransferOptions options = c.transfer;
+      options.strength = strength;
+      const std::string name = strength_row_name(m.name, strength);
+      eval::RowResult row =
+          protocol.model_row(name, stylizer, ds.layout(), options, [&](Index done, Index total) {
+            stop_if_interrupted();
+            if (tty && (done % 10 == 0 || done == total)) {
+              std::fprintf(stderr, "\r\033[K%s: %ld/%ld pairs", name.c_str(),
+                           static_cast<long>(done), static_cast<long>(total));
+              std::fflush(stderr);
+            }
+          });
+      if (tty) std::fprintf(stderr, "\r\033[K");
+      log_row(row);
+      report.rows.push_back(std::move(row));
+    }
     if (c.figures) {
       const std::string prefix = m.name + "-";
       for (const std::string& f : eval::write_latent_figures(

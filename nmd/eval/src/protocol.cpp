@@ -9,6 +9,7 @@
 #include "nmd/eval/train_classifier.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/features.hpp"
+#include "nmd/io/kinematics.hpp"
 #include "nmd/io/resample.hpp"
 
 namespace nmd::eval {
@@ -64,19 +65,26 @@ RowResult score_row(const std::string& name, const std::vector<std::vector<ClipP
   r.style_dyn_confusion = Confusion(styles);
   for (const std::vector<ClipPair>& trial : trials) {
     Confusion content(contents), style(styles), style_dyn(styles);
+    Index own = 0, own_dyn = 0;
     for (const ClipPair& p : trial) {
       PairJudgement j = judge(p);
       const int want_content = clips.at(static_cast<std::size_t>(p.content_clip)).content;
       const int want_style = clips.at(static_cast<std::size_t>(p.style_clip)).style;
+      const int own_style = clips.at(static_cast<std::size_t>(p.content_clip)).style;
       content.add(want_content, j.content.content);
       style.add(want_style, j.style.style);
       style_dyn.add(want_style, j.style.style_dyn);
+      own += j.style.style == own_style;
+      own_dyn += j.style.style_dyn == own_style;
       r.pairs.push_back({static_cast<int>(&trial - trials.data()),
                          static_cast<int>(&p - trial.data()), p, std::move(j)});
     }
     r.cra.push_back(content.accuracy());
     r.sra.push_back(style.accuracy());
     r.sra_dyn.push_back(style_dyn.accuracy());
+    const double n = trial.empty() ? 1.0 : static_cast<double>(trial.size());
+    r.own_style.push_back(static_cast<double>(own) / n);
+    r.own_style_dyn.push_back(static_cast<double>(own_dyn) / n);
     r.content_confusion.merge(content);
     r.style_confusion.merge(style);
     r.style_dyn_confusion.merge(style_dyn);
@@ -84,6 +92,8 @@ RowResult score_row(const std::string& name, const std::vector<std::vector<ClipP
   r.cra_stat = mean_std(r.cra);
   r.sra_stat = mean_std(r.sra);
   r.sra_dyn_stat = mean_std(r.sra_dyn);
+  r.own_style_stat = mean_std(r.own_style);
+  r.own_style_dyn_stat = mean_std(r.own_style_dyn);
   return r;
 }
 
@@ -153,6 +163,28 @@ GroundingSummary summarise_grounding(const std::vector<PairRecord>& pairs,
   return s;
 }
 
+CheckSummary summarise_checks(const std::vector<PairRecord>& pairs,
+                              const std::vector<ClipLabel>& clips) {
+  CheckSummary s;
+  for (const PairRecord& r : pairs) {
+    if (!r.judgement.checks || !r.judgement.checks->any()) continue;
+    const CheckResults& c = *r.judgement.checks;
+    ++s.pairs;
+    for (std::size_t k = 0; k < static_cast<std::size_t>(kChecks); ++k)
+      if (c.pass[k] >= 0) {
+        ++s.applies[k];
+        s.passed[k] += c.pass[k];
+      }
+    const bool checks = c.all();
+    const bool judge = r.judgement.content.content ==
+                       clips.at(static_cast<std::size_t>(r.pair.content_clip)).content;
+    s.all_passed += checks;
+    s.judge_and_checks += checks && judge;
+    s.agree += checks == judge;
+  }
+  return s;
+}
+
 Matrix posture_swap(const Matrix& content, const Matrix& style) {
   if (content.rows() != style.rows() || content.rows() % 4 != 0)
     throw ShapeError(cat("posture_swap: features ", shape_str(content), " and ", shape_str(style),
@@ -205,7 +237,16 @@ Protocol::Protocol(ClassifierSet& classifiers, const std::vector<EvalClip>& clip
       trials_(std::move(trials)),
       motions_(!clips.empty() && std::all_of(clips.begin(), clips.end(), [](const EvalClip& c) {
         return c.motion.num_frames() > 0;
-      })) {}
+      })) {
+  if (motions_) {
+    try {  // the checks need hands; a skeleton without them still gets the other metrics
+      find_hand_joints(clips.front().motion.skeleton);
+      checks_ = true;
+    } catch (const ValueError&) {
+      checks_ = false;
+    }
+  }
+}
 
 const Prediction& Protocol::clip_prediction(int clip) {
   auto it = clip_cache_.find(clip);
@@ -222,6 +263,7 @@ RowResult Protocol::score(const std::string& name,
   RowResult r = score_row(name, trials_, labels_, static_cast<int>(classifiers_.contents.size()),
                           static_cast<int>(classifiers_.styles.size()), f);
   r.grounding = summarise_grounding(r.pairs, labels_, classifiers_.contents);
+  r.checks = summarise_checks(r.pairs, labels_);
   return r;
 }
 
@@ -229,25 +271,36 @@ bool Protocol::has_motions() const {
   return motions_;
 }
 
-const GroundingTrack& Protocol::clip_track(int clip) {
-  auto it = track_cache_.find(clip);
-  if (it == track_cache_.end())
-    it = track_cache_
-             .emplace(clip, grounding_track(clips_.at(static_cast<std::size_t>(clip)).motion))
+Protocol::MotionReading Protocol::read_motion(const io::Motion& motion) const {
+  // One forward kinematics for both readings.
+  const io::Pose pose = io::forward_kinematics(motion);
+  MotionReading r{grounding_track(motion, pose), std::nullopt};
+  if (checks_) r.features = decisive_features(motion, pose, r.track, thresholds_);
+  return r;
+}
+
+const Protocol::MotionReading& Protocol::clip_reading(int clip) {
+  auto it = reading_cache_.find(clip);
+  if (it == reading_cache_.end())
+    it = reading_cache_.emplace(clip, read_motion(clips_.at(static_cast<std::size_t>(clip)).motion))
              .first;
   return it->second;
 }
 
-std::optional<GroundingMetrics> Protocol::pair_grounding(const ClipPair& p,
-                                                         const GroundingTrack& output) {
-  if (!has_motions()) return std::nullopt;
-  return grounding_metrics(clip_track(p.content_clip), clip_track(p.style_clip), output);
+void Protocol::judge_output(const ClipPair& p, const MotionReading& output, PairJudgement& j) {
+  if (!has_motions()) return;
+  const MotionReading& content = clip_reading(p.content_clip);
+  j.grounding = grounding_metrics(content.track, clip_reading(p.style_clip).track, output.track);
+  if (content.features && output.features)
+    j.checks = decisive_checks(
+        classifiers_.contents.at(static_cast<std::size_t>(labels_.at(
+            static_cast<std::size_t>(p.content_clip)).content)),
+        *content.features, *output.features, thresholds_);
 }
 
-std::optional<GroundingMetrics> Protocol::pair_grounding(const ClipPair& p,
-                                                         const io::Motion& output) {
-  if (!has_motions()) return std::nullopt;
-  return pair_grounding(p, grounding_track(output));
+void Protocol::judge_output(const ClipPair& p, const io::Motion& output, PairJudgement& j) {
+  if (!has_motions()) return;
+  judge_output(p, read_motion(output), j);
 }
 
 io::Motion Protocol::features_motion(const Matrix& features, const io::FeatureLayout& layout,
@@ -258,8 +311,8 @@ io::Motion Protocol::features_motion(const Matrix& features, const io::FeatureLa
 
 RowResult Protocol::real_mocap() {
   return score("real mocap", [&](const ClipPair& p) {
-    PairJudgement j{clip_prediction(p.content_clip), clip_prediction(p.style_clip), {}};
-    if (has_motions()) j.grounding = pair_grounding(p, clip_track(p.content_clip));
+    PairJudgement j{clip_prediction(p.content_clip), clip_prediction(p.style_clip), {}, {}};
+    if (has_motions()) judge_output(p, clip_reading(p.content_clip), j);
     return j;
   });
 }
@@ -267,8 +320,8 @@ RowResult Protocol::real_mocap() {
 RowResult Protocol::output_content_clip() {
   return score("output = content clip", [&](const ClipPair& p) {
     const Prediction& c = clip_prediction(p.content_clip);
-    PairJudgement j{c, c, {}};
-    if (has_motions()) j.grounding = pair_grounding(p, clip_track(p.content_clip));
+    PairJudgement j{c, c, {}, {}};
+    if (has_motions()) judge_output(p, clip_reading(p.content_clip), j);
     return j;
   });
 }
@@ -276,8 +329,8 @@ RowResult Protocol::output_content_clip() {
 RowResult Protocol::output_style_clip() {
   return score("output = style clip", [&](const ClipPair& p) {
     const Prediction& s = clip_prediction(p.style_clip);
-    PairJudgement j{s, s, {}};
-    if (has_motions()) j.grounding = pair_grounding(p, clip_track(p.style_clip));
+    PairJudgement j{s, s, {}, {}};
+    if (has_motions()) judge_output(p, clip_reading(p.style_clip), j);
     return j;
   });
 }
@@ -287,9 +340,8 @@ RowResult Protocol::posture_swap_row(const io::FeatureLayout* layout) {
     const Matrix out = posture_swap(clips_[static_cast<std::size_t>(p.content_clip)].features,
                                     clips_[static_cast<std::size_t>(p.style_clip)].features);
     const Prediction q = classify(classifiers_, out);
-    PairJudgement j{q, q, {}};
-    if (layout != nullptr && has_motions())
-      j.grounding = pair_grounding(p, features_motion(out, *layout, p));
+    PairJudgement j{q, q, {}, {}};
+    if (layout != nullptr && has_motions()) judge_output(p, features_motion(out, *layout, p), j);
     return j;
   });
 }
@@ -300,9 +352,8 @@ RowResult Protocol::still_pose_row(const io::FeatureLayout* layout) {
     const Matrix out = still_pose(clips_[static_cast<std::size_t>(p.style_clip)].features,
                                   content.features.cols());
     const Prediction q = classify(classifiers_, out);
-    PairJudgement j{q, q, {}};
-    if (layout != nullptr && has_motions())
-      j.grounding = pair_grounding(p, features_motion(out, *layout, p));
+    PairJudgement j{q, q, {}, {}};
+    if (layout != nullptr && has_motions()) judge_output(p, features_motion(out, *layout, p), j);
     return j;
   });
 }
@@ -311,31 +362,63 @@ RowResult Protocol::model_row(const std::string& name, Stylizer& stylizer,
                               const io::FeatureLayout& layout, const TransferOptions& options,
                               const std::function<void(Index, Index)>& on_progress) {
   std::map<int, Vector> style_codes;
-  // A pair drawn in two trials is transferred once.
+  auto code_of = [&](int clip) -> const Vector& {
+    auto code = style_codes.find(clip);
+    if (code == style_codes.end())
+      code = style_codes
+                 .emplace(clip, stylizer.style_code(clips_[static_cast<std::size_t>(clip)].motion,
+                                                    options.hop))
+                 .first;
+    return code->second;
+  };
+  // A pair drawn in two trials is transferred once. At strength 0 the blend
+  // normalize((1 - 0) own + 0 style) is the content clip's own code exactly,
+  // so the output is one per content clip: the style clip's key is -1 and the
+  // code passed is the content clip's own. The output's reading is kept for
+  // the grounding metrics against each pair's style clip (pace_style).
+  const bool own_code = options.strength == 0.0;
+  struct Output {
+    Prediction prediction;
+    MotionReading reading;
+  };
   std::map<std::pair<int, int>, PairJudgement> done;
+  std::map<int, Output> own_outputs;
   Index total = 0, count = 0;
   for (const auto& t : trials_) total += static_cast<Index>(t.size());
-  return score(name, [&](const ClipPair& p) {
-    const auto key = std::make_pair(p.content_clip, p.style_clip);
-    auto it = done.find(key);
-    if (it == done.end()) {
-      auto code = style_codes.find(p.style_clip);
-      if (code == style_codes.end())
-        code = style_codes
-                   .emplace(p.style_clip,
-                            stylizer.style_code(
-                                clips_[static_cast<std::size_t>(p.style_clip)].motion, options.hop))
-                   .first;
-      io::Motion motion;
-      const Matrix out =
-          transfer_output(stylizer, clips_[static_cast<std::size_t>(p.content_clip)].motion,
-                          code->second, layout, options, &motion);
-      const Prediction q = classify(classifiers_, out);
-      it = done.emplace(key, PairJudgement{q, q, pair_grounding(p, motion)}).first;
+  auto transfer = [&](const ClipPair& p, io::Motion& motion) {
+    const Matrix out = transfer_output(
+        stylizer, clips_[static_cast<std::size_t>(p.content_clip)].motion,
+        code_of(own_code ? p.content_clip : p.style_clip), layout, options, &motion);
+    return classify(classifiers_, out);
+  };
+  RowResult row = score(name, [&](const ClipPair& p) {
+    PairJudgement j;
+    if (own_code) {
+      auto it = own_outputs.find(p.content_clip);
+      if (it == own_outputs.end()) {
+        io::Motion motion;
+        const Prediction q = transfer(p, motion);
+        it = own_outputs.emplace(p.content_clip, Output{q, read_motion(motion)}).first;
+      }
+      j.content = j.style = it->second.prediction;
+      judge_output(p, it->second.reading, j);
+    } else {
+      const auto key = std::make_pair(p.content_clip, p.style_clip);
+      auto it = done.find(key);
+      if (it == done.end()) {
+        io::Motion motion;
+        PairJudgement fresh;
+        fresh.content = fresh.style = transfer(p, motion);
+        judge_output(p, motion, fresh);
+        it = done.emplace(key, std::move(fresh)).first;
+      }
+      j = it->second;
     }
     if (on_progress) on_progress(++count, total);
-    return it->second;
+    return j;
   });
+  row.strength = options.strength;
+  return row;
 }
 
 }  // namespace nmd::eval

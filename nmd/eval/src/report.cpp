@@ -134,6 +134,45 @@ void markdown_grounding(std::ostringstream& out, const EvalReport& r) {
   out << "\n";
 }
 
+// "passed / n as %" (one decimal), "–" when n is 0.
+std::string share(Index passed, Index n) {
+  return n > 0 ? pct(static_cast<double>(passed) / static_cast<double>(n)) : std::string("–");
+}
+
+// The decisive-feature checks of every row that has them: per check the
+// share of the pairs it applies to whose output passes.
+void markdown_checks(std::ostringstream& out, const EvalReport& r) {
+  bool any = false;
+  for (const RowResult& row : r.rows) any = any || row.checks.pairs > 0;
+  if (!any) {
+    if (r.check_definitions.empty() && !r.rows.empty())
+      out << "No decisive-feature checks (the clips' skeleton has no hand joints, or the rows "
+             "no motions).\n\n";
+    return;
+  }
+  out << "## Decisive-feature checks (from the output motion; docs/evaluation.md)\n\n";
+  for (const std::string& d : r.check_definitions) out << "- " << d << "\n";
+  out << "\nPer check: % of the pairs it applies to (their number in the header is the first "
+         "row's) whose output passes; all: every check of the pair's content passes; CRA & "
+         "checks: that and the content classifier right; agree: the classifier and the checks "
+         "say the same (both right or both wrong).\n\n| row | pairs |";
+  const std::vector<std::string>& names = check_names();
+  for (const std::string& n : names) out << " " << n << " |";
+  out << " all | CRA & checks | agree |\n|---|---:|";
+  for (std::size_t i = 0; i < names.size() + 3; ++i) out << "---:|";
+  out << "\n";
+  for (const RowResult& row : r.rows) {
+    const CheckSummary& k = row.checks;
+    if (k.pairs == 0) continue;
+    out << "| " << row.name << " | " << k.pairs << " |";
+    for (std::size_t c = 0; c < names.size(); ++c)
+      out << " " << share(k.passed[c], k.applies[c]) << " (" << k.applies[c] << ") |";
+    out << " " << share(k.all_passed, k.pairs) << " | " << share(k.judge_and_checks, k.pairs)
+        << " | " << share(k.agree, k.pairs) << " |\n";
+  }
+  out << "\n";
+}
+
 // A CSV field: quoted when it holds a comma, a quote or a line break.
 std::string csv_field(const std::string& s) {
   if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
@@ -196,10 +235,15 @@ std::string report_markdown(const EvalReport& r) {
       << pct(1.0 / static_cast<double>(r.contents.size())) << " for CRA and "
       << pct(1.0 / static_cast<double>(r.styles.size())) << " for SRA\n\n";
 
-  out << "| row | CRA | SRA | SRA-dyn |\n|---|---:|---:|---:|\n";
-  for (const RowResult& row : r.rows)
+  out << "| row | CRA | SRA | SRA-dyn | own style | own style-dyn | checks | CRA & checks |\n"
+         "|---|---:|---:|---:|---:|---:|---:|---:|\n";
+  for (const RowResult& row : r.rows) {
+    const CheckSummary& k = row.checks;
     out << "| " << row.name << " | " << pct_stat(row.cra_stat) << " | " << pct_stat(row.sra_stat)
-        << " | " << pct_stat(row.sra_dyn_stat) << " |\n";
+        << " | " << pct_stat(row.sra_dyn_stat) << " | " << pct_stat(row.own_style_stat) << " | "
+        << pct_stat(row.own_style_dyn_stat) << " | " << share(k.all_passed, k.pairs) << " | "
+        << share(k.judge_and_checks, k.pairs) << " |\n";
+  }
   out << "\nCRA: the content classifier gives the content clip's content. SRA: the style "
          "classifier gives the style clip's style. SRA-dyn: the same for the classifier that "
          "sees every window with its mean pose removed. \"real mocap\" judges the content clip "
@@ -208,7 +252,13 @@ std::string report_markdown(const EvalReport& r) {
          "pose held "
          "still\" is the style clip's mean pose for the content clip's length, the output of a "
          "model that moves nothing (its SRA-dyn is what the style-dyn classifier's answer for "
-         "no movement earns).\n\n";
+         "no movement earns). Own style (own style-dyn): the style (style-dyn) classifier gives the "
+         "content clip's own style; for a model's self-reconstruction row (every content clip "
+         "decoded with its own style code, strength 0) that is the rate it keeps its style, and "
+         "its CRA is the decoder's ceiling. Checks: the share of pairs whose output passes every "
+         "decisive-feature check of its content label (below); CRA & checks: the content "
+         "classifier and the checks both say the content is there.\n\n";
+  markdown_checks(out, r);
   markdown_grounding(out, r);
   if (!r.remarks.empty()) {
     out << "## Remarks\n\n";
@@ -229,7 +279,11 @@ std::string report_markdown(const EvalReport& r) {
   out << "\n";
   for (const RowResult& row : r.rows) {
     const std::pair<const char*, const std::vector<double>*> metrics[] = {
-        {"CRA", &row.cra}, {"SRA", &row.sra}, {"SRA-dyn", &row.sra_dyn}};
+        {"CRA", &row.cra},
+        {"SRA", &row.sra},
+        {"SRA-dyn", &row.sra_dyn},
+        {"own style", &row.own_style},
+        {"own style-dyn", &row.own_style_dyn}};
     for (const auto& [m, values] : metrics) {
       out << "| " << row.name << " | " << m << " |";
       for (double v : *values) out << " " << pct(v) << " |";
@@ -309,14 +363,17 @@ std::string report_json(const EvalReport& r) {
   for (std::size_t i = 0; i < r.figures.size(); ++i)
     out << (i ? ",\n" : "\n") << "    {\"file\": " << io::json_quote(r.figures[i].file)
         << ", \"caption\": " << io::json_quote(r.figures[i].caption) << "}";
-  out << "\n  ],\n  \"rows\": [";
+  out << "\n  ],\n  \"check_definitions\": " << json_strings(r.check_definitions) << ",\n";
+  out << "  \"rows\": [";
   for (std::size_t i = 0; i < r.rows.size(); ++i) {
     const RowResult& row = r.rows[i];
     out << (i ? ",\n" : "\n") << "    {\n      \"name\": " << io::json_quote(row.name) << ",\n";
     const std::pair<const char*, std::pair<const MeanStd*, const std::vector<double>*>> metrics[] =
         {{"cra", {&row.cra_stat, &row.cra}},
          {"sra", {&row.sra_stat, &row.sra}},
-         {"sra_dyn", {&row.sra_dyn_stat, &row.sra_dyn}}};
+         {"sra_dyn", {&row.sra_dyn_stat, &row.sra_dyn}},
+         {"own_style", {&row.own_style_stat, &row.own_style}},
+         {"own_style_dyn", {&row.own_style_dyn_stat, &row.own_style_dyn}}};
     for (const auto& [m, v] : metrics)
       out << "      \"" << m << "\": {\"mean\": " << json_number(v.first->mean)
           << ", \"std\": " << json_number(v.first->std) << ", \"trials\": " << json_list(*v.second)
@@ -324,6 +381,16 @@ std::string report_json(const EvalReport& r) {
     out << "      \"content_confusion\": " << json_confusion(row.content_confusion) << ",\n";
     out << "      \"style_confusion\": " << json_confusion(row.style_confusion) << ",\n";
     out << "      \"style_dyn_confusion\": " << json_confusion(row.style_dyn_confusion);
+    if (row.strength >= 0) out << ",\n      \"strength\": " << json_number(row.strength);
+    const CheckSummary& cs = row.checks;
+    if (cs.pairs > 0) {
+      out << ",\n      \"checks\": {\"pairs\": " << cs.pairs << ", \"all_passed\": " << cs.all_passed
+          << ", \"judge_and_checks\": " << cs.judge_and_checks << ", \"agree\": " << cs.agree;
+      for (std::size_t c = 0; c < check_names().size(); ++c)
+        out << ", \"" << check_names()[c] << "\": {\"applies\": " << cs.applies[c]
+            << ", \"passed\": " << cs.passed[c] << "}";
+      out << "}";
+    }
     const GroundingSummary& g = row.grounding;
     if (g.pairs > 0) {
       const std::vector<std::string>& names = grounding_metric_names();
@@ -351,7 +418,8 @@ std::string pairs_csv(const EvalReport& r) {
   out << "row,trial,pair,content_clip,style_clip,content_label,style_label,predicted_content,"
          "predicted_style,predicted_style_dyn";
   for (const std::string& n : grounding_metric_names()) out << "," << n;
-  out << "\n";
+  for (const std::string& n : check_names()) out << ",check_" << n;
+  out << ",checks_all\n";
   auto name_of = [](const std::vector<std::string>& names, int id) {
     return id >= 0 && static_cast<std::size_t>(id) < names.size()
                ? names[static_cast<std::size_t>(id)]
@@ -377,6 +445,13 @@ std::string pairs_csv(const EvalReport& r) {
         for (double v : grounding_values(*p.judgement.grounding)) out << "," << csv_number(v);
       else
         for (std::size_t k = 0; k < grounding_metric_names().size(); ++k) out << ",";
+      if (p.judgement.checks && p.judgement.checks->any()) {
+        for (signed char v : p.judgement.checks->pass)
+          out << "," << (v < 0 ? std::string() : std::to_string(static_cast<int>(v)));
+        out << "," << (p.judgement.checks->all() ? 1 : 0);
+      } else {
+        for (int k = 0; k <= kChecks; ++k) out << ",";
+      }
       out << "\n";
     }
   return out.str();

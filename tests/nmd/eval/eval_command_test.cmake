@@ -1,12 +1,14 @@
 # Checks `nmd eval` from outside: run with -DNMD=<nmd binary> -DREPO=<checkout>
 # -DDATA=<data folder> -DOUT=<scratch folder> -P eval_command_test.cmake.
 # The shipped model and classifiers on 6 pairs, 1 trial of the default
-# (validation) split: the report files and figures exist, the calibration rows
-# come out as they must (output = content clip has the real-mocap CRA, output =
-# style clip its SRA, the content clip never has the style clip's style, the
-# mocap's own heading error is 0), pairs.csv has its header and one line per
-# pair and row, --split test reads the test takes, and bad usage exits 2, a
-# missing file 1.
+# (validation) split, at strengths 0.5 and 1: the report files and figures
+# exist, the calibration rows come out as they must (output = content clip has
+# the real-mocap CRA, output = style clip its SRA, the content clip never has
+# the style clip's style but always its own, the mocap's own heading error is
+# 0), the model has a row per strength and the self-reconstruction row
+# (strength 0) after them, every row with motions has its decisive-feature
+# checks, pairs.csv has its header and one line per pair and row, --split test
+# reads the test takes, and bad usage exits 2, a missing file 1.
 file(REMOVE_RECURSE ${OUT})
 if(NOT EXISTS ${REPO}/data/bandai-namco-2/.extracted)  # a fresh clone: extract set 2 first
   execute_process(COMMAND ${CMAKE_COMMAND} -E env NMD_DATA=${DATA} ${REPO}/tools/extract-data.sh
@@ -25,7 +27,7 @@ function(run expect_code)
 endfunction()
 
 run(0 --model shipped=${model} --classifiers ${classifiers} --data ${DATA} --pairs 6 --trials 1
-    --seed 3 --filmstrip-pairs 1 --no-progress --out ${OUT})
+    --seed 3 --filmstrip-pairs 1 --no-progress --strengths 0.5,1 --out ${OUT})
 foreach(f report.md report.json shipped-content-pca.png shipped-style-pca.png shipped-filmstrip.png
         shipped-pairs/index.html shipped-pairs/1)
   if(NOT EXISTS ${OUT}/${f})
@@ -35,8 +37,9 @@ endforeach()
 
 file(READ ${OUT}/report.json json)
 string(JSON rows LENGTH ${json} rows)
-if(NOT rows EQUAL 6)
-  message(FATAL_ERROR "report.json has ${rows} rows, expected 6 (5 calibration rows and the model)")
+if(NOT rows EQUAL 8)
+  message(FATAL_ERROR "report.json has ${rows} rows, expected 8 (5 calibration rows and the "
+                      "model at 0.5, 1 and 0)")
 endif()
 function(metric out row name)
   string(JSON v GET ${json} rows ${row} ${name} mean)
@@ -44,8 +47,30 @@ function(metric out row name)
 endfunction()
 string(JSON name0 GET ${json} rows 0 name)
 string(JSON name5 GET ${json} rows 5 name)
-if(NOT name0 STREQUAL "real mocap" OR NOT name5 STREQUAL "shipped")
-  message(FATAL_ERROR "rows 0 and 5 are '${name0}' and '${name5}'")
+string(JSON name6 GET ${json} rows 6 name)
+string(JSON name7 GET ${json} rows 7 name)
+if(NOT name0 STREQUAL "real mocap" OR NOT name5 STREQUAL "shipped strength 0.5"
+   OR NOT name6 STREQUAL "shipped" OR NOT name7 STREQUAL "shipped self-reconstruction")
+  message(FATAL_ERROR "rows 0, 5, 6 and 7 are '${name0}', '${name5}', '${name6}' and '${name7}'")
+endif()
+foreach(row 5 6 7)
+  string(JSON strength GET ${json} rows ${row} strength)
+  list(APPEND strengths ${strength})
+endforeach()
+if(NOT strengths STREQUAL "0.5;1;0")
+  message(FATAL_ERROR "the model rows' strengths are ${strengths}, expected 0.5, 1 and 0")
+endif()
+# Every row with motions has its checks, on every pair (set 2: every content has one).
+foreach(row 0 1 2 3 4 5 6 7)
+  string(JSON checked GET ${json} rows ${row} checks pairs)
+  if(NOT checked EQUAL 6)
+    message(FATAL_ERROR "row ${row}: decisive-feature checks on ${checked} pairs, expected 6")
+  endif()
+endforeach()
+string(JSON own GET ${json} rows 1 own_style mean)
+if(NOT own EQUAL 1)
+  message(FATAL_ERROR "output = content clip: own style ${own}, expected 1 (the classifier is "
+                      "right on every validation take)")
 endif()
 metric(real_cra 0 cra)
 metric(real_sra 0 sra)
@@ -75,16 +100,16 @@ endif()
 file(STRINGS ${OUT}/pairs.csv csv)
 list(LENGTH csv lines)
 list(GET csv 0 header)
-set(want_header "row,trial,pair,content_clip,style_clip,content_label,style_label,predicted_content,predicted_style,predicted_style_dyn,skate_planted,skate_floor,height_planted,heading_error,pelvis_turn_error,lean_side,lean_forward,sway_side,sway_forward,pace_content,pace_style")
+set(want_header "row,trial,pair,content_clip,style_clip,content_label,style_label,predicted_content,predicted_style,predicted_style_dyn,skate_planted,skate_floor,height_planted,heading_error,pelvis_turn_error,lean_side,lean_forward,sway_side,sway_forward,pace_content,pace_style,check_wave,check_raise,check_hands,check_turn,check_straight,check_flight,checks_all")
 if(NOT header STREQUAL want_header)
   message(FATAL_ERROR "pairs.csv header:\n${header}\nexpected\n${want_header}")
 endif()
-if(NOT lines EQUAL 37)
-  message(FATAL_ERROR "pairs.csv has ${lines} lines, expected 37 (the header, 6 rows x 6 pairs)")
+if(NOT lines EQUAL 49)
+  message(FATAL_ERROR "pairs.csv has ${lines} lines, expected 49 (the header, 8 rows x 6 pairs)")
 endif()
-list(GET csv 36 last)
-if(NOT last MATCHES "^shipped,1,6,")
-  message(FATAL_ERROR "pairs.csv's last line is not the model's 6th pair: ${last}")
+list(GET csv 48 last)
+if(NOT last MATCHES "^shipped self-reconstruction,1,6,")
+  message(FATAL_ERROR "pairs.csv's last line is not the self-reconstruction's 6th pair: ${last}")
 endif()
 string(JSON pairs GET ${json} pairs_per_trial)
 string(JSON hash GET ${json} files 1 sha256)
@@ -105,5 +130,9 @@ endif()
 run(2 --model ${model} --out ${OUT}/x)  # no --classifiers
 run(2 --classifiers ${classifiers} --out ${OUT}/x --split train)
 run(2 --classifiers ${classifiers} --out ${OUT}/x --pairs 0)
+run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 0.5,2)
+run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 0.5,x)
+run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 1,1)
+run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 1 --strength 1)
 run(1 --model ${OUT}/missing.safetensors --classifiers ${classifiers} --data ${DATA} --out ${OUT}/x
     --pairs 2 --trials 1)

@@ -54,7 +54,7 @@ TEST_CASE("a row scores CRA, SRA and SRA-dyn per trial from known predictions", 
     q.content = c == 2 ? 1 : c;
     q.style = p.style_clip == 2 ? 0 : clips[static_cast<std::size_t>(p.style_clip)].style;
     q.style_dyn = 1;
-    return PairJudgement{q, q, {}};
+    return PairJudgement{q, q, {}, {}};
   };
   const RowResult r = score_row("hand-made", trials, clips, 3, 3, judge);
   // Trial 1: contents 0,1,2,0 -> predicted 0,1,1,0: 3/4. Styles wanted 1,2,1,2 ->
@@ -63,6 +63,13 @@ TEST_CASE("a row scores CRA, SRA and SRA-dyn per trial from known predictions", 
   REQUIRE(r.cra == std::vector<double>{0.75, 1.0});
   REQUIRE(r.sra == std::vector<double>{0.5, 0.5});
   REQUIRE(r.sra_dyn == std::vector<double>{0.5, 0.0});
+  // Own style: the content clip's style (clips 0..3: 0, 1, 2, 1). Trial 1
+  // predicts styles 1, 0, 1, 0 for own 0, 1, 2, 1: none; dynamics 1 for all:
+  // the pairs of content clips 1 and 3. Trial 2: styles 0, 0 for own 0, 1:
+  // one; dynamics: content clip 1.
+  REQUIRE(r.own_style == std::vector<double>{0.0, 0.5});
+  REQUIRE(r.own_style_dyn == std::vector<double>{0.5, 0.5});
+  REQUIRE(r.own_style_stat.mean == Approx(0.25));
   REQUIRE(r.cra_stat.mean == Approx(0.875));
   REQUIRE(r.cra_stat.std == Approx(std::sqrt(2 * 0.125 * 0.125)));
   REQUIRE(r.sra_stat.std == 0.0);

@@ -7,6 +7,7 @@
 // Dimensions: D features (raw unit quaternions, 4 per rotating joint), F clip frames.
 #pragma once
 
+#include <array>
 #include <functional>
 #include <map>
 #include <optional>
@@ -15,6 +16,7 @@
 #include <vector>
 
 #include "nmd/eval/classifier_set.hpp"
+#include "nmd/eval/decisive.hpp"
 #include "nmd/eval/grounding.hpp"
 #include "nmd/eval/metrics.hpp"
 #include "nmd/eval/pairs.hpp"
@@ -54,11 +56,14 @@ Prediction classify(ClassifierSet& classifiers, const Matrix& raw);
 // what the content classifier reads, `style` of what the style classifiers read
 // (the same output for every row but "real mocap", which judges the content
 // clip for content and the style clip for style).
-// `grounding` is set when the row's output is a motion and the clips hold theirs.
+// `grounding` and `checks` (the decisive-feature checks of the output for the
+// content clip's label) are set when the row's output is a motion and the
+// clips hold theirs.
 struct PairJudgement {
   Prediction content;
   Prediction style;
   std::optional<GroundingMetrics> grounding;
+  std::optional<CheckResults> checks;
 };
 
 // One pair of one trial as a row judged it (the lines of pairs.csv).
@@ -85,20 +90,37 @@ GroundingSummary summarise_grounding(const std::vector<PairRecord>& pairs,
                                      const std::vector<ClipLabel>& clips,
                                      const std::vector<std::string>& contents);
 
+// The decisive-feature checks of a row, pooled over every trial's pairs.
+struct CheckSummary {
+  Index pairs = 0;                              // pairs with checks (0: the row has none)
+  std::array<Index, kChecks> applies{}, passed{};  // per check: pairs it applies to, passes
+  Index all_passed = 0;    // pairs whose every applicable check passes
+  Index judge_and_checks = 0;  // ... and the content classifier gives the content clip's content
+  Index agree = 0;  // the classifier and the checks say the same (both right or both wrong)
+};
+CheckSummary summarise_checks(const std::vector<PairRecord>& pairs,
+                              const std::vector<ClipLabel>& clips);
+
 struct RowResult {
   std::string name;
   std::vector<double> cra, sra, sra_dyn;  // one per trial
-  MeanStd cra_stat, sra_stat, sra_dyn_stat;
+  // Own style: the share of pairs whose output the style (style-dyn)
+  // classifier gives the content clip's own style, one per trial.
+  std::vector<double> own_style, own_style_dyn;
+  MeanStd cra_stat, sra_stat, sra_dyn_stat, own_style_stat, own_style_dyn_stat;
   // Pooled over the trials: true label of the pair (content clip's content,
   // style clip's style) x predicted.
   Confusion content_confusion, style_confusion, style_dyn_confusion;
   std::vector<PairRecord> pairs;  // every trial's pairs, in order
   GroundingSummary grounding;     // filled by Protocol
+  CheckSummary checks;            // filled by Protocol
+  double strength = -1;           // a model row's style strength (-1: not a model row)
 };
 
 // Scores one row: CRA = share of pairs whose content prediction is the content
 // clip's content, SRA (SRA-dyn) = share whose style (style-dyn) prediction is
-// the style clip's style.
+// the style clip's style, own style (own style-dyn) = share whose style
+// (style-dyn) prediction is the content clip's style.
 RowResult score_row(const std::string& name, const std::vector<std::vector<ClipPair>>& trials,
                     const std::vector<ClipLabel>& clips, int contents, int styles,
                     const std::function<PairJudgement(const ClipPair&)>& judge);
@@ -141,20 +163,34 @@ class Protocol {
   RowResult posture_swap_row(const io::FeatureLayout* layout = nullptr);
   // The style clip's mean pose for the content clip's length.
   RowResult still_pose_row(const io::FeatureLayout* layout = nullptr);
-  // One model (its stylizer and the layout of the classifiers' features).
+  // One model (its stylizer and the layout of the classifiers' features) at
+  // options.strength. At strength 0 (the self-reconstruction: every content
+  // clip decoded with its own style code) the output does not depend on the
+  // style clip, so each content clip is transferred once.
   RowResult model_row(const std::string& name, Stylizer& stylizer, const io::FeatureLayout& layout,
                       const TransferOptions& options,
                       const std::function<void(Index done, Index total)>& on_progress = {});
 
   const std::vector<std::vector<ClipPair>>& trials() const { return trials_; }
+  // False when the clips' skeleton has no hand joints the checks can find
+  // (the rows then carry no checks).
+  bool has_checks() const { return checks_; }
+  const CheckThresholds& check_thresholds() const { return thresholds_; }
 
  private:
   const Prediction& clip_prediction(int clip);  // cached
   bool has_motions() const;
-  const GroundingTrack& clip_track(int clip);  // cached
-  // The metrics of `output` for a pair, none when the clips have no motions.
-  std::optional<GroundingMetrics> pair_grounding(const ClipPair& p, const GroundingTrack& output);
-  std::optional<GroundingMetrics> pair_grounding(const ClipPair& p, const io::Motion& output);
+  // A motion as the metrics read it: its grounding track and decisive features.
+  struct MotionReading {
+    GroundingTrack track;
+    std::optional<DecisiveFeatures> features;  // none without hand joints
+  };
+  MotionReading read_motion(const io::Motion& motion) const;
+  const MotionReading& clip_reading(int clip);  // cached
+  // The grounding metrics and checks of an output read as `output`, none
+  // when the clips have no motions.
+  void judge_output(const ClipPair& p, const MotionReading& output, PairJudgement& j);
+  void judge_output(const ClipPair& p, const io::Motion& output, PairJudgement& j);
   // A raw feature matrix as a motion on the content clip's root trajectory.
   io::Motion features_motion(const Matrix& features, const io::FeatureLayout& layout,
                              const ClipPair& p) const;
@@ -165,8 +201,10 @@ class Protocol {
   std::vector<ClipLabel> labels_;
   std::vector<std::vector<ClipPair>> trials_;
   std::map<int, Prediction> clip_cache_;
-  std::map<int, GroundingTrack> track_cache_;
+  std::map<int, MotionReading> reading_cache_;
   bool motions_ = false;  // every clip holds its motion: the grounding metrics can be read
+  bool checks_ = false;   // ... and has hand joints: the decisive-feature checks can be read
+  CheckThresholds thresholds_;
 };
 
 }  // namespace nmd::eval

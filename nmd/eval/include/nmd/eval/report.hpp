@@ -47,6 +47,7 @@ struct EvalReport {
   std::map<std::string, std::string> model_configs;  // model name -> one-line config summary
   std::vector<ReportFigure> figures;
   std::vector<std::string> remarks;  // warnings worth reading next to the numbers
+  std::vector<std::string> check_definitions;  // the decisive-feature checks (empty: none read)
   double seconds = 0;
 };
 
@@ -58,7 +59,9 @@ std::string report_json(const EvalReport& report);
 // One line per (row, trial, pair): row, trial, pair, content_clip, style_clip,
 // content_label, style_label, predicted_content, predicted_style,
 // predicted_style_dyn, then every grounding metric (empty for a row without
-// motions, "nan" where a metric is undefined). Trials and pairs count from 1.
+// motions, "nan" where a metric is undefined), then check_<name> for every
+// decisive-feature check (1 passes, 0 fails, empty: does not apply or not
+// read) and checks_all. Trials and pairs count from 1.
 std::string pairs_csv(const EvalReport& report);
 // Writes report.md, report.json and pairs.csv into `dir` (created when
 // missing), atomically.
