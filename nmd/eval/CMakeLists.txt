@@ -10,6 +10,7 @@ add_library(nmd_eval
   src/metrics.cpp
   src/grounding.cpp
   src/decisive.cpp
+  src/probes.cpp
   src/foot_figure.cpp
   src/protocol.cpp
   src/report.cpp

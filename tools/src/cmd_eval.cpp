@@ -50,6 +50,8 @@ struct EvalConfig {
   // row (the self-reconstruction) is added when the list lacks it.
   std::vector<double> strengths{1.0};
   bool calibrate_checks = false;
+  bool probes = true;
+  Index probe_hop = 32;
   bool figures = true;
   Index filmstrip_pairs = 4;
   std::string command_line;
@@ -108,6 +110,9 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
       "print the decisive-feature checks' figures and pass rates on the real takes of the "
       "training split (where their thresholds were chosen) into OUT/check-calibration.md; no "
       "model or classifiers needed")(
+      "no-probes", "skip the linear probes (they encode every window of the training takes)")(
+      "probe-hop", "window hop of the linear probes' codes in frames",
+      cxxopts::value<long>()->default_value("32"))(
       "filmstrip-pairs", "pairs shown in each model's filmstrip (0: none)",
       cxxopts::value<long>()->default_value("4"))("no-figures", "skip the PNG figures")(
       "no-progress", "plain log lines even on a terminal");
@@ -171,6 +176,9 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   // The figures and the filmstrip show the strongest transfer of the list.
   c.transfer.strength = *std::max_element(c.strengths.begin(), c.strengths.end());
   c.figures = a.count("no-figures") == 0;
+  c.probes = a.count("no-probes") == 0;
+  c.probe_hop = a["probe-hop"].as<long>();
+  if (c.probe_hop < 1) throw UsageError("--probe-hop must be at least 1");
   c.filmstrip_pairs = a["filmstrip-pairs"].as<long>();
   if (c.pairs < 1) throw UsageError(cat("--pairs must be at least 1, got ", c.pairs));
   if (c.trials < 1) throw UsageError(cat("--trials must be at least 1, got ", c.trials));
@@ -334,6 +342,12 @@ int cmd_eval(int argc, char** argv) {
   // 143); figures already written are whole files (atomic).
   const StopScope stop;
   std::filesystem::create_directories(c.out);
+  // The probes train on the training takes' codes (read once for all models).
+  std::vector<eval::EvalClip> train_clips;
+  if (c.probes && !c.models.empty()) {
+    train_clips = eval::split_clips(ds, io::Split::Train, dir, true);
+    report.probe_hop = c.probe_hop;
+  }
   const bool tty = c.progress;
   for (const ModelArg& m : c.models) {
     stop_if_interrupted();
@@ -371,6 +385,21 @@ int cmd_eval(int argc, char** argv) {
       if (tty) std::fprintf(stderr, "\r\033[K");
       log_row(row);
       report.rows.push_back(std::move(row));
+    }
+    if (c.probes) {
+      const auto probe_start = std::chrono::steady_clock::now();
+      const eval::WindowCodes train = eval::window_codes(stylizer, train_clips, c.probe_hop);
+      const eval::WindowCodes tested = eval::window_codes(stylizer, clips, c.probe_hop);
+      std::vector<eval::ProbeResult> probes =
+          eval::latent_probes(train, tested, static_cast<int>(ds.contents().size()),
+                              static_cast<int>(ds.styles().size()));
+      for (const eval::ProbeResult& p : probes)
+        spdlog::info("{:<24} probe {:<16} {:5.1f}% (chance {:.1f}%)", m.name, p.name,
+                     100 * p.accuracy, 100 * p.chance);
+      spdlog::info("{}: probes in {:.1f} s", m.name,
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - probe_start)
+                       .count());
+      report.probes.emplace_back(m.name, std::move(probes));
     }
     if (c.figures) {
       const std::string prefix = m.name + "-";

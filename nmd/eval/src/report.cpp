@@ -173,6 +173,26 @@ void markdown_checks(std::ostringstream& out, const EvalReport& r) {
   out << "\n";
 }
 
+// The linear probes of every model's codes.
+void markdown_probes(std::ostringstream& out, const EvalReport& r) {
+  if (r.probes.empty()) return;
+  out << "## Linear probes (disentanglement; docs/evaluation.md)\n\n"
+         "A softmax regression per row, trained on the codes of every window (every "
+      << r.probe_hop
+      << " frames) of the original training takes and scored on those of the " << r.split
+      << " takes. \"style from z_c\" and \"content from z_s\" read what should not be in the "
+         "code (near chance: disentangled); the other two what should. Chance: the evaluated "
+         "windows' majority share; uniform: 1/K.\n\n"
+         "| model | probe | accuracy | chance | uniform | windows (train / "
+      << r.split << ") |\n|---|---|---:|---:|---:|---:|\n";
+  for (const auto& [model, probes] : r.probes)
+    for (const ProbeResult& p : probes)
+      out << "| " << model << " | " << p.name << (p.leak ? " (leak)" : "") << " | "
+          << pct(p.accuracy) << " | " << pct(p.chance) << " | " << pct(p.uniform) << " | "
+          << p.train << " / " << p.test << " |\n";
+  out << "\n";
+}
+
 // A CSV field: quoted when it holds a comma, a quote or a line break.
 std::string csv_field(const std::string& s) {
   if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
@@ -259,6 +279,7 @@ std::string report_markdown(const EvalReport& r) {
          "decisive-feature check of its content label (below); CRA & checks: the content "
          "classifier and the checks both say the content is there.\n\n";
   markdown_checks(out, r);
+  markdown_probes(out, r);
   markdown_grounding(out, r);
   if (!r.remarks.empty()) {
     out << "## Remarks\n\n";
@@ -364,6 +385,21 @@ std::string report_json(const EvalReport& r) {
     out << (i ? ",\n" : "\n") << "    {\"file\": " << io::json_quote(r.figures[i].file)
         << ", \"caption\": " << io::json_quote(r.figures[i].caption) << "}";
   out << "\n  ],\n  \"check_definitions\": " << json_strings(r.check_definitions) << ",\n";
+  out << "  \"probe_hop\": " << r.probe_hop << ",\n  \"probes\": {";
+  for (std::size_t i = 0; i < r.probes.size(); ++i) {
+    out << (i ? ",\n" : "\n") << "    " << io::json_quote(r.probes[i].first) << ": [";
+    for (std::size_t k = 0; k < r.probes[i].second.size(); ++k) {
+      const ProbeResult& p = r.probes[i].second[k];
+      out << (k ? ",\n" : "\n") << "      {\"probe\": " << io::json_quote(p.name)
+          << ", \"leak\": " << (p.leak ? "true" : "false")
+          << ", \"accuracy\": " << json_number(p.accuracy)
+          << ", \"chance\": " << json_number(p.chance)
+          << ", \"uniform\": " << json_number(p.uniform) << ", \"train\": " << p.train
+          << ", \"test\": " << p.test << "}";
+    }
+    out << "]";
+  }
+  out << (r.probes.empty() ? "},\n" : "\n  },\n");
   out << "  \"rows\": [";
   for (std::size_t i = 0; i < r.rows.size(); ++i) {
     const RowResult& row = r.rows[i];

@@ -3,7 +3,7 @@
 # and `nmd eval` end to end on a tiny setting.
 nmd_add_test(test_eval
   SOURCES pairs_test.cpp metrics_test.cpp protocol_test.cpp classifier_test.cpp grounding_test.cpp
-    decisive_test.cpp
+    decisive_test.cpp probes_test.cpp
   LIBS nmd::eval nmd::plot)
 
 # `nmd eval` from outside on the shipped model and classifiers: 6 pairs, 1 trial.

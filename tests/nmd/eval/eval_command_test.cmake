@@ -7,8 +7,9 @@
 # the style clip's style but always its own, the mocap's own heading error is
 # 0), the model has a row per strength and the self-reconstruction row
 # (strength 0) after them, every row with motions has its decisive-feature
-# checks, pairs.csv has its header and one line per pair and row, --split test
-# reads the test takes, and bad usage exits 2, a missing file 1.
+# checks, the model's codes have their linear probes, pairs.csv has its header and one line per pair and row, --split test
+# reads the test takes, --calibrate-checks writes its table, and bad usage
+# exits 2, a missing file 1.
 file(REMOVE_RECURSE ${OUT})
 if(NOT EXISTS ${REPO}/data/bandai-namco-2/.extracted)  # a fresh clone: extract set 2 first
   execute_process(COMMAND ${CMAKE_COMMAND} -E env NMD_DATA=${DATA} ${REPO}/tools/extract-data.sh
@@ -67,6 +68,17 @@ foreach(row 0 1 2 3 4 5 6 7)
     message(FATAL_ERROR "row ${row}: decisive-feature checks on ${checked} pairs, expected 6")
   endif()
 endforeach()
+# The linear probes of the model's codes: four, trained on the training
+# takes; the style code's own label is read far above its chance.
+string(JSON probes LENGTH ${json} probes shipped)
+string(JSON probe2 GET ${json} probes shipped 2 probe)
+string(JSON probe2_acc GET ${json} probes shipped 2 accuracy)
+string(JSON probe2_chance GET ${json} probes shipped 2 chance)
+if(NOT probes EQUAL 4 OR NOT probe2 STREQUAL "style from z_s" OR probe2_acc LESS 0.6
+   OR probe2_chance GREATER 0.4)
+  message(FATAL_ERROR "probes: ${probes}, the third '${probe2}' at ${probe2_acc} (chance "
+                      "${probe2_chance})")
+endif()
 string(JSON own GET ${json} rows 1 own_style mean)
 if(NOT own EQUAL 1)
   message(FATAL_ERROR "output = content clip: own style ${own}, expected 1 (the classifier is "
@@ -119,6 +131,13 @@ if(NOT pairs EQUAL 6 OR NOT hash STREQUAL want)
 endif()
 
 # The test split, once, without a model: the calibration rows on the test takes.
+# --calibrate-checks: the checks' figures on the training takes.
+run(0 --calibrate-checks --data ${DATA} --no-progress --out ${OUT}/calibration)
+file(READ ${OUT}/calibration/check-calibration.md calibration)
+if(NOT calibration MATCHES "original training takes of bandai2"
+   OR NOT calibration MATCHES "\\| walk-turn-left \\|")
+  message(FATAL_ERROR "check-calibration.md:\n${calibration}")
+endif()
 run(0 --classifiers ${classifiers} --data ${DATA} --split test --pairs 3 --trials 1 --no-progress
     --out ${OUT}/test)
 file(READ ${OUT}/test/report.json json)
@@ -134,5 +153,6 @@ run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 0.5,2)
 run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 0.5,x)
 run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 1,1)
 run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 1 --strength 1)
+run(2 --classifiers ${classifiers} --out ${OUT}/x --probe-hop 0)
 run(1 --model ${OUT}/missing.safetensors --classifiers ${classifiers} --data ${DATA} --out ${OUT}/x
     --pairs 2 --trials 1)

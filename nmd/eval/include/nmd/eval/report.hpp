@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "nmd/eval/probes.hpp"
 #include "nmd/eval/protocol.hpp"
 
 namespace nmd::eval {
@@ -48,6 +49,9 @@ struct EvalReport {
   std::vector<ReportFigure> figures;
   std::vector<std::string> remarks;  // warnings worth reading next to the numbers
   std::vector<std::string> check_definitions;  // the decisive-feature checks (empty: none read)
+  // Per model, the linear probes of its codes (empty: not run).
+  std::vector<std::pair<std::string, std::vector<ProbeResult>>> probes;
+  Index probe_hop = 0;  // the probes' window hop
   double seconds = 0;
 };
 
