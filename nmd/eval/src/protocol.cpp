@@ -373,9 +373,10 @@ RowResult Protocol::model_row(const std::string& name, Stylizer& stylizer,
   };
   // A pair drawn in two trials is transferred once. At strength 0 the blend
   // normalize((1 - 0) own + 0 style) is the content clip's own code exactly,
-  // so the output is one per content clip: the style clip's key is -1 and the
-  // code passed is the content clip's own. The output's reading is kept for
-  // the grounding metrics against each pair's style clip (pace_style).
+  // so there is one output per content clip (own_outputs, the code passed
+  // being the content clip's own). Its reading is kept, not the pair's
+  // judgement: the grounding metrics are read against each pair's style clip
+  // (pace_style).
   const bool own_code = options.strength == 0.0;
   struct Output {
     Prediction prediction;

@@ -152,8 +152,8 @@ void markdown_checks(std::ostringstream& out, const EvalReport& r) {
   }
   out << "## Decisive-feature checks (from the output motion; docs/evaluation.md)\n\n";
   for (const std::string& d : r.check_definitions) out << "- " << d << "\n";
-  out << "\nPer check: % of the pairs it applies to (their number in the header is the first "
-         "row's) whose output passes; all: every check of the pair's content passes; CRA & "
+  out << "\nPer check: % of the pairs it applies to (their number in brackets) whose output "
+         "passes; all: every check of the pair's content passes; CRA & "
          "checks: that and the content classifier right; agree: the classifier and the checks "
          "say the same (both right or both wrong).\n\n| row | pairs |";
   const std::vector<std::string>& names = check_names();
