@@ -171,9 +171,8 @@ const std::vector<std::string>& check_names() {
   return names;
 }
 
-const std::vector<std::string>& check_definitions(const CheckThresholds& th) {
-  static std::vector<std::string> lines;
-  lines = {
+std::vector<std::string> check_definitions(const CheckThresholds& th) {
+  return {
       cat("wave (wave-*): every hand the content moves reverses direction at least ",
           th.wave_reversals, " times (a reversal: back by more than ", th.reversal_step,
           " cm along an axis of the body frame, at a palm point ", th.hand_point,
@@ -188,7 +187,6 @@ const std::vector<std::string>& check_definitions(const CheckThresholds& th) {
       cat("flight (run whose content clip has flight): at least ", th.flight_phases,
           " phases with all four foot joints more than ", th.flight_height,
           " cm above their floor")};
-  return lines;
 }
 
 ContentDemand content_demand(const std::string& c) {

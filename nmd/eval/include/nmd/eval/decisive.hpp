@@ -88,7 +88,7 @@ inline constexpr int kChecks = 6;
 // "wave", "raise", "hands", "turn", "straight", "flight".
 const std::vector<std::string>& check_names();
 // One line per check: what passes (for the report).
-const std::vector<std::string>& check_definitions(const CheckThresholds& thresholds);
+std::vector<std::string> check_definitions(const CheckThresholds& thresholds);
 
 // What a content label demands, from its name (set-2 names; another name:
 // no check applies).
