@@ -126,6 +126,8 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   if (a.count("model"))
     for (const std::string& m : a["model"].as<std::vector<std::string>>())
       c.models.push_back(parse_model(m));
+  if (c.calibrate_checks && !c.models.empty())
+    throw UsageError("--calibrate-checks reads real takes only: it takes no --model");
   for (std::size_t i = 0; i < c.models.size(); ++i)
     for (std::size_t j = 0; j < i; ++j)
       if (c.models[i].name == c.models[j].name)

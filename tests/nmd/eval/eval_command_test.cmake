@@ -154,5 +154,6 @@ run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 0.5,x)
 run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 1,1)
 run(2 --classifiers ${classifiers} --out ${OUT}/x --strengths 1 --strength 1)
 run(2 --classifiers ${classifiers} --out ${OUT}/x --probe-hop 0)
+run(2 --calibrate-checks --model ${model} --out ${OUT}/x)
 run(1 --model ${OUT}/missing.safetensors --classifiers ${classifiers} --data ${DATA} --out ${OUT}/x
     --pairs 2 --trials 1)
