@@ -9,6 +9,8 @@ add_library(nmd_eval
   src/pairs.cpp
   src/metrics.cpp
   src/grounding.cpp
+  src/decisive.cpp
+  src/probes.cpp
   src/foot_figure.cpp
   src/protocol.cpp
   src/report.cpp
