@@ -357,7 +357,12 @@ int cmd_eval(int argc, char** argv) {
     report.files.push_back({"model " + m.name, m.path, eval::sha256_file(m.path)});
     const std::unique_ptr<ClipModel> loaded = load_clip_model(m.path);
     eval::check_layout(classifiers, loaded->data.layout, "model " + m.path);
-    const double stats_gap = (loaded->data.mean - ds.mean()).cwiseAbs().maxCoeff();
+    // The data set here is read with the legacy features the classifiers
+    // judge (DatasetOptions{}); a model on the canonical features has its own
+    // statistics, so only a legacy model's mean is comparable with it.
+    const bool comparable = !loaded->data.layout.canonical();
+    const double stats_gap =
+        comparable ? (loaded->data.mean - ds.mean()).cwiseAbs().maxCoeff() : 0.0;
     if (stats_gap > 1e-4)
       report.remarks.push_back(cat("model ", m.name,
                                    ": its z-score mean differs from the data "
