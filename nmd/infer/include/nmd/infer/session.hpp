@@ -38,6 +38,9 @@ class Session {
       return Status::failure(Code::kInvalidArgument, "the window hop must be in [1, T]");
     D_ = c.features, T_ = c.frames, S_ = c.style_dim, hop_ = options.hop;
     runner_.init(model);
+    batch_.init(model, kBatchWindows, hop_);
+    span_.resize(D_, batch_.max_span(hop_));
+    starts_.resize(kBatchWindows, 1);
     window_.resize(D_, T_);
     prev_.resize(D_, 1);
     fixed_.resize(D_, 1);
@@ -78,15 +81,27 @@ class Session {
     if (!detail::CMap(style_code, S_, 1).allFinite())
       return Status::failure(Code::kNumericError, "the style code has non-finite entries");
     std::fill(out, out + frames * D_, 0.0f);  // out accumulates the weighted windows
+    // The windows go through the model as the columns of batch_, in passes of
+    // at most kBatchWindows; the windows are split evenly between the passes
+    // so that no pass is left with a few (below 8 columns a product is a GEMV
+    // per column). The blend adds the windows in clip order, as one at a time
+    // would.
     const Index windows = num_windows(frames);
-    for (Index w = 0; w < windows; ++w) {
-      if (!(s = load_window(content, frames, w))) return s;
-      runner_.encode_content(window_.data());
-      runner_.decode(style_code);
-      const Index start = window_start(frames, w);
-      const Index count = std::min(T_, frames - start);  // a padded window is cropped
-      for (Index k = 0; k < count; ++k)
-        detail::blend_add(runner_.decoded().col(k).data(), triangle(k), out + (start + k) * D_, D_);
+    const Index passes = (windows + kBatchWindows - 1) / kBatchWindows;
+    const Index per_pass = (windows + passes - 1) / passes;
+    span_first_ = span_end_ = 0;
+    for (Index w0 = 0; w0 < windows; w0 += per_pass) {
+      const Index B = std::min(per_pass, windows - w0);
+      const Index first = window_start(frames, w0);
+      if (!(s = load_span(content, frames, first, window_start(frames, w0 + B - 1) + T_))) return s;
+      for (Index b = 0; b < B; ++b) starts_[b] = window_start(frames, w0 + b) - first;
+      batch_.run(span_.data(), span_end_ - span_first_, starts_.data(), B, style_code);
+      for (Index b = 0; b < B; ++b) {
+        const Index start = window_start(frames, w0 + b);
+        const Index count = std::min(T_, frames - start);  // a padded window is cropped
+        for (Index k = 0; k < count; ++k)
+          detail::blend_add(batch_.frame(b, k), triangle(k), out + (start + k) * D_, D_);
+      }
     }
     for (Index f = 0; f < frames; ++f) {
       detail::blend_finish(out + f * D_, coverage(frames, f), D_);
@@ -117,9 +132,10 @@ class Session {
   bool ready() const noexcept { return model_ != nullptr; }
   // Bytes of this session's buffers (the model's weights not included).
   std::size_t memory_bytes() const noexcept {
-    return runner_.bytes() +
+    return runner_.bytes() + batch_.bytes() +
            sizeof(float) * static_cast<std::size_t>(window_.size() + prev_.size() + fixed_.size() +
-                                                    code_.size());
+                                                    code_.size() + span_.size()) +
+           sizeof(Index) * static_cast<std::size_t>(starts_.size());
   }
   Index hop() const noexcept { return hop_; }
 
@@ -174,6 +190,50 @@ class Session {
     return Status::success();
   }
 
+  // span_ columns [0, end - first) = the z-scored frames [first, end) of the
+  // clip, sign-continuous from frame 0 on (end - first <= batch_.max_span).
+  // Passes come in clip order and overlap: the frames the previous pass
+  // prepared from `first` on move to the front, the rest are prepared, so
+  // every frame is prepared once per clip. A clip shorter than T (one window,
+  // first = 0, end = T) is reflection-padded to T.
+  Status load_span(const float* clip, Index frames, Index first, Index end) noexcept {
+    Index from = first;  // first frame still to prepare
+    if (first < span_end_ && first >= span_first_) {
+      const Index keep = span_end_ - first;
+      std::memmove(span_.data(), span_.col(first - span_first_).data(),
+                   sizeof(float) * static_cast<std::size_t>(keep * D_));
+      from = span_end_;
+    } else {
+      span_end_ = 0;  // nothing kept: the chain of signs restarts at frame 0
+      for (Index f = 0; f < first; ++f)
+        if (!prepare(clip, f, nullptr)) return non_finite();
+    }
+    const Index last = std::min(end, frames);
+    for (Index f = from; f < last; ++f)
+      if (!prepare(clip, f, span_.col(f - first).data())) return non_finite();
+    for (Index i = last; i < end; ++i)
+      span_.col(i - first) = span_.col(detail::reflected(i, frames) - first);
+    span_first_ = first, span_end_ = end;
+    return Status::success();
+  }
+
+  // Prepares frame f of the clip after frame f - 1 (prev_), z-scored into z
+  // (null: only the sign chain advances).
+  bool prepare(const float* clip, Index f, float* z) noexcept {
+    float yaw;
+    if (!detail::prepare_frame(*model_, clip + f * D_, f > 0 ? prev_.data() : nullptr,
+                               fixed_.data(), &yaw)) {
+      span_first_ = span_end_ = 0;
+      return false;
+    }
+    prev_ = fixed_;
+    if (z != nullptr) detail::zscore(fixed_.data(), model_->mean(), model_->stddev(), z, D_);
+    return true;
+  }
+  static Status non_finite() noexcept {
+    return Status::failure(Code::kNumericError, "the clip has non-finite entries");
+  }
+
   // window_ columns [0, min(T, frames - start)) = frames from `start` on.
   Status fill_window(const float* clip, Index start, Index frames) noexcept {
     const Index count = std::min(T_, frames - start);
@@ -218,8 +278,17 @@ class Session {
 
   const Model* model_ = nullptr;
   Index D_ = 0, T_ = 0, S_ = 0, hop_ = 8;
-  detail::WindowRunner runner_;
-  Mat window_;       // D x T: the current window, z-scored
+  // Windows per pass of whole-clip transfer: a set-2 clip has about 16 at hop
+  // 8; 16 columns make the recurrent products GEMMs while the gate buffer
+  // (4H x 16 T floats, 1 MiB for the shipped model) stays in cache.
+  static constexpr Index kBatchWindows = 16;
+
+  detail::WindowRunner runner_;  // encode_style and content_codes: a window at a time
+  detail::WindowBatch batch_;    // transfer: a clip's windows at once
+  Mat span_;                     // D x max_span: the frames of a pass, z-scored
+  Eigen::Matrix<Index, Eigen::Dynamic, 1> starts_;  // each window's first column in span_
+  Index span_first_ = 0, span_end_ = 0;             // the clip frames span_ holds
+  Mat window_;                                      // D x T: the current window, z-scored
   Mat prev_;         // D x 1: the last prepared frame, sign-fixed (raw)
   Mat fixed_;        // D x 1: scratch for one sign-fixed frame
   Mat code_;         // S x 1: one window's style code

@@ -329,3 +329,89 @@ class SegmentDecoder {
 };
 
 }  // namespace nmd::infer::detail
+
+namespace nmd::infer::detail {
+
+// Up to `capacity` windows of one clip through the model at once, as the
+// columns of one batch: whole-clip transfer's forward pass. Window b of a pass
+// reads the z-scored frames [starts[b], starts[b] + T) of a span of prepared
+// frames. The windows of a clip overlap (a frame is in about T / hop of them),
+// so the LSTM's input projection W_ih z is computed once per frame of the span
+// (4H x D times D x span) and its columns gathered into the gate buffer in the
+// kernel's batch layout (step t of window b in column t B + b); each step's
+// recurrent product W_hh h is then one GEMM over the B windows. The decoder
+// runs segment k of every window as one SegmentDecoder pass (GRU steps as
+// GEMMs over the B windows, the output layer one GEMM over their L B frames),
+// the segments in order since segment k starts from segment k - 1's last
+// state. The result differs from WindowRunner's matrix-vector products by
+// float summation order only. Every product goes through
+// kernels::StackProduct: no pass allocates.
+class WindowBatch {
+ public:
+  // Sizes the buffers for up to `capacity` windows of hop `hop` a pass (the
+  // only allocation): a pass's span is at most (capacity - 1) hop + T frames.
+  void init(const Model& m, Index capacity, Index hop) {
+    model_ = &m;
+    const ModelConfig& c = m.config();
+    D_ = c.features, T_ = c.frames, H_ = c.hidden, S_ = c.style_dim, n_ = c.content_segments;
+    L_ = c.segment_frames(), capacity_ = capacity;
+    projection_.resize(4 * H_, max_span(hop));
+    lstm_y_.resize(H_, T_ * capacity_);
+    lstm_c_.resize(H_, capacity_);
+    lstm_ws_.size(shape(capacity_));
+    decoder_.init(m, capacity_);
+    decoded_.resize(D_, T_ * capacity_);
+  }
+
+  Index capacity() const noexcept { return capacity_; }
+  // Frames a pass's span may hold: windows b = 0 .. capacity - 1 starting at
+  // most hop apart (the last window of a clip starts less than hop after the
+  // one before it).
+  Index max_span(Index hop) const noexcept { return (capacity_ - 1) * hop + T_; }
+
+  // Windows [0, B) of the span z (D x span, z-scored frames), window b
+  // starting at column starts[b], all with the style code `style` (S):
+  // frame(b, k), k < T, becomes window b's k-th decoded frame (raw features).
+  void run(const float* z, Index span, const Index* starts, Index B, const float* style) noexcept {
+    if (B == 0) return;
+    const kernels::StackProduct mul;
+    const LstmWeights& lstm = model_->content_lstm();
+    mul(projection_.leftCols(span), lstm.w_ih, CMap(z, D_, span), false);
+    for (Index t = 0; t < T_; ++t)
+      for (Index b = 0; b < B; ++b) lstm_ws_.gates.col(t * B + b) = projection_.col(starts[b] + t);
+    kernels::lstm_forward_recurrence<float>(lstm.params(), shape(B), nullptr, nullptr,
+                                            lstm_y_.leftCols(T_ * B), lstm_c_.leftCols(B), lstm_ws_,
+                                            mul);
+    for (Index b = 0; b < B; ++b) MMap(decoder_.style(b), S_, 1) = CMap(style, S_, 1);
+    for (Index k = 0; k < n_; ++k) {
+      // Segment k's code reads the encoder's state at its last frame (k + 1) L - 1.
+      const Index t = (k + 1) * L_ - 1;
+      for (Index b = 0; b < B; ++b) MMap(decoder_.encoder_h(b), H_, 1) = lstm_y_.col(t * B + b);
+      decoder_.run(B, k == 0 ? B : 0);
+      for (Index b = 0; b < B; ++b)
+        for (Index j = 0; j < L_; ++j)
+          decoded_.col(b * T_ + k * L_ + j) = CMap(decoder_.frame(b, j), D_, 1);
+    }
+  }
+
+  const float* frame(Index b, Index k) const noexcept { return decoded_.col(b * T_ + k).data(); }
+
+  std::size_t bytes() const noexcept {
+    return bytes_of({&projection_, &lstm_y_, &lstm_c_, &decoded_}) + bytes_of(lstm_ws_) +
+           decoder_.bytes();
+  }
+
+ private:
+  kernels::SeqShape shape(Index B) const noexcept { return {D_, H_, B, T_, false}; }
+
+  const Model* model_ = nullptr;
+  Index D_ = 0, T_ = 0, H_ = 0, S_ = 0, n_ = 1, L_ = 0, capacity_ = 0;
+  Mat projection_;  // 4H x span: W_ih z of every frame of the span
+  Mat lstm_y_;      // H x (T capacity): the encoder's states, step t of window b in column t B + b
+  Mat lstm_c_;      // H x capacity: its last cell states (unused, the kernel writes them)
+  kernels::LstmWorkspace<float> lstm_ws_;
+  SegmentDecoder decoder_;
+  Mat decoded_;  // D x (T capacity): window b's frame k in column b T + k
+};
+
+}  // namespace nmd::infer::detail
