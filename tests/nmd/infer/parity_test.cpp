@@ -436,6 +436,91 @@ TEST_CASE("a stream batch equals one stream per character", "[infer][stream][bat
   CHECK(batch.reset(N).code == nmd::infer::Code::kInvalidArgument);
 }
 
+// Whole-clip transfer one window at a time, as Session::transfer ran it before
+// it batched a clip's windows: every window through detail::WindowRunner
+// (matrix-vector products), blended in clip order with nmd transfer's
+// triangular weights. The same windowing as session.hpp, written out again
+// here so that the batch is checked against an independent loop.
+Matrix per_window_transfer(const nmd::infer::Model& m, const Matrix& raw, Index frames,
+                           const Vector& style, Index hop) {
+  namespace d = nmd::infer::detail;
+  const Index D = m.config().features, T = m.config().frames;
+  std::vector<Index> starts;
+  if (frames <= T) {
+    starts.push_back(0);
+  } else {
+    for (Index s = 0; s + T <= frames; s += hop) starts.push_back(s);
+    if (starts.back() + T < frames) starts.push_back(frames - T);
+  }
+  // Every frame prepared once, in order (the sign chain runs from frame 0).
+  Matrix z(D, std::max(frames, T));
+  Vector prev(D), fixed(D);
+  for (Index f = 0; f < frames; ++f) {
+    float yaw;
+    REQUIRE(
+        d::prepare_frame(m, raw.col(f).data(), f > 0 ? prev.data() : nullptr, fixed.data(), &yaw));
+    prev = fixed;
+    d::zscore(fixed.data(), m.mean(), m.stddev(), z.col(f).data(), D);
+  }
+  for (Index i = frames; i < T; ++i) z.col(i) = z.col(d::reflected(i, frames));
+  d::WindowRunner runner;
+  runner.init(m);
+  Matrix out = Matrix::Zero(D, frames);
+  Vector weight = Vector::Zero(frames);
+  for (const Index start : starts) {
+    runner.encode_content(z.col(start).data());
+    runner.decode(style.data());
+    for (Index k = 0; k < std::min(T, frames - start); ++k) {
+      const float w = static_cast<float>(std::min(k + 1, T - k));
+      d::blend_add(runner.decoded().col(k).data(), w, out.col(start + k).data(), D);
+      weight(start + k) += w;
+    }
+  }
+  for (Index f = 0; f < frames; ++f) {
+    d::blend_finish(out.col(f).data(), weight(f), D);
+    if (m.heading_joint() >= 0) {
+      const Index j = 4 * m.heading_joint();
+      nmd::io::convention::restore_heading(
+          out.col(f).data() + j,
+          nmd::io::convention::facing_yaw(raw.col(f).data() + j, m.side_axis()));
+    }
+  }
+  return out;
+}
+
+// Session::transfer runs a clip's windows as the columns of one batch (GEMMs,
+// in passes of up to 16 windows); one window at a time runs the same sums as
+// matrix-vector products, in another order. They agree to float rounding (the
+// stream batch's 1e-5 per quaternion component, for the same reason), on clip
+// lengths that exercise the windowing: shorter than T (padded), exactly T (one
+// window), T + 1 (a second window ending at the clip's end), lengths that are
+// not T plus a multiple of the hop (an extra last window), and the whole take
+// (more than 16 windows: several passes, the frames shared between passes
+// carried over). hop 5 on the 4-segment model does not divide T.
+TEST_CASE("batched whole-clip transfer equals the transfer one window at a time",
+          "[infer][parity][batch]") {
+  const auto [path, hop] = GENERATE(std::make_pair(shipped_model(), Index(8)),
+                                    std::make_pair(segments4_model(), Index(5)),
+                                    std::make_pair(canonical_model(), Index(8)));
+  const nmd::infer::Model model = load(path);
+  TrainingSide train(path, walk());
+  const Index D = model.config().features, T = model.config().frames;
+  nmd::infer::Session session;
+  REQUIRE(session.init(model, {hop}).ok());
+  Vector style(model.config().style_dim);
+  REQUIRE(session.encode_style(train.raw.data() + 200 * D, 64, style.data()).ok());
+  const Index take = train.raw.cols();
+  REQUIRE(take > T + 16 * hop);  // the whole take needs more than one pass
+  for (const Index frames :
+       {Index(1), Index(7), T, T + 1, T + 3 * hop + 3, Index(131), T + 16 * hop, take}) {
+    INFO("frames " << frames << ", hop " << hop);
+    const Matrix want = per_window_transfer(model, train.raw, frames, style, hop);
+    Matrix got(D, frames);
+    REQUIRE(session.transfer(train.raw.data(), frames, style.data(), got.data()).ok());
+    CHECK((got - want).cwiseAbs().maxCoeff() < kTol);
+  }
+}
+
 TEST_CASE("sessions on two threads give what one session gives", "[infer][threads]") {
   const nmd::infer::Model model = load(shipped_model());
   TrainingSide train(shipped_model(), walk());
