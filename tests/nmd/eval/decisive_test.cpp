@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <map>
 
+#include "constructed_body.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/eval/decisive.hpp"
 #include "nmd/eval/protocol.hpp"
@@ -24,41 +25,10 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr Index kF = 90;  // frames, 30 fps
 
-// joint_Root (rotation only) with Hips (position + rotation) and, hanging from
-// the hips at fixed offsets, Spine and the up-legs; the four foot joints and
-// the two hands have position channels under the root, so their world
-// positions are set directly. A body facing +Z: its left up-leg at +X.
+// The constructed body (constructed_body.hpp) with its four foot joints and
+// two hands; hand_l renames the left hand.
 io::Skeleton test_skeleton(const char* hand_l = "Hand_L") {
-  using io::Channel;
-  io::Skeleton s;
-  io::Joint root;
-  root.name = "joint_Root";
-  root.channels = {Channel::Zrotation, Channel::Xrotation, Channel::Yrotation};
-  s.add_joint(root);
-  io::Joint hips;
-  hips.name = "Hips";
-  hips.parent = 0;
-  hips.channels = {Channel::Xposition, Channel::Yposition, Channel::Zposition,
-                   Channel::Zrotation, Channel::Xrotation, Channel::Yrotation};
-  const int h = s.add_joint(hips);
-  auto fixed = [&](const char* name, Eigen::Vector3d offset) {
-    io::Joint j;
-    j.name = name;
-    j.parent = h;
-    j.offset = offset;
-    s.add_joint(j);
-  };
-  fixed("Spine", {0, 10, 0});
-  fixed("UpperLeg_L", {10, 0, 0});
-  fixed("UpperLeg_R", {-10, 0, 0});
-  for (const char* name : {"Foot_L", "Toes_L", "Foot_R", "Toes_R", hand_l, "Hand_R"}) {
-    io::Joint j;
-    j.name = name;
-    j.parent = 0;
-    j.channels = {Channel::Xposition, Channel::Yposition, Channel::Zposition};
-    s.add_joint(j);
-  }
-  return s;
+  return test::constructed_body({"Foot_L", "Toes_L", "Foot_R", "Toes_R", hand_l, "Hand_R"});
 }
 
 // Channel columns: root rotation 0..2, Hips 3..8 (position, then Z, X, Y

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "constructed_body.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/eval/foot_figure.hpp"
 #include "nmd/eval/grounding.hpp"
@@ -22,43 +23,11 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr Index kF = 60;  // frames, 30 fps
-const char* kFeet[4] = {"Foot_L", "Toes_L", "Foot_R", "Toes_R"};
 
-// joint_Root (rotation only, as Bandai-Namco's fixed root) with children Hips
-// (position + rotation) and the four foot joints (positions set directly, in
-// the root's frame); Spine and the up-legs hang from Hips at fixed offsets. A
-// body facing +Z: its left up-leg at +X.
+// The constructed body (constructed_body.hpp) with its four foot joints;
+// toe_l renames the left toe.
 io::Skeleton test_skeleton(const char* toe_l = "Toes_L") {
-  using io::Channel;
-  io::Skeleton s;
-  io::Joint root;
-  root.name = "joint_Root";
-  root.channels = {Channel::Zrotation, Channel::Xrotation, Channel::Yrotation};
-  s.add_joint(root);
-  io::Joint hips;
-  hips.name = "Hips";
-  hips.parent = 0;
-  hips.channels = {Channel::Xposition, Channel::Yposition, Channel::Zposition,
-                   Channel::Zrotation, Channel::Xrotation, Channel::Yrotation};
-  const int h = s.add_joint(hips);
-  auto fixed = [&](const char* name, Eigen::Vector3d offset) {
-    io::Joint j;
-    j.name = name;
-    j.parent = h;
-    j.offset = offset;
-    s.add_joint(j);
-  };
-  fixed("Spine", {0, 10, 0});
-  fixed("UpperLeg_L", {10, 0, 0});
-  fixed("UpperLeg_R", {-10, 0, 0});
-  for (int k = 0; k < 4; ++k) {
-    io::Joint j;
-    j.name = k == 1 ? toe_l : kFeet[k];
-    j.parent = 0;
-    j.channels = {Channel::Xposition, Channel::Yposition, Channel::Zposition};
-    s.add_joint(j);
-  }
-  return s;
+  return test::constructed_body({"Foot_L", toe_l, "Foot_R", "Toes_R"});
 }
 
 // A walk along +Z at 75 cm/s with a swaying pelvis. Each foot is still on the
