@@ -92,8 +92,8 @@ int count_reversals(const std::vector<double>& s, double step) {
 DecisiveFeatures decisive_features(const io::Motion& motion, const io::Pose& pose,
                                    const GroundingTrack& track, const CheckThresholds& th) {
   if (pose.frames != track.frames || pose.frames < 1)
-    throw ValueError(cat("decisive features: ", pose.frames, " pose frames, ", track.frames,
-                         " track frames"));
+    throw ValueError(
+        cat("decisive features: ", pose.frames, " pose frames, ", track.frames, " track frames"));
   const std::array<int, 2> hands = find_hand_joints(motion.skeleton);
   const double unit = track.unit_scale;
   const Index n = pose.frames;
@@ -166,27 +166,26 @@ DecisiveFeatures decisive_features(const io::Motion& motion, const CheckThreshol
 }
 
 const std::vector<std::string>& check_names() {
-  static const std::vector<std::string> names = {"wave",     "raise",    "hands",
-                                                 "turn",     "straight", "flight"};
+  static const std::vector<std::string> names = {"wave", "raise",    "hands",
+                                                 "turn", "straight", "flight"};
   return names;
 }
 
 std::vector<std::string> check_definitions(const CheckThresholds& th) {
-  return {
-      cat("wave (wave-*): every hand the content moves reverses direction at least ",
-          th.wave_reversals, " times (a reversal: back by more than ", th.reversal_step,
-          " cm along an axis of the body frame, at a palm point ", th.hand_point,
-          " cm from the wrist)"),
-      cat("raise (raise-up-*): every hand the content moves reverses fewer than ",
-          th.wave_reversals, " times"),
-      cat("hands (wave-*, raise-up-*): the hands the content moves have an extent of at least ",
-          th.hand_moves, " cm about the pelvis, the other less"),
-      cat("turn (walk-turn-*): the pelvis turns the label's way by at least ", th.turn_min,
-          " degrees and within ", th.turn_tolerance, " degrees of the content clip's own turn"),
-      cat("straight (walk): the pelvis turns by at most ", th.straight_max, " degrees"),
-      cat("flight (run whose content clip has flight): at least ", th.flight_phases,
-          " phases with all four foot joints more than ", th.flight_height,
-          " cm above their floor")};
+  return {cat("wave (wave-*): every hand the content moves reverses direction at least ",
+              th.wave_reversals, " times (a reversal: back by more than ", th.reversal_step,
+              " cm along an axis of the body frame, at a palm point ", th.hand_point,
+              " cm from the wrist)"),
+          cat("raise (raise-up-*): every hand the content moves reverses fewer than ",
+              th.wave_reversals, " times"),
+          cat("hands (wave-*, raise-up-*): the hands the content moves have an extent of at least ",
+              th.hand_moves, " cm about the pelvis, the other less"),
+          cat("turn (walk-turn-*): the pelvis turns the label's way by at least ", th.turn_min,
+              " degrees and within ", th.turn_tolerance, " degrees of the content clip's own turn"),
+          cat("straight (walk): the pelvis turns by at most ", th.straight_max, " degrees"),
+          cat("flight (run whose content clip has flight): at least ", th.flight_phases,
+              " phases with all four foot joints more than ", th.flight_height,
+              " cm above their floor")};
 }
 
 ContentDemand content_demand(const std::string& c) {
@@ -237,8 +236,8 @@ CheckResults decisive_checks(const std::string& content, const DecisiveFeatures&
     set(Check::Hands, hands);
   }
   if (d.turn != 0)
-    set(Check::Turn, out.turn * d.turn >= th.turn_min &&
-                         std::abs(out.turn - own.turn) <= th.turn_tolerance);
+    set(Check::Turn,
+        out.turn * d.turn >= th.turn_min && std::abs(out.turn - own.turn) <= th.turn_tolerance);
   if (d.straight) set(Check::Straight, std::abs(out.turn) <= th.straight_max);
   // Only a content clip that has flight phases demands them: set 2's elderly
   // runs have none (all 20 training takes), a shuffle rather than a run.
@@ -307,8 +306,8 @@ std::string check_calibration_markdown(const std::vector<LabelledFeatures>& take
   for (const auto& [name, l] : labels) {
     out << "| " << name << " |";
     for (std::size_t c = 0; c < static_cast<std::size_t>(kChecks); ++c)
-      out << " "
-          << (l.applies[c] ? cat(l.passed[c], " / ", l.applies[c]) : std::string("–")) << " |";
+      out << " " << (l.applies[c] ? cat(l.passed[c], " / ", l.applies[c]) : std::string("–"))
+          << " |";
     out << "\n";
   }
   out << "\nThresholds:\n\n";

@@ -9,8 +9,7 @@
 namespace nmd::eval {
 namespace {
 
-void check_labels(const MatrixD& x, const std::vector<int>& labels, int classes,
-                  const char* what) {
+void check_labels(const MatrixD& x, const std::vector<int>& labels, int classes, const char* what) {
   if (x.cols() == 0 || static_cast<std::size_t>(x.cols()) != labels.size())
     throw ValueError(cat(what, ": ", x.cols(), " codes and ", labels.size(), " labels"));
   for (int l : labels)
@@ -35,10 +34,8 @@ SoftmaxProbe train_probe(const MatrixD& x, const std::vector<int>& labels, int c
   p.mean = x.rowwise().mean();
   const MatrixD centred = x.colwise() - p.mean;
   // Per-entry std, floored so that a constant entry is not divided by zero.
-  p.scale = (centred.array().square().rowwise().sum() / static_cast<double>(n))
-                .sqrt()
-                .max(1e-8)
-                .matrix();
+  p.scale =
+      (centred.array().square().rowwise().sum() / static_cast<double>(n)).sqrt().max(1e-8).matrix();
   const MatrixD xs = p.scale.cwiseInverse().asDiagonal() * centred;
   MatrixD y = MatrixD::Zero(k, n);
   for (Index i = 0; i < n; ++i) y(labels[static_cast<std::size_t>(i)], i) = 1;

@@ -292,10 +292,9 @@ void Protocol::judge_output(const ClipPair& p, const MotionReading& output, Pair
   const MotionReading& content = clip_reading(p.content_clip);
   j.grounding = grounding_metrics(content.track, clip_reading(p.style_clip).track, output.track);
   if (content.features && output.features)
-    j.checks = decisive_checks(
-        classifiers_.contents.at(static_cast<std::size_t>(labels_.at(
-            static_cast<std::size_t>(p.content_clip)).content)),
-        *content.features, *output.features, thresholds_);
+    j.checks = decisive_checks(classifiers_.contents.at(static_cast<std::size_t>(
+                                   labels_.at(static_cast<std::size_t>(p.content_clip)).content)),
+                               *content.features, *output.features, thresholds_);
 }
 
 void Protocol::judge_output(const ClipPair& p, const io::Motion& output, PairJudgement& j) {

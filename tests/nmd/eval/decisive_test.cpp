@@ -60,8 +60,8 @@ TEST_CASE("reversals: a zig-zag with hysteresis counts the swings, not the noise
           "[eval][decisive]") {
   std::vector<double> sine, noise, ramp;
   for (int f = 0; f < 300; ++f) {
-    const double t = f / 100.0;               // 3 whole cycles
-    sine.push_back(10 * std::sin(2 * kPi * t));  // peaks and troughs of 10
+    const double t = f / 100.0;                       // 3 whole cycles
+    sine.push_back(10 * std::sin(2 * kPi * t));       // peaks and troughs of 10
     noise.push_back(((f * 7919) % 13) / 13.0 * 3.0);  // jitter of less than 3
     ramp.push_back(0.5 * f);
   }

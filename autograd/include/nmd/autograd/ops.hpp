@@ -12,7 +12,7 @@
 namespace nmd::ag {
 
 // ---- linear algebra ---------------------------------------------------------
-Var matmul(Var a, Var b);  // (M x K) (K x N) -> M x N
+Var matmul(Var a, Var b);     // (M x K) (K x N) -> M x N
 Var matmul_tn(Var a, Var b);  // a^T b: (K x M) (K x N) -> M x N
 
 // ---- element-wise with broadcasting ------------------------------------------

@@ -112,7 +112,8 @@ struct CheckResults {
 // features in `content_clip`: the turn's amount, and whether a run has flight
 // to keep).
 CheckResults decisive_checks(const std::string& content, const DecisiveFeatures& content_clip,
-                             const DecisiveFeatures& output, const CheckThresholds& thresholds = {});
+                             const DecisiveFeatures& output,
+                             const CheckThresholds& thresholds = {});
 
 // The calibration table of the checks on real takes: per content label, the
 // takes, the figures every check reads (min / 5% / median / 95% / max over the

@@ -19,8 +19,8 @@ namespace nmd::eval {
 
 // p(k | x) = softmax(W ((x - mean) / scale) + b)_k.
 struct SoftmaxProbe {
-  MatrixD weight;    // K x d
-  Eigen::VectorXd bias;   // K
+  MatrixD weight;               // K x d
+  Eigen::VectorXd bias;         // K
   Eigen::VectorXd mean, scale;  // d: the training codes' per-entry mean and std (floored)
   int predict(const Eigen::VectorXd& x) const;
 };
@@ -50,14 +50,13 @@ struct WindowCodes {
 WindowCodes window_codes(Stylizer& stylizer, const std::vector<EvalClip>& clips, Index hop);
 
 struct ProbeResult {
-  std::string name;  // "style from z_c", ...
+  std::string name;   // "style from z_c", ...
   bool leak = false;  // true: the label should not be readable (disentanglement)
   double accuracy = 0, chance = 0, uniform = 0;
   Index train = 0, test = 0;  // windows
 };
 // The four probes, trained on `train` and scored on `test`.
 std::vector<ProbeResult> latent_probes(const WindowCodes& train, const WindowCodes& test,
-                                       int contents, int styles,
-                                       const ProbeOptions& options = {});
+                                       int contents, int styles, const ProbeOptions& options = {});
 
 }  // namespace nmd::eval

@@ -92,9 +92,9 @@ GroundingSummary summarise_grounding(const std::vector<PairRecord>& pairs,
 
 // The decisive-feature checks of a row, pooled over every trial's pairs.
 struct CheckSummary {
-  Index pairs = 0;                              // pairs with checks (0: the row has none)
+  Index pairs = 0;                                 // pairs with checks (0: the row has none)
   std::array<Index, kChecks> applies{}, passed{};  // per check: pairs it applies to, passes
-  Index all_passed = 0;    // pairs whose every applicable check passes
+  Index all_passed = 0;                            // pairs whose every applicable check passes
   Index judge_and_checks = 0;  // ... and the content classifier gives the content clip's content
   Index agree = 0;  // the classifier and the checks say the same (both right or both wrong)
 };

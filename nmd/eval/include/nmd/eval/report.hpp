@@ -47,7 +47,7 @@ struct EvalReport {
   std::vector<RowResult> rows;
   std::map<std::string, std::string> model_configs;  // model name -> one-line config summary
   std::vector<ReportFigure> figures;
-  std::vector<std::string> remarks;  // warnings worth reading next to the numbers
+  std::vector<std::string> remarks;            // warnings worth reading next to the numbers
   std::vector<std::string> check_definitions;  // the decisive-feature checks (empty: none read)
   // Per model, the linear probes of its codes (empty: not run).
   std::vector<std::pair<std::string, std::vector<ProbeResult>>> probes;
