@@ -13,7 +13,8 @@ without G_N), step_tiny_no_clustering.txt (ablation without L_sty/L_cont, with
 tau small enough that the clamp is active and the adversarial term sends no
 gradient), step_tiny_segments.txt (4 content codes per window), step_tiny_levers.txt (4
 codes, the supervised contrastive L_cont, the velocity term and the KL per
-window). The ablations, the segments and the levers cases start from
+window), step_tiny_cross_style.txt (4 codes, that L_cont with its positives in
+other styles only). The ablations, the segments and the levers cases start from
 step_tiny.txt's initial weights.
 """
 import argparse
@@ -38,7 +39,7 @@ LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "vel", "total"]
 CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "triplets", "w_kl",
                "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
                "use_neutral_decoder", "use_clustering", "content_segments",
-               "content_temperature", "w_vel", "kl_per_window"]
+               "content_temperature", "w_vel", "kl_per_window", "content_cross_style"]
 
 
 def make_case(cfg, seed, iterations, full):
@@ -67,7 +68,7 @@ def make_case(cfg, seed, iterations, full):
         t[p + "eps"] = eps.t()              # C x (n*B)
         for k, v in trip.items():
             # K x B, row k, column = anchor; contents: 1 x B labels
-            t[p + k] = v.double().reshape(1, -1) if k == "contents" else v.double()
+            t[p + k] = v.double().reshape(1, -1) if k in ("contents", "styles") else v.double()
         for k in LOSS_KEYS:
             if k in res:
                 t[p + "loss." + k] = res[k]
@@ -110,6 +111,9 @@ def main():
         # The training levers of docs/training.md, all on.
         "step_tiny_levers": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
                                        w_vel=0.7, kl_per_window=True), 1, False),
+        # The supervised contrastive L_cont with its positives in other styles only.
+        "step_tiny_cross_style": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
+                                            content_cross_style=True), 1, False),
     }
     for name, (cfg, iterations, full) in cases.items():
         t = make_case(cfg, seed, iterations, full)

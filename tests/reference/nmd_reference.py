@@ -35,6 +35,7 @@ class NmdConfig:
     use_neutral_decoder: bool = True
     use_clustering: bool = True
     content_temperature: float = 0.0  # > 0: L_cont is the supervised contrastive loss
+    content_cross_style: bool = False  # its positives in other styles only
     w_vel: float = 0.0                # weight of the velocity (frame-difference) MSE
     kl_per_window: bool = False       # the KL summed over a window's n codes
 
@@ -145,15 +146,21 @@ def clustering_loss(z, pos, neg):
     return (-cp + cn).mean()
 
 
-def supervised_contrastive_loss(z, labels, temperature):
+def supervised_contrastive_loss(z, labels, temperature, groups=None):
     """Khosla et al. 2020, L_out: z (B, C) unit rows, labels (B,). Anchors with at
-    least one other member of their label; the anchor left out of its softmax by
-    lowering its logit by 2 / t + 200 (as the C++ loss does)."""
+    least one positive; the anchor left out of its softmax by lowering its logit
+    by 2 / t + 200 (as the C++ loss does). With groups (B,): the other members of
+    the anchor's label and group are left out the same way and are no positives."""
     b = z.shape[0]
     eye = torch.eye(b, dtype=z.dtype)
-    logits = z @ z.t() / temperature - (2.0 / temperature + 200.0) * eye
+    same = (labels.unsqueeze(0) == labels.unsqueeze(1)).to(z.dtype)
+    dropped = eye
+    if groups is not None:
+        dropped = torch.clamp(eye + same * (groups.unsqueeze(0) == groups.unsqueeze(1)).to(z.dtype),
+                              max=1.0)
+    logits = z @ z.t() / temperature - (2.0 / temperature + 200.0) * dropped
     logp = F.log_softmax(logits, dim=1)  # row a: log p(j | a)
-    pos = (labels.unsqueeze(0) == labels.unsqueeze(1)).to(z.dtype) * (1 - eye)
+    pos = same * (1 - dropped)
     count = pos.sum(dim=1)
     anchors = count > 0
     per_anchor = -(pos * logp).sum(dim=1)[anchors] / count[anchors]
@@ -220,8 +227,9 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
         sty = clustering_loss(zs, trip["sty_pos"], trip["sty_neg"])
         clip_codes = F.normalize(flatten_segments(mu, n), dim=1)
         if cfg.content_temperature > 0:
-            cont = supervised_contrastive_loss(clip_codes, trip["contents"],
-                                               cfg.content_temperature)
+            cont = supervised_contrastive_loss(
+                clip_codes, trip["contents"], cfg.content_temperature,
+                trip["styles"] if cfg.content_cross_style else None)
         else:
             cont = clustering_loss(clip_codes, trip["cont_pos"], trip["cont_neg"])
         total = total + cfg.beta * (sty + cont)
@@ -255,4 +263,5 @@ def random_triplets(styles, contents, k, gen):
 
     return {"sty_pos": draw(same_style), "sty_neg": draw(same_content),
             "cont_pos": draw(same_content), "cont_neg": draw(same_style),
-            "contents": torch.tensor(contents, dtype=torch.long)}
+            "contents": torch.tensor(contents, dtype=torch.long),
+            "styles": torch.tensor(styles, dtype=torch.long)}

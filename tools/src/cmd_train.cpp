@@ -103,6 +103,9 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "L_cont as the supervised contrastive loss at this temperature, every other-content "
       "window of the batch a negative (0: the cosine triplet loss)",
       cxxopts::value<double>()->default_value("0"))(
+      "content-cross-style",
+      "with --content-temperature: a window's positives are the same-content windows of other "
+      "styles only, so the content code gains nothing from carrying the style")(
       "w-vel", "weight of the velocity (frame-difference) reconstruction term",
       cxxopts::value<double>()->default_value("0"))(
       "kl-per-window", "weigh the KL per window (summed over its content codes), not per code")(
@@ -148,6 +151,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.use_neutral_decoder = a.count("no-neutral-decoder") == 0;
   c.model.use_clustering = a.count("no-clustering-loss") == 0;
   c.model.content_temperature = a["content-temperature"].as<double>();
+  c.model.content_cross_style = a.count("content-cross-style") != 0;
   c.model.w_vel = a["w-vel"].as<double>();
   c.model.kl_per_window = a.count("kl-per-window") != 0;
   c.run.out = c.out;
@@ -205,6 +209,10 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   same("lr-neutral", had.lr_neutral, g.lr_neutral);
   same("content-temperature", had.content_temperature, g.content_temperature);
   same("w-vel", had.w_vel, g.w_vel);
+  if (c.given_option("content-cross-style") && !had.content_cross_style)
+    throw UsageError(cat("--content-cross-style: the resumed checkpoint ", c.resume,
+                         " takes every same-content window as a positive; start a new run "
+                         "without --resume"));
   if (c.given_option("kl-per-window") && !had.kl_per_window)
     throw UsageError(cat("--kl-per-window: the resumed checkpoint ", c.resume,
                          " weighs the KL per code; start a new run without --resume"));

@@ -49,27 +49,38 @@ ag::Var clustering_loss(ag::Var z, const std::vector<int>& pos, const std::vecto
 }
 
 ag::Var supervised_contrastive_loss(ag::Var z, const std::vector<int>& labels, double temperature,
-                                    Index parts) {
+                                    Index parts, const std::vector<int>* groups) {
   if (!z.valid()) throw ValueError("supervised_contrastive_loss: empty input handle");
   const Index b = z.cols();
   if (static_cast<Index>(labels.size()) != b)
-    throw ShapeError(cat("supervised_contrastive_loss: ", labels.size(), " labels for a batch of ",
-                         b));
+    throw ShapeError(
+        cat("supervised_contrastive_loss: ", labels.size(), " labels for a batch of ", b));
   if (!(temperature > 0))
     throw ValueError(cat("supervised_contrastive_loss: temperature ", temperature, ", needs > 0"));
   if (parts < 1 || b % parts != 0)
-    throw ShapeError(cat("supervised_contrastive_loss: a batch of ", b, " in ", parts,
-                         " equal parts"));
+    throw ShapeError(
+        cat("supervised_contrastive_loss: a batch of ", b, " in ", parts, " equal parts"));
+  if (groups != nullptr && static_cast<Index>(groups->size()) != b)
+    throw ShapeError(
+        cat("supervised_contrastive_loss: ", groups->size(), " groups for a batch of ", b));
   const Index part = b / parts;
   auto label = [&](Index i) { return labels[static_cast<std::size_t>(i)]; };
   auto same_part = [&](Index i, Index j) { return i / part == j / part; };
+  // j is left out of a's softmax: a itself, another part, or (with groups) a's own cell.
+  auto dropped = [&](Index j, Index a) {
+    return j == a || !same_part(j, a) ||
+           (groups != nullptr && label(j) == label(a) &&
+            (*groups)[static_cast<std::size_t>(j)] == (*groups)[static_cast<std::size_t>(a)]);
+  };
+  auto positive = [&](Index j, Index a) { return label(j) == label(a) && !dropped(j, a); };
   // weight(p, a) = -1 / (parts |A_g| |P(a)|) for p in P(a), a in part g's anchors A_g:
   // L = sum_pa weight(p, a) log_softmax_a(p) = mean over parts of each part's loss.
-  // The anchor itself, and every member of another part, is left out of the
-  // anchor's softmax: its logit is lowered by 2 / t + 200, so that it lies 200
-  // under every other (unit codes: logits in [-1/t, 1/t]) and exp of it is 0
-  // in float, under 1e-86 in double. The PyTorch reference lowers the anchor's
-  // own logit by the same constant.
+  // The anchor itself, every member of another part and (with groups) every
+  // other member of the anchor's cell is left out of the anchor's softmax: its
+  // logit is lowered by 2 / t + 200, so that it lies 200 under every other
+  // (unit codes: logits in [-1/t, 1/t]) and exp of it is 0 in float, under
+  // 1e-86 in double. The PyTorch reference lowers the same logits by the same
+  // constant.
   Matrix weight = Matrix::Zero(b, b);
   Matrix drop = Matrix::Zero(b, b);
   const Scalar self_drop = static_cast<Scalar>(2.0 / temperature + 200.0);
@@ -77,21 +88,22 @@ ag::Var supervised_contrastive_loss(ag::Var z, const std::vector<int>& labels, d
     Index anchors = 0;
     for (Index a = g * part; a < (g + 1) * part; ++a) {
       Index positives = 0;
-      for (Index j = g * part; j < (g + 1) * part; ++j) positives += j != a && label(j) == label(a);
+      for (Index j = g * part; j < (g + 1) * part; ++j) positives += positive(j, a);
       if (positives == 0) continue;
       ++anchors;
       for (Index j = g * part; j < (g + 1) * part; ++j)
-        if (j != a && label(j) == label(a)) weight(j, a) = static_cast<Scalar>(1.0 / positives);
+        if (positive(j, a)) weight(j, a) = static_cast<Scalar>(1.0 / positives);
     }
     if (anchors == 0)
-      throw ValueError(cat("supervised_contrastive_loss: no two of the ", part, " members of part ",
-                           g, " share a label"));
+      throw ValueError(cat("supervised_contrastive_loss: no member of the ", part,
+                           " members of part ", g, " has a positive (a member of its label",
+                           groups != nullptr ? " in another group" : "", ")"));
     weight.middleCols(g * part, part) *=
         static_cast<Scalar>(-1.0 / (static_cast<double>(parts) * static_cast<double>(anchors)));
   }
   for (Index a = 0; a < b; ++a)
     for (Index j = 0; j < b; ++j)
-      if (j == a || !same_part(j, a)) drop(j, a) = -self_drop;
+      if (dropped(j, a)) drop(j, a) = -self_drop;
   ag::Tape& tape = *z.tape;
   const ag::Var drop_logits = tape.constant(drop);
   const ag::Var w = tape.constant(weight);

@@ -38,6 +38,7 @@ Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& c
   t.batch = b;
   t.k = k;
   t.contents = contents;
+  t.styles = styles;
   for (auto* v : {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg})
     v->assign(static_cast<std::size_t>(b * k), -1);
   std::vector<int> same_style, same_content;  // the two partner sets of one anchor
@@ -77,6 +78,8 @@ Triplets slice_triplets(const Triplets& t, Index start, Index count) {
   out.k = t.k;
   if (!t.contents.empty())
     out.contents.assign(t.contents.begin() + start, t.contents.begin() + start + count);
+  if (!t.styles.empty())
+    out.styles.assign(t.styles.begin() + start, t.styles.begin() + start + count);
   // The slice keeps the parts it holds whole (a process given two parts keeps both).
   const Index part = t.parts > 0 ? t.batch / t.parts : t.batch;
   if (t.parts > 1 && start % part == 0 && count % part == 0) out.parts = count / part;

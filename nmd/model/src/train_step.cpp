@@ -123,7 +123,8 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
     const ag::Var cont =
         c.content_temperature > 0
             ? supervised_contrastive_loss(clip_codes, triplets.contents, c.content_temperature,
-                                          triplets.parts)
+                                          triplets.parts,
+                                          c.content_cross_style ? &triplets.styles : nullptr)
             : clustering_loss(clip_codes, triplets.cont_pos, triplets.cont_neg);
     total = ag::add(total, ag::scale(ag::add(sty, cont), static_cast<Scalar>(c.beta)));
     out.sty = sty.item();

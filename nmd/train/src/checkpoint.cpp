@@ -78,6 +78,7 @@ const std::vector<ConfigField>& config_fields() {
       field("use_clustering", &NmdConfig::use_clustering),
       // Absent from checkpoints written before the levers: the defaults (off).
       field("content_temperature", &NmdConfig::content_temperature),
+      field("content_cross_style", &NmdConfig::content_cross_style),
       field("w_vel", &NmdConfig::w_vel),
       field("kl_per_window", &NmdConfig::kl_per_window),
   };

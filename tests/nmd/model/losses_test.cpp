@@ -119,10 +119,63 @@ TEST_CASE("supervised_contrastive_loss: value by hand and gradients", "[nmd][los
           }) < 1e-7);
   REQUIRE_THROWS_AS(nmd::supervised_contrastive_loss(tape.constant(z), {0, 1, 2, 3, 4, 5}, t),
                     nmd::ValueError);  // no two members share a label
-  REQUIRE_THROWS_AS(nmd::supervised_contrastive_loss(tape.constant(z), {0, 0}, t),
-                    nmd::ShapeError);
+  REQUIRE_THROWS_AS(nmd::supervised_contrastive_loss(tape.constant(z), {0, 0}, t), nmd::ShapeError);
   REQUIRE_THROWS_AS(nmd::supervised_contrastive_loss(tape.constant(z), labels, 0.0),
                     nmd::ValueError);
+}
+
+TEST_CASE("supervised_contrastive_loss with groups: cross-group positives only, by hand",
+          "[nmd][losses]") {
+  nmd::Rng rng(15);
+  const Index c = 5, b = 8;
+  Matrix raw(c, b);
+  rng.fill_normal(raw);
+  const Matrix z = raw.colwise().normalized();
+  // Two styles (groups) x two contents, two members per cell, in the sampler's order.
+  const std::vector<int> labels = {0, 0, 1, 1, 0, 0, 1, 1};
+  const std::vector<int> groups = {0, 0, 0, 0, 1, 1, 1, 1};
+  const double t = 0.4;
+  // By hand: a's positives are its label in the other group; its own cell's
+  // other member is in neither the numerator nor the denominator.
+  auto cell = [&](Index j, Index a) {
+    return labels[static_cast<std::size_t>(j)] == labels[static_cast<std::size_t>(a)] &&
+           groups[static_cast<std::size_t>(j)] == groups[static_cast<std::size_t>(a)];
+  };
+  double want = 0;
+  for (Index a = 0; a < b; ++a) {
+    double denominator = 0;
+    for (Index j = 0; j < b; ++j)
+      if (!cell(j, a)) denominator += std::exp(z.col(j).dot(z.col(a)) / t);
+    double sum = 0;
+    int positives = 0;
+    for (Index p = 0; p < b; ++p)
+      if (!cell(p, a) &&
+          labels[static_cast<std::size_t>(p)] == labels[static_cast<std::size_t>(a)]) {
+        sum += std::log(std::exp(z.col(p).dot(z.col(a)) / t) / denominator);
+        ++positives;
+      }
+    REQUIRE(positives == 2);
+    want += -sum / positives;
+  }
+  want /= static_cast<double>(b);
+  nmd::ag::Tape tape;
+  const double got =
+      nmd::supervised_contrastive_loss(tape.constant(z), labels, t, 1, &groups).item();
+  REQUIRE(got == Approx(want).epsilon(1e-12));
+  // Not the ungrouped loss: the cell's members were positives there.
+  REQUIRE(std::abs(got - nmd::supervised_contrastive_loss(tape.constant(z), labels, t).item()) >
+          1e-3);
+  REQUIRE(grad_error(raw, [&](nmd::ag::Var x) {
+            return nmd::supervised_contrastive_loss(nmd::ag::l2_normalize_cols(x), labels, t, 1,
+                                                    &groups);
+          }) < 1e-7);
+  // Every label in one group only: no anchor has a positive.
+  const std::vector<int> one_group = {0, 0, 0, 0, 1, 1, 1, 1};
+  REQUIRE_THROWS_AS(nmd::supervised_contrastive_loss(tape.constant(z), one_group, t, 1, &one_group),
+                    nmd::ValueError);
+  const std::vector<int> short_groups = {0, 1};
+  REQUIRE_THROWS_AS(nmd::supervised_contrastive_loss(tape.constant(z), labels, t, 1, &short_groups),
+                    nmd::ShapeError);
 }
 
 TEST_CASE("supervised_contrastive_loss in parts is the mean of the parts' losses",
@@ -136,10 +189,10 @@ TEST_CASE("supervised_contrastive_loss in parts is the mean of the parts' losses
   const double t = 0.5;
   nmd::ag::Tape tape;
   const double whole = nmd::supervised_contrastive_loss(tape.constant(z), labels, t, 2).item();
-  const double first = nmd::supervised_contrastive_loss(
-                           tape.constant(z.leftCols(part)), {0, 0, 1, 1}, t).item();
-  const double second = nmd::supervised_contrastive_loss(
-                            tape.constant(z.rightCols(part)), {1, 2, 2, 1}, t).item();
+  const double first =
+      nmd::supervised_contrastive_loss(tape.constant(z.leftCols(part)), {0, 0, 1, 1}, t).item();
+  const double second =
+      nmd::supervised_contrastive_loss(tape.constant(z.rightCols(part)), {1, 2, 2, 1}, t).item();
   REQUIRE(whole == Approx((first + second) / 2).epsilon(1e-12));
   // Not the loss of the whole batch as one part: the parts' negatives are their own.
   REQUIRE(std::abs(whole - nmd::supervised_contrastive_loss(tape.constant(z), labels, t).item()) >
@@ -172,6 +225,5 @@ TEST_CASE("velocity_mse: value by hand and gradients", "[nmd][losses]") {
   REQUIRE(grad_error(x, [&](nmd::ag::Var v) {
             return nmd::velocity_mse(v, v.tape->constant(target), b);
           }) < 1e-7);
-  REQUIRE_THROWS_AS(nmd::velocity_mse(tape.constant(x), tape.constant(target), 3),
-                    nmd::ShapeError);
+  REQUIRE_THROWS_AS(nmd::velocity_mse(tape.constant(x), tape.constant(target), 3), nmd::ShapeError);
 }

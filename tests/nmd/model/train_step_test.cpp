@@ -50,6 +50,7 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.content_temperature = fl("content_temperature");
   c.w_vel = fl("w_vel");
   c.kl_per_window = fl("kl_per_window") != 0;
+  c.content_cross_style = fl("content_cross_style") != 0;
   c.grid_styles = 2;
   c.grid_contents = 2;
   return c;
@@ -71,6 +72,7 @@ nmd::Triplets triplets_of(const Fixture& f, const std::string& it) {
   t.cont_pos = indices(f.get(it + "cont_pos"));
   t.cont_neg = indices(f.get(it + "cont_neg"));
   t.contents = indices(f.get(it + "contents"));
+  t.styles = indices(f.get(it + "styles"));
   return t;
 }
 
@@ -95,10 +97,9 @@ double tensor_rel(const nmd::Matrix& a, const MatrixD& b) {
 
 void check_losses(const nmd::IterationLosses& got, const Fixture& f, const std::string& it,
                   const nmd::NmdConfig& c) {
-  const std::pair<const char*, double> terms[] = {{"rec", got.rec},   {"kl", got.kl},
-                                                  {"adv", got.adv},   {"sty", got.sty},
-                                                  {"cont", got.cont}, {"vel", got.vel},
-                                                  {"total", got.total}};
+  const std::pair<const char*, double> terms[] = {
+      {"rec", got.rec},   {"kl", got.kl},   {"adv", got.adv},    {"sty", got.sty},
+      {"cont", got.cont}, {"vel", got.vel}, {"total", got.total}};
   for (const auto& [name, value] : terms) {
     INFO(it << "loss." << name << ": C++ " << value << " vs torch "
             << f.scalar(it + "loss." + name));
@@ -189,8 +190,13 @@ TEST_CASE("four content segments per window match PyTorch", "[nmd][train_step]")
   run_case("step_tiny_segments.txt", 1);
 }
 
-TEST_CASE("the training levers match PyTorch: supervised contrastive L_cont, velocity term, "
-          "KL per window",
-          "[nmd][train_step]") {
+TEST_CASE(
+    "the training levers match PyTorch: supervised contrastive L_cont, velocity term, "
+    "KL per window",
+    "[nmd][train_step]") {
   run_case("step_tiny_levers.txt", 1);
+}
+
+TEST_CASE("the cross-style supervised contrastive L_cont matches PyTorch", "[nmd][train_step]") {
+  run_case("step_tiny_cross_style.txt", 1);
 }

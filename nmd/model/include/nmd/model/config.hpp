@@ -36,6 +36,12 @@ struct NmdConfig {
   // other-content window of the batch a negative (losses.hpp); 0: the
   // paper's cosine triplet loss on K sampled partners.
   double content_temperature = 0;
+  // With the supervised contrastive L_cont: a window's positives are the
+  // same-content windows of OTHER styles only, and the windows of its own cell
+  // (same content, same style) are left out of its softmax. Taking every
+  // same-content window as a positive rewards a code that also carries the
+  // style (its own cell's windows are the nearest positives); this does not.
+  bool content_cross_style = false;
   // Weight of the velocity term MSE(diff_t G_M(z_c, z_s), diff_t M) in the
   // coupled objective (losses.hpp, velocity_mse); 0: pose-only reconstruction.
   double w_vel = 0;

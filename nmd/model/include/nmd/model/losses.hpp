@@ -29,10 +29,13 @@ ag::Var clustering_loss(ag::Var z, const std::vector<int>& pos, const std::vecto
 // most. z: C x B, unit columns; labels: B. With parts > 1 the batch is that
 // many equal contiguous parts, each its own batch, and the loss is the mean of
 // their losses: what `parts` processes of a data-parallel run, one part each,
-// average (sampler.hpp, Triplets::parts). Throws ValueError when no member
-// shares a label within its part, or t <= 0. Returns 1 x 1.
+// average (sampler.hpp, Triplets::parts). With `groups` (B, e.g. the style
+// labels), a member of the anchor's label AND group is neither a positive nor
+// in the anchor's softmax: P(a) holds the same label in other groups only, so
+// the code gains nothing from also carrying the group. Throws ValueError when
+// no member has a positive within its part, or t <= 0. Returns 1 x 1.
 ag::Var supervised_contrastive_loss(ag::Var z, const std::vector<int>& labels, double temperature,
-                                    Index parts = 1);
+                                    Index parts = 1, const std::vector<int>* groups = nullptr);
 
 // MSE of the frame-to-frame differences of a decoded sequence and its target,
 // mean over D x (T - 1) B entries: a pose-only MSE lets an oscillation (a

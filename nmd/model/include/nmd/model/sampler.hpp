@@ -29,6 +29,9 @@ struct Triplets {
   // content loss takes every same-content member as a positive and every
   // other-content member as a negative (losses.hpp).
   std::vector<int> contents;
+  // The style label of every batch member (B), for the cross-style variant of
+  // that loss (NmdConfig::content_cross_style).
+  std::vector<int> styles;
   // The batch's independent parts (BatchSampler::set_triplet_groups): every
   // partner, and every contrastive negative, lies in its anchor's part.
   Index parts = 1;
