@@ -106,6 +106,9 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
       cxxopts::value<std::string>()->default_value("1"))(
       "strength", "one style strength (the same as --strengths with one value)",
       cxxopts::value<double>())(
+      "blend-codes",
+      "at strengths between 0 and 1, decode one blended style code (the outputs of the two "
+      "codes are blended by default; nmd transfer --blend-codes)")(
       "calibrate-checks",
       "print the decisive-feature checks' figures and pass rates on the real takes of the "
       "training split (where their thresholds were chosen) into OUT/check-calibration.md; no "
@@ -177,6 +180,7 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   }
   // The figures and the filmstrip show the strongest transfer of the list.
   c.transfer.strength = *std::max_element(c.strengths.begin(), c.strengths.end());
+  c.transfer.blend_outputs = a.count("blend-codes") == 0;
   c.figures = a.count("no-figures") == 0;
   c.probes = a.count("no-probes") == 0;
   c.probe_hop = a["probe-hop"].as<long>();

@@ -67,7 +67,10 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "out-dir", "folder of the outputs of --pairs",
       cxxopts::value<std::string>()->default_value("."))(
       "strength", "0 = the content clip's own style ... 1 = the style clip's",
-      cxxopts::value<double>()->default_value("1"))("hop", "window hop in frames",
+      cxxopts::value<double>()->default_value("1"))(
+      "blend-codes",
+      "at a strength between 0 and 1, decode one blended style code (the outputs of the two "
+      "codes are blended by default)")("hop", "window hop in frames",
                                                     cxxopts::value<long>()->default_value("8"))(
       "no-foot-lock",
       "keep the decoded legs as they are (the feet are pinned where the content "
@@ -97,6 +100,7 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   c.rig_joints = a["rig-joints"].as<std::string>();
   if (!c.rig_joints.empty() && c.rig.empty()) throw UsageError("--rig-joints needs --rig");
   c.options.strength = a["strength"].as<double>();
+  c.options.blend_outputs = a.count("blend-codes") == 0;
   c.options.hop = a["hop"].as<long>();
   c.options.foot_lock = a.count("no-foot-lock") == 0;
   c.options.foot_lock_height = a.count("foot-lock-planar") == 0;

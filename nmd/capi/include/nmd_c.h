@@ -79,6 +79,12 @@ NMD_C_API int nmd_transfer(nmd_session* session, const float* content, int64_t f
 /* out = normalize((1 - a) x + a y), S floats; out may alias x or y. */
 NMD_C_API int nmd_blend_styles(const float* x, const float* y, float a, int32_t style_dim,
                                float* out);
+/* out = two outputs of nmd_transfer for the same content clip (p with one code,
+   q with another) mixed joint by joint: per unit quaternion, normalize((1 - a) p
+   + a q) with q in p's hemisphere; frames * D floats, a in [0, 1]; out may alias
+   p or q. The style strength dial that stays on trained codes (infer/style.hpp). */
+NMD_C_API int nmd_blend_motions(const float* p, const float* q, float a, int64_t floats,
+                                float* out);
 
 /* Foot lock (nmd/infer/foot_lock.hpp), after nmd_transfer: out (frames * D
  * floats, in and out) is the transferred clip, changed in place so the feet

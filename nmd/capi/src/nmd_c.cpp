@@ -131,6 +131,14 @@ int nmd_blend_styles(const float* x, const float* y, float a, int32_t style_dim,
   return report(nmd::infer::blend_styles(x, y, a, style_dim, out));
 }
 
+int nmd_blend_motions(const float* p, const float* q, float a, int64_t floats, float* out) {
+  if (floats < 4 || floats % 4 != 0)
+    return report(nmd::infer::Status::failure(
+        nmd::infer::Code::kInvalidArgument,
+        "nmd_blend_motions: floats must be a positive multiple of 4 (frames * D)"));
+  return report(nmd::infer::blend_motions(p, q, a, floats / 4, out));
+}
+
 int nmd_model_has_rig(const nmd_model* model) {
   return model != nullptr && model->model.has_rig() ? 1 : 0;
 }

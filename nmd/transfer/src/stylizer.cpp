@@ -241,19 +241,26 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
   }
   infer::Session& s = session(options.hop);
   VectorT<float> code = style.cast<float>();
-  if (options.strength < 1.0) {
-    // Blended with the content clip's own style code (infer/style.hpp).
+  VectorT<float> own;
+  const float a = static_cast<float>(options.strength);
+  const bool two_decodes = options.blend_outputs && a > 0.0f && a < 1.0f;
+  if (a < 1.0f) {
+    // Mixed with the content clip's own style code (infer/style.hpp).
     const Timed t(in(&TransferTimings::style));
-    VectorT<float> own(c.style_dim);
+    own.resize(c.style_dim);
     check(s.encode_style(x.data(), x.cols(), own.data()), what);
-    check(infer::blend_styles(own.data(), code.data(), static_cast<float>(options.strength),
-                              c.style_dim, code.data()),
-          what);
+    if (!two_decodes)
+      check(infer::blend_styles(own.data(), code.data(), a, c.style_dim, code.data()), what);
   }
   MatrixT<float> y(x.rows(), x.cols());
   {
     const Timed t(in(&TransferTimings::model));
     check(s.transfer(x.data(), x.cols(), code.data(), y.data()), what);
+    if (two_decodes) {
+      MatrixT<float> y_own(x.rows(), x.cols());
+      check(s.transfer(x.data(), x.cols(), own.data(), y_own.data()), what);
+      check(infer::blend_motions(y_own.data(), y.data(), a, y.size() / 4, y.data()), what);
+    }
   }
   MatrixD yd = y.cast<double>();
   if (options.foot_lock) {

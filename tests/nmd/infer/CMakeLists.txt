@@ -4,7 +4,7 @@
 # -fno-rtti and Eigen's malloc guard; it links nothing that instantiates Eigen
 # otherwise, so the guard is the only flavour of Eigen in the executable).
 nmd_add_test(test_infer
-  SOURCES parity_test.cpp load_test.cpp
+  SOURCES parity_test.cpp load_test.cpp style_test.cpp
   LIBS nmd::train nmd::infer)
 nmd_add_test(test_infer_alloc
   SOURCES alloc_test.cpp infer_noexcept.cpp

@@ -104,6 +104,8 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
   expect(session.encode_style(style_clip.data(), 120, code.data()), Code::kOk);
   expect(session.encode_style(style_clip.data(), 7, blended.data()), Code::kOk);
   expect(nmd::infer::blend_styles(code.data(), blended.data(), 0.3f, S, blended.data()), Code::kOk);
+  expect(nmd::infer::blend_motions(content.data(), content.data() + D, 0.3f, 4 * J, out.data()),
+         Code::kOk);
   for (const Index frames : {Index(1), Index(20), Index(32), Index(77), Index(200)})
     expect(session.transfer(content.data(), frames, blended.data(), out.data()), Code::kOk);
   expect(session.content_codes(content.data(), 200, 50, codes.data()), Code::kOk);

@@ -51,6 +51,10 @@ std::unique_ptr<ClipModel> load_clip_model_bytes(std::vector<unsigned char> byte
 struct TransferOptions {
   Index hop = 8;          // window hop in frames (at 30 fps), 1 <= hop <= T
   double strength = 1.0;  // 0: the content clip's own style code, 1: the style clip's
+  // How a strength between 0 and 1 mixes the two styles: true, the outputs of
+  // the two codes joint by joint (two decodes); false, one decode of the
+  // blended code (infer/style.hpp says why outputs are the default).
+  bool blend_outputs = true;
   // Pin the feet where the content clip plants them (infer/foot_lock.hpp),
   // on the content clip's own skeleton (make_rig) at 30 fps.
   bool foot_lock = true;
