@@ -12,6 +12,7 @@ add_library(nmd_eval
   src/decisive.cpp
   src/probes.cpp
   src/foot_figure.cpp
+  src/position_features.cpp
   src/protocol.cpp
   src/report.cpp
   src/figures.cpp

@@ -3,6 +3,7 @@
 #include "nmd/eval/classifier_set.hpp"
 
 #include "nmd/core/error.hpp"
+#include "nmd/eval/position_features.hpp"
 #include "nmd/io/safetensors.hpp"
 
 namespace nmd::eval {
@@ -25,6 +26,33 @@ Index parse_index(const io::Checkpoint& ck, const std::string& key) {
 
 const std::unique_ptr<MotionClassifier>& net_of(const ClassifierSet& set, int k) {
   return k == 0 ? set.content : k == 1 ? set.style : set.style_dyn;
+}
+
+void write_net(io::SafetensorsWriter& w, const std::string& n, MotionClassifier& net) {
+  w.set_metadata(n + ".hidden", std::to_string(net.config().hidden));
+  w.set_metadata(n + ".classes", std::to_string(net.config().classes));
+  w.set_metadata(n + ".input", input_name(net.config().input));
+  for (ag::Param* p : net.params()) w.add(p->name, p->value);
+}
+
+std::unique_ptr<MotionClassifier> read_net(const io::Checkpoint& ck, const std::string& n,
+                                           Index features, Index frames, Index labels) {
+  ClassifierConfig c;
+  c.features = features;
+  c.frames = frames;
+  c.hidden = parse_index(ck, n + ".hidden");
+  c.classes = parse_index(ck, n + ".classes");
+  try {
+    c.input = parse_input(ck.metadata(n + ".input"));
+  } catch (const ValueError& e) {
+    throw IoError(cat("classifiers ", ck.path(), ": ", e.what()));
+  }
+  if (c.classes != labels)
+    throw IoError(cat("classifiers ", ck.path(), ": ", n, " has ", c.classes, " classes for ",
+                      labels, " labels"));
+  auto net = std::make_unique<MotionClassifier>(n, c, 0);
+  for (ag::Param* p : net->params()) p->value = ck.matrix(p->name, p->rows(), p->cols());
+  return net;
 }
 
 }  // namespace
@@ -51,11 +79,20 @@ void save_classifiers(const std::string& path, const ClassifierSet& set) {
   for (int k = 0; k < 3; ++k) {
     const std::unique_ptr<MotionClassifier>& net = net_of(set, k);
     if (!net) throw ValueError(cat("save_classifiers: the ", kNets[k], " classifier is missing"));
-    const std::string n = kNets[k];
-    w.set_metadata(n + ".hidden", std::to_string(net->config().hidden));
-    w.set_metadata(n + ".classes", std::to_string(net->config().classes));
-    w.set_metadata(n + ".input", input_name(net->config().input));
-    for (ag::Param* p : net->params()) w.add(p->name, p->value);
+    write_net(w, kNets[k], *net);
+  }
+  if (set.content_pos) {
+    const Index p = position_feature_dim(static_cast<Index>(set.rotating_joints.size()));
+    if (set.content_pos->config().features != p || set.pos_stats.mean.size() != p ||
+        set.pos_stats.stddev.size() != p || set.pos_stats.dyn_std.size() != p)
+      throw ValueError(cat("save_classifiers: content_pos reads ",
+                           set.content_pos->config().features, " features with statistics of ",
+                           set.pos_stats.mean.size(), ", expected ", p));
+    w.set_metadata("content_pos.features", kPositionFeatures);
+    w.add_vector("content_pos.stats.mean", set.pos_stats.mean);
+    w.add_vector("content_pos.stats.stddev", set.pos_stats.stddev);
+    w.add_vector("content_pos.stats.dyn_std", set.pos_stats.dyn_std);
+    write_net(w, "content_pos", *set.content_pos);
   }
   w.write(path);
 }
@@ -79,24 +116,23 @@ ClassifierSet load_classifiers(const std::string& path) {
   set.stats.stddev = ck.vector("stats.stddev", d);
   set.stats.dyn_std = ck.vector("stats.dyn_std", d);
   for (int k = 0; k < 3; ++k) {
-    const std::string n = kNets[k];
-    ClassifierConfig c;
-    c.features = d;
-    c.frames = set.frames;
-    c.hidden = parse_index(ck, n + ".hidden");
-    c.classes = parse_index(ck, n + ".classes");
-    try {
-      c.input = parse_input(ck.metadata(n + ".input"));
-    } catch (const ValueError& e) {
-      throw IoError(cat("classifiers ", path, ": ", e.what()));
-    }
     const Index want = static_cast<Index>(k == 0 ? set.contents.size() : set.styles.size());
-    if (c.classes != want)
-      throw IoError(
-          cat("classifiers ", path, ": ", n, " has ", c.classes, " classes for ", want, " labels"));
-    auto net = std::make_unique<MotionClassifier>(n, c, 0);
-    for (ag::Param* p : net->params()) p->value = ck.matrix(p->name, p->rows(), p->cols());
-    (k == 0 ? set.content : k == 1 ? set.style : set.style_dyn) = std::move(net);
+    (k == 0   ? set.content
+     : k == 1 ? set.style
+              : set.style_dyn) = read_net(ck, kNets[k], d, set.frames, want);
+  }
+  if (ck.has_metadata("content_pos.hidden")) {
+    const std::string features =
+        ck.has_metadata("content_pos.features") ? ck.metadata("content_pos.features") : "";
+    if (features != kPositionFeatures)
+      throw IoError(cat("classifiers ", path, ": content_pos reads features '", features,
+                        "', this build computes '", kPositionFeatures, "'"));
+    const Index p = position_feature_dim(static_cast<Index>(set.rotating_joints.size()));
+    set.pos_stats.mean = ck.vector("content_pos.stats.mean", p);
+    set.pos_stats.stddev = ck.vector("content_pos.stats.stddev", p);
+    set.pos_stats.dyn_std = ck.vector("content_pos.stats.dyn_std", p);
+    set.content_pos =
+        read_net(ck, "content_pos", p, set.frames, static_cast<Index>(set.contents.size()));
   }
   return set;
 }

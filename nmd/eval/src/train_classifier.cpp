@@ -8,15 +8,18 @@
 #include "nmd/autograd/ops.hpp"
 #include "nmd/autograd/optim.hpp"
 #include "nmd/core/error.hpp"
+#include "nmd/eval/position_features.hpp"
+#include "nmd/io/bvh.hpp"
+#include "nmd/io/mirror.hpp"
+#include "nmd/io/resample.hpp"
 
 namespace nmd::eval {
 namespace {
 
-std::vector<int> labels_of(const io::Dataset& dataset, const std::vector<Index>& ids,
-                           Target target) {
+std::vector<int> labels_of(const WindowSource& source, const std::vector<Index>& ids) {
   std::vector<int> out;
   out.reserve(ids.size());
-  for (Index id : ids) out.push_back(window_label(dataset, id, target));
+  for (Index id : ids) out.push_back(source.label(id));
   return out;
 }
 
@@ -57,8 +60,117 @@ InputStats input_stats(const io::Dataset& dataset, const std::vector<Index>& tra
   return s;
 }
 
+WindowSource dataset_source(const io::Dataset& dataset, Target target) {
+  WindowSource s;
+  s.features = dataset.dim();
+  s.frames = dataset.window_length();
+  s.classes = static_cast<Index>(target == Target::Content ? dataset.contents().size()
+                                                           : dataset.styles().size());
+  s.batch = [&dataset](const std::vector<Index>& ids) { return dataset.batch(ids, false); };
+  s.label = [&dataset, target](Index id) { return window_label(dataset, id, target); };
+  return s;
+}
+
+std::vector<Matrix> position_takes(const io::Dataset& dataset, const std::string& bvh_dir,
+                                   const std::vector<std::string>& joints) {
+  const std::vector<io::DatasetTake>& takes = dataset.takes();
+  std::vector<Matrix> out(takes.size());
+  std::vector<int> original(takes.size(), -1);  // by source: the unmirrored take
+  for (std::size_t i = 0; i < takes.size(); ++i)
+    if (!takes[i].mirrored)
+      original.at(static_cast<std::size_t>(takes[i].source)) = static_cast<int>(i);
+  std::vector<io::Motion> motions(takes.size());
+  const double fps = dataset.options().fps;
+  for (std::size_t i = 0; i < takes.size(); ++i) {
+    const io::DatasetTake& t = takes[i];
+    if (t.mirrored) continue;
+    io::Motion m = io::read_bvh(bvh_dir + "/" + t.name + ".bvh");
+    if (std::abs(m.fps() - fps) > 1e-6 * fps) m = io::resample(m, fps);
+    if (m.num_frames() != t.frames)
+      throw ValueError(cat(t.name, ": ", m.num_frames(), " frames in the BVH file, ", t.frames,
+                           " in the data set"));
+    out[i] = position_features(m, joints);
+    motions[i] = std::move(m);
+  }
+  for (std::size_t i = 0; i < takes.size(); ++i) {
+    const io::DatasetTake& t = takes[i];
+    if (!t.mirrored) continue;
+    const int o = original.at(static_cast<std::size_t>(t.source));
+    if (o < 0) throw ValueError(cat(t.name, ": a mirrored take without its source"));
+    out[i] = position_features(io::mirror(motions[static_cast<std::size_t>(o)]), joints);
+    if (out[i].cols() != t.frames)
+      throw ValueError(cat(t.name, ": the mirror has ", out[i].cols(), " frames, not ", t.frames));
+  }
+  return out;
+}
+
+WindowSource position_source(const io::Dataset& dataset, const std::vector<Matrix>& takes,
+                             Target target) {
+  if (takes.size() != dataset.takes().size() || takes.empty())
+    throw ValueError(cat("position_source: ", takes.size(), " takes for a data set of ",
+                         dataset.takes().size()));
+  WindowSource s;
+  s.features = takes.front().rows();
+  s.frames = dataset.window_length();
+  s.classes = static_cast<Index>(target == Target::Content ? dataset.contents().size()
+                                                           : dataset.styles().size());
+  const Index t = s.frames;
+  s.batch = [&dataset, &takes, t](const std::vector<Index>& ids) {
+    const Index b = static_cast<Index>(ids.size());
+    Matrix x(takes.front().rows(), t * b);
+    for (Index i = 0; i < b; ++i) {
+      const io::DatasetWindow& w =
+          dataset.windows().at(static_cast<std::size_t>(ids[static_cast<std::size_t>(i)]));
+      const Matrix& take = takes[static_cast<std::size_t>(w.take)];
+      for (Index k = 0; k < t; ++k) x.col(k * b + i) = take.col(w.start + k);
+    }
+    return x;
+  };
+  s.label = [&dataset, target](Index id) { return window_label(dataset, id, target); };
+  return s;
+}
+
+InputStats position_stats(const io::Dataset& dataset, const std::vector<Matrix>& takes,
+                          const std::vector<Index>& train_windows) {
+  if (train_windows.empty()) throw ValueError("position_stats: no training windows");
+  const Index p = takes.front().rows();
+  const double floor = dataset.options().std_floor;
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(p), sum_sq = Eigen::VectorXd::Zero(p);
+  double n = 0;
+  for (std::size_t i = 0; i < takes.size(); ++i) {
+    if (dataset.takes()[i].split != io::Split::Train) continue;
+    const Eigen::MatrixXd x = takes[i].cast<double>();
+    sum += x.rowwise().sum();
+    n += static_cast<double>(x.cols());
+  }
+  if (n == 0) throw ValueError("position_stats: no training frames");
+  const Eigen::VectorXd mean = sum / n;
+  for (std::size_t i = 0; i < takes.size(); ++i) {
+    if (dataset.takes()[i].split != io::Split::Train) continue;
+    const Eigen::MatrixXd x = takes[i].cast<double>();
+    sum_sq += (x.colwise() - mean).array().square().rowwise().sum().matrix();
+  }
+  InputStats s;
+  s.mean = mean.cast<Scalar>();
+  s.stddev = (sum_sq / n).array().sqrt().max(floor).matrix().cast<Scalar>();
+  const WindowSource source = position_source(dataset, takes, Target::Content);
+  Eigen::VectorXd dyn = Eigen::VectorXd::Zero(p);
+  for (Index id : train_windows) {
+    const Eigen::MatrixXd x = source.batch({id}).cast<double>();  // P x T
+    dyn += (x.colwise() - x.rowwise().mean()).array().square().rowwise().sum().matrix();
+  }
+  const double m = static_cast<double>(train_windows.size()) * static_cast<double>(source.frames);
+  s.dyn_std = (dyn / m).array().sqrt().max(floor).matrix().cast<Scalar>();
+  return s;
+}
+
 double window_accuracy(MotionClassifier& net, const io::Dataset& dataset,
                        const std::vector<Index>& ids, Target target, const InputStats& stats) {
+  return window_accuracy(net, dataset_source(dataset, target), ids, stats);
+}
+
+double window_accuracy(MotionClassifier& net, const WindowSource& source,
+                       const std::vector<Index>& ids, const InputStats& stats) {
   if (ids.empty()) return -1;
   constexpr std::size_t kBatch = 256;
   Index hits = 0;
@@ -67,8 +179,8 @@ double window_accuracy(MotionClassifier& net, const io::Dataset& dataset,
     const std::vector<Index> chunk(ids.begin() + static_cast<std::ptrdiff_t>(first),
                                    ids.begin() + static_cast<std::ptrdiff_t>(last));
     const Index b = static_cast<Index>(chunk.size());
-    const Matrix logits = net.window_logits(dataset.batch(chunk, false), b, stats);
-    hits += correct(logits, labels_of(dataset, chunk, target));
+    const Matrix logits = net.window_logits(source.batch(chunk), b, stats);
+    hits += correct(logits, labels_of(source, chunk));
   }
   return static_cast<double>(hits) / static_cast<double>(ids.size());
 }
@@ -106,16 +218,25 @@ TrainedClassifier train_classifier(
     const ClassifierTrainOptions& options,
     const std::function<void(const ClassifierProgress&)>& on_progress,
     const std::function<void(const ClassifierEpoch&)>& on_epoch) {
+  return train_classifier(dataset_source(dataset, target), name, input, stats, train, validation,
+                          options, on_progress, on_epoch);
+}
+
+TrainedClassifier train_classifier(
+    const WindowSource& source, const std::string& name, ClassifierInput input,
+    const InputStats& stats, const std::vector<Index>& train, const std::vector<Index>& validation,
+    const ClassifierTrainOptions& options,
+    const std::function<void(const ClassifierProgress&)>& on_progress,
+    const std::function<void(const ClassifierEpoch&)>& on_epoch) {
   if (train.empty()) throw ValueError(cat("classifier ", name, ": no training windows"));
   if (options.epochs < 1 || options.batch < 1)
     throw ValueError(cat("classifier ", name, ": epochs ", options.epochs, " and batch ",
                          options.batch, " must be positive"));
   ClassifierConfig config;
-  config.features = dataset.dim();
-  config.frames = dataset.window_length();
+  config.features = source.features;
+  config.frames = source.frames;
   config.hidden = options.hidden;
-  config.classes = static_cast<Index>(target == Target::Content ? dataset.contents().size()
-                                                                : dataset.styles().size());
+  config.classes = source.classes;
   config.input = input;
 
   TrainedClassifier result;
@@ -143,8 +264,8 @@ TrainedClassifier train_classifier(
       const std::vector<Index> ids(order.begin() + static_cast<std::ptrdiff_t>(first),
                                    order.begin() + static_cast<std::ptrdiff_t>(last));
       const Index b = static_cast<Index>(ids.size());
-      const std::vector<int> labels = labels_of(dataset, ids, target);
-      const Matrix x = prepare_input(dataset.batch(ids, false), b, input, stats);
+      const std::vector<int> labels = labels_of(source, ids);
+      const Matrix x = prepare_input(source.batch(ids), b, input, stats);
       tape.clear();
       adam.zero_grad();
       const ag::Var logits = net.logits(tape, x, b);
@@ -163,7 +284,7 @@ TrainedClassifier train_classifier(
     e.epoch = epoch;
     e.loss = loss_sum / static_cast<double>(seen);
     e.train_accuracy = static_cast<double>(hits) / static_cast<double>(seen);
-    e.validation_accuracy = window_accuracy(net, dataset, validation, target, stats);
+    e.validation_accuracy = window_accuracy(net, source, validation, stats);
     e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     result.history.push_back(e);
     if (on_epoch) on_epoch(e);

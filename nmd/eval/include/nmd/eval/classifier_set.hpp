@@ -1,7 +1,8 @@
-// The three classifiers of the evaluation (content, style, style from the
-// dynamics) with their input statistics, label vocabularies and the feature
-// layout they read, saved together as one safetensors file (docs/evaluation.md).
-// Dimensions: D features, T window frames.
+// The classifiers of the evaluation (content, style, style from the dynamics,
+// and optionally a second content judge on joint positions) with their input
+// statistics, label vocabularies and the feature layout they read, saved
+// together as one safetensors file (docs/evaluation.md).
+// Dimensions: D features, P position features, T window frames.
 #pragma once
 
 #include <map>
@@ -22,6 +23,11 @@ struct ClassifierSet {
   Index frames = 32;                          // T
   Index hop = 8;                              // window hop when classifying a clip
   std::unique_ptr<MotionClassifier> content, style, style_dyn;
+  // The second content judge (may be null: files before it lack it). It reads
+  // position_features() of the motion's rotating_joints, P = 3 J + 3, with its
+  // own statistics of the training split.
+  std::unique_ptr<MotionClassifier> content_pos;
+  InputStats pos_stats;                      // P each
   std::map<std::string, std::string> notes;  // free metadata: accuracies, command, date
 
   Index features() const { return stats.mean.size(); }  // D
@@ -31,9 +37,12 @@ struct ClassifierSet {
 std::vector<std::string> rotating_joint_names(const io::FeatureLayout& layout);
 
 // Writes atomically; the parameters are stored under "<net>.gru.*", "<net>.out.*"
-// with net = content, style, style_dyn.
+// with net = content, style, style_dyn, and content_pos when present (its
+// statistics as "content_pos.stats.*", its feature layout as metadata
+// content_pos.features = kPositionFeatures).
 void save_classifiers(const std::string& path, const ClassifierSet& set);
-// Throws IoError naming the file and what is missing or mis-shaped.
+// Throws IoError naming the file and what is missing or mis-shaped; a file
+// without content_pos loads with a null content_pos.
 ClassifierSet load_classifiers(const std::string& path);
 
 // Throws ValueError unless `layout` is the one the classifiers read (same
