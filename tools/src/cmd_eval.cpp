@@ -232,6 +232,10 @@ void log_row(const eval::RowResult& r) {
       r.name, 100 * r.cra_stat.mean, 100 * r.cra_stat.std, 100 * r.sra_stat.mean,
       100 * r.sra_stat.std, 100 * r.sra_dyn_stat.mean, 100 * r.sra_dyn_stat.std,
       100 * r.own_style_stat.mean);
+  if (r.has_cra_pos())
+    spdlog::info("{:<24} CRA-2 (positions) {:5.1f} ± {:4.1f}  CRA both {:5.1f} ± {:4.1f}", "",
+                 100 * r.cra_pos_stat.mean, 100 * r.cra_pos_stat.std, 100 * r.cra_both_stat.mean,
+                 100 * r.cra_both_stat.std);
   if (r.checks.pairs > 0)
     spdlog::info("{:<24} decisive checks pass on {:.1f}% of {} pairs, with the content judge {:.1f}%",
                  "", 100.0 * static_cast<double>(r.checks.all_passed) / static_cast<double>(r.checks.pairs),
@@ -288,6 +292,7 @@ int cmd_eval(int argc, char** argv) {
   classifiers.content->set_num_threads(c.threads);
   classifiers.style->set_num_threads(c.threads);
   classifiers.style_dyn->set_num_threads(c.threads);
+  if (classifiers.content_pos) classifiers.content_pos->set_num_threads(c.threads);
   if (classifiers.data_set != c.set)
     throw UsageError(cat("the classifiers in ", c.classifiers, " were trained on ",
                          classifiers.data_set, ", not on --set ", c.set));
@@ -326,6 +331,9 @@ int cmd_eval(int argc, char** argv) {
   report.styles = ds.styles();
   report.classifier_notes = classifiers.notes;
   report.files.push_back({"classifiers", c.classifiers, eval::sha256_file(c.classifiers)});
+  if (!classifiers.content_pos)
+    report.remarks.push_back(cat("no second content judge in ", c.classifiers,
+                                 ": no CRA-2 column (docs/evaluation.md, the position judge)"));
 
   eval::Protocol protocol(classifiers, clips, trials);
   if (protocol.has_checks())

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "nmd/core/error.hpp"
+#include "nmd/eval/position_features.hpp"
 #include "nmd/eval/train_classifier.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/features.hpp"
@@ -47,11 +48,19 @@ std::vector<ClipLabel> clip_labels(const std::vector<EvalClip>& clips) {
   return out;
 }
 
-Prediction classify(ClassifierSet& classifiers, const Matrix& raw) {
+Prediction classify(ClassifierSet& classifiers, const Matrix& raw, const io::Motion* motion,
+                    const io::Pose* pose) {
   Prediction p;
   p.content = classifiers.content->classify_clip(raw, classifiers.stats, classifiers.hop);
   p.style = classifiers.style->classify_clip(raw, classifiers.stats, classifiers.hop);
   p.style_dyn = classifiers.style_dyn->classify_clip(raw, classifiers.stats, classifiers.hop);
+  if (classifiers.content_pos && motion != nullptr) {
+    const Matrix x = pose != nullptr
+                         ? position_features(*motion, *pose, classifiers.rotating_joints)
+                         : position_features(*motion, classifiers.rotating_joints);
+    p.content_pos =
+        classifiers.content_pos->classify_clip(x, classifiers.pos_stats, classifiers.hop);
+  }
   return p;
 }
 
@@ -63,9 +72,10 @@ RowResult score_row(const std::string& name, const std::vector<std::vector<ClipP
   r.content_confusion = Confusion(contents);
   r.style_confusion = Confusion(styles);
   r.style_dyn_confusion = Confusion(styles);
+  bool all_pos = true;  // every pair has a position prediction
   for (const std::vector<ClipPair>& trial : trials) {
     Confusion content(contents), style(styles), style_dyn(styles);
-    Index own = 0, own_dyn = 0;
+    Index own = 0, own_dyn = 0, pos = 0, both = 0;
     for (const ClipPair& p : trial) {
       PairJudgement j = judge(p);
       const int want_content = clips.at(static_cast<std::size_t>(p.content_clip)).content;
@@ -76,6 +86,9 @@ RowResult score_row(const std::string& name, const std::vector<std::vector<ClipP
       style_dyn.add(want_style, j.style.style_dyn);
       own += j.style.style == own_style;
       own_dyn += j.style.style_dyn == own_style;
+      all_pos = all_pos && j.content.content_pos >= 0;
+      pos += j.content.content_pos == want_content;
+      both += j.content.content_pos == want_content && j.content.content == want_content;
       r.pairs.push_back({static_cast<int>(&trial - trials.data()),
                          static_cast<int>(&p - trial.data()), p, std::move(j)});
     }
@@ -85,6 +98,8 @@ RowResult score_row(const std::string& name, const std::vector<std::vector<ClipP
     const double n = trial.empty() ? 1.0 : static_cast<double>(trial.size());
     r.own_style.push_back(static_cast<double>(own) / n);
     r.own_style_dyn.push_back(static_cast<double>(own_dyn) / n);
+    r.cra_pos.push_back(static_cast<double>(pos) / n);
+    r.cra_both.push_back(static_cast<double>(both) / n);
     r.content_confusion.merge(content);
     r.style_confusion.merge(style);
     r.style_dyn_confusion.merge(style_dyn);
@@ -94,6 +109,13 @@ RowResult score_row(const std::string& name, const std::vector<std::vector<ClipP
   r.sra_dyn_stat = mean_std(r.sra_dyn);
   r.own_style_stat = mean_std(r.own_style);
   r.own_style_dyn_stat = mean_std(r.own_style_dyn);
+  if (all_pos && !trials.empty()) {
+    r.cra_pos_stat = mean_std(r.cra_pos);
+    r.cra_both_stat = mean_std(r.cra_both);
+  } else {
+    r.cra_pos.clear();
+    r.cra_both.clear();
+  }
   return r;
 }
 
@@ -253,7 +275,10 @@ const Prediction& Protocol::clip_prediction(int clip) {
   if (it == clip_cache_.end())
     it = clip_cache_
              .emplace(clip,
-                      classify(classifiers_, clips_.at(static_cast<std::size_t>(clip)).features))
+                      [&] {
+                        const EvalClip& c = clips_.at(static_cast<std::size_t>(clip));
+                        return classify(classifiers_, c.features, motions_ ? &c.motion : nullptr);
+                      }())
              .first;
   return it->second;
 }
@@ -334,14 +359,24 @@ RowResult Protocol::output_style_clip() {
   });
 }
 
+PairJudgement Protocol::judge_features(const ClipPair& p, const Matrix& out,
+                                       const io::FeatureLayout* layout) {
+  if (layout == nullptr || !has_motions()) {
+    const Prediction q = classify(classifiers_, out);
+    return {q, q, {}, {}};
+  }
+  const io::Motion motion = features_motion(out, *layout, p);
+  const Prediction q = classify(classifiers_, out, &motion);
+  PairJudgement j{q, q, {}, {}};
+  judge_output(p, motion, j);
+  return j;
+}
+
 RowResult Protocol::posture_swap_row(const io::FeatureLayout* layout) {
   return score("posture swap", [&](const ClipPair& p) {
     const Matrix out = posture_swap(clips_[static_cast<std::size_t>(p.content_clip)].features,
                                     clips_[static_cast<std::size_t>(p.style_clip)].features);
-    const Prediction q = classify(classifiers_, out);
-    PairJudgement j{q, q, {}, {}};
-    if (layout != nullptr && has_motions()) judge_output(p, features_motion(out, *layout, p), j);
-    return j;
+    return judge_features(p, out, layout);
   });
 }
 
@@ -350,10 +385,7 @@ RowResult Protocol::still_pose_row(const io::FeatureLayout* layout) {
     const EvalClip& content = clips_[static_cast<std::size_t>(p.content_clip)];
     const Matrix out = still_pose(clips_[static_cast<std::size_t>(p.style_clip)].features,
                                   content.features.cols());
-    const Prediction q = classify(classifiers_, out);
-    PairJudgement j{q, q, {}, {}};
-    if (layout != nullptr && has_motions()) judge_output(p, features_motion(out, *layout, p), j);
-    return j;
+    return judge_features(p, out, layout);
   });
 }
 
@@ -389,7 +421,7 @@ RowResult Protocol::model_row(const std::string& name, Stylizer& stylizer,
     const Matrix out = transfer_output(
         stylizer, clips_[static_cast<std::size_t>(p.content_clip)].motion,
         code_of(own_code ? p.content_clip : p.style_clip), layout, options, &motion);
-    return classify(classifiers_, out);
+    return classify(classifiers_, out, &motion);
   };
   RowResult row = score(name, [&](const ClipPair& p) {
     PairJudgement j;

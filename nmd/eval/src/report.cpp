@@ -45,6 +45,14 @@ std::string json_number(double x) {
   return buf;
 }
 
+// A report whose rows carry the second content judge: the CRA-2 / CRA both
+// columns are shown.
+bool has_position_judge(const EvalReport& r) {
+  for (const RowResult& row : r.rows)
+    if (row.has_cra_pos()) return true;
+  return false;
+}
+
 std::string json_list(const std::vector<double>& v) {
   std::string s = "[";
   for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + json_number(v[i]);
@@ -255,14 +263,20 @@ std::string report_markdown(const EvalReport& r) {
       << pct(1.0 / static_cast<double>(r.contents.size())) << " for CRA and "
       << pct(1.0 / static_cast<double>(r.styles.size())) << " for SRA\n\n";
 
-  out << "| row | CRA | SRA | SRA-dyn | own style | own style-dyn | checks | CRA & checks |\n"
-         "|---|---:|---:|---:|---:|---:|---:|---:|\n";
+  const bool pos = has_position_judge(r);
+  out << "| row | CRA |" << (pos ? " CRA-2 | CRA both |" : "")
+      << " SRA | SRA-dyn | own style | own style-dyn | checks | CRA & checks |\n"
+         "|---|---:|"
+      << (pos ? "---:|---:|" : "") << "---:|---:|---:|---:|---:|---:|\n";
   for (const RowResult& row : r.rows) {
     const CheckSummary& k = row.checks;
-    out << "| " << row.name << " | " << pct_stat(row.cra_stat) << " | " << pct_stat(row.sra_stat)
-        << " | " << pct_stat(row.sra_dyn_stat) << " | " << pct_stat(row.own_style_stat) << " | "
-        << pct_stat(row.own_style_dyn_stat) << " | " << share(k.all_passed, k.pairs) << " | "
-        << share(k.judge_and_checks, k.pairs) << " |\n";
+    out << "| " << row.name << " | " << pct_stat(row.cra_stat) << " | ";
+    if (pos)
+      out << (row.has_cra_pos() ? pct_stat(row.cra_pos_stat) : "–") << " | "
+          << (row.has_cra_pos() ? pct_stat(row.cra_both_stat) : "–") << " | ";
+    out << pct_stat(row.sra_stat) << " | " << pct_stat(row.sra_dyn_stat) << " | "
+        << pct_stat(row.own_style_stat) << " | " << pct_stat(row.own_style_dyn_stat) << " | "
+        << share(k.all_passed, k.pairs) << " | " << share(k.judge_and_checks, k.pairs) << " |\n";
   }
   out << "\nCRA: the content classifier gives the content clip's content. SRA: the style "
          "classifier gives the style clip's style. SRA-dyn: the same for the classifier that "
@@ -272,12 +286,19 @@ std::string report_markdown(const EvalReport& r) {
          "pose held "
          "still\" is the style clip's mean pose for the content clip's length, the output of a "
          "model that moves nothing (its SRA-dyn is what the style-dyn classifier's answer for "
-         "no movement earns). Own style (own style-dyn): the style (style-dyn) classifier gives the "
+         "no movement earns). Own style (own style-dyn): the style (style-dyn) classifier gives "
+         "the "
          "content clip's own style; for a model's self-reconstruction row (every content clip "
          "decoded with its own style code, strength 0) that is the rate it keeps its style, and "
          "its CRA is the decoder's ceiling. Checks: the share of pairs whose output passes every "
          "decisive-feature check of its content label (below); CRA & checks: the content "
-         "classifier and the checks both say the content is there.\n\n";
+         "classifier and the checks both say the content is there.";
+  if (pos)
+    out << " CRA-2: the second content judge, which sees joint positions in the pelvis' facing "
+           "frame with the root's planar velocity and turn rate (no rotations, no world path), "
+           "gives the content clip's content; CRA both: both content judges do (– : a row whose "
+           "output has no motion to read positions from).";
+  out << "\n\n";
   markdown_checks(out, r);
   markdown_probes(out, r);
   markdown_grounding(out, r);
@@ -309,6 +330,13 @@ std::string report_markdown(const EvalReport& r) {
       out << "| " << row.name << " | " << m << " |";
       for (double v : *values) out << " " << pct(v) << " |";
       out << "\n";
+      if (values == &row.cra && row.has_cra_pos()) {
+        out << "| " << row.name << " | CRA-2 |";
+        for (double v : row.cra_pos) out << " " << pct(v) << " |";
+        out << "\n| " << row.name << " | CRA both |";
+        for (double v : row.cra_both) out << " " << pct(v) << " |";
+        out << "\n";
+      }
     }
   }
   out << "\n";
@@ -414,6 +442,15 @@ std::string report_json(const EvalReport& r) {
       out << "      \"" << m << "\": {\"mean\": " << json_number(v.first->mean)
           << ", \"std\": " << json_number(v.first->std) << ", \"trials\": " << json_list(*v.second)
           << "},\n";
+    if (row.has_cra_pos()) {
+      const std::pair<const char*, std::pair<const MeanStd*, const std::vector<double>*>> pos[] = {
+          {"cra_pos", {&row.cra_pos_stat, &row.cra_pos}},
+          {"cra_both", {&row.cra_both_stat, &row.cra_both}}};
+      for (const auto& [m, v] : pos)
+        out << "      \"" << m << "\": {\"mean\": " << json_number(v.first->mean)
+            << ", \"std\": " << json_number(v.first->std)
+            << ", \"trials\": " << json_list(*v.second) << "},\n";
+    }
     out << "      \"content_confusion\": " << json_confusion(row.content_confusion) << ",\n";
     out << "      \"style_confusion\": " << json_confusion(row.style_confusion) << ",\n";
     out << "      \"style_dyn_confusion\": " << json_confusion(row.style_dyn_confusion);
@@ -455,7 +492,10 @@ std::string pairs_csv(const EvalReport& r) {
          "predicted_style,predicted_style_dyn";
   for (const std::string& n : grounding_metric_names()) out << "," << n;
   for (const std::string& n : check_names()) out << ",check_" << n;
-  out << ",checks_all\n";
+  out << ",checks_all";
+  const bool pos = has_position_judge(r);
+  if (pos) out << ",predicted_content_pos";
+  out << "\n";
   auto name_of = [](const std::vector<std::string>& names, int id) {
     return id >= 0 && static_cast<std::size_t>(id) < names.size()
                ? names[static_cast<std::size_t>(id)]
@@ -488,6 +528,11 @@ std::string pairs_csv(const EvalReport& r) {
       } else {
         for (int k = 0; k <= kChecks; ++k) out << ",";
       }
+      if (pos)
+        out << ","
+            << (p.judgement.content.content_pos < 0
+                    ? std::string()
+                    : csv_field(name_of(r.contents, p.judgement.content.content_pos)));
       out << "\n";
     }
   return out.str();

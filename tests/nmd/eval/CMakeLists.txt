@@ -3,6 +3,7 @@
 # and `nmd eval` end to end on a tiny setting.
 nmd_add_test(test_eval
   SOURCES pairs_test.cpp metrics_test.cpp protocol_test.cpp classifier_test.cpp grounding_test.cpp
+    position_judge_test.cpp
     decisive_test.cpp probes_test.cpp
   LIBS nmd::eval nmd::plot)
 

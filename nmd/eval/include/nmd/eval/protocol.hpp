@@ -44,13 +44,19 @@ std::vector<EvalClip> split_clips(const io::Dataset& dataset, io::Split split,
 // The labels of a set of clips, for the sampler.
 std::vector<ClipLabel> clip_labels(const std::vector<EvalClip>& clips);
 
-// What the three classifiers say of one clip.
+// What the classifiers say of one clip; content_pos is the second content
+// judge's (position features), -1 when the set has no such judge or no motion
+// was given.
 struct Prediction {
   int content = 0;
   int style = 0;
   int style_dyn = 0;
+  int content_pos = -1;
 };
-Prediction classify(ClassifierSet& classifiers, const Matrix& raw);
+// `motion` (the clip as a motion, the same frames as `raw`) feeds the position
+// judge; `pose`, its forward kinematics when already computed.
+Prediction classify(ClassifierSet& classifiers, const Matrix& raw,
+                    const io::Motion* motion = nullptr, const io::Pose* pose = nullptr);
 
 // What a row's output is judged by for one pair: `content` is the prediction of
 // what the content classifier reads, `style` of what the style classifiers read
@@ -104,6 +110,12 @@ CheckSummary summarise_checks(const std::vector<PairRecord>& pairs,
 struct RowResult {
   std::string name;
   std::vector<double> cra, sra, sra_dyn;  // one per trial
+  // The second content judge (positions): CRA-2, and CRA both = both judges
+  // give the content clip's content; one per trial, empty when some pair of
+  // the row has no position prediction (no judge, or an output without motion).
+  std::vector<double> cra_pos, cra_both;
+  MeanStd cra_pos_stat, cra_both_stat;
+  bool has_cra_pos() const { return !cra_pos.empty(); }
   // Own style: the share of pairs whose output the style (style-dyn)
   // classifier gives the content clip's own style, one per trial.
   std::vector<double> own_style, own_style_dyn;
@@ -118,9 +130,9 @@ struct RowResult {
 };
 
 // Scores one row: CRA = share of pairs whose content prediction is the content
-// clip's content, SRA (SRA-dyn) = share whose style (style-dyn) prediction is
-// the style clip's style, own style (own style-dyn) = share whose style
-// (style-dyn) prediction is the content clip's style.
+// clip's content (CRA-2 the same for content_pos, CRA both for both), SRA (SRA-dyn) = share whose
+// style (style-dyn) prediction is the style clip's style, own style (own style-dyn) = share whose
+// style (style-dyn) prediction is the content clip's style.
 RowResult score_row(const std::string& name, const std::vector<std::vector<ClipPair>>& trials,
                     const std::vector<ClipLabel>& clips, int contents, int styles,
                     const std::function<PairJudgement(const ClipPair&)>& judge);
@@ -191,6 +203,11 @@ class Protocol {
   // when the clips have no motions.
   void judge_output(const ClipPair& p, const MotionReading& output, PairJudgement& j);
   void judge_output(const ClipPair& p, const io::Motion& output, PairJudgement& j);
+  // The judgement of a feature-only output (posture swap, still pose): its
+  // motion on the content clip's root trajectory, when `layout` is given and
+  // the clips hold motions, feeds the position judge and the metrics.
+  PairJudgement judge_features(const ClipPair& p, const Matrix& out,
+                               const io::FeatureLayout* layout);
   // A raw feature matrix as a motion on the content clip's root trajectory.
   io::Motion features_motion(const Matrix& features, const io::FeatureLayout& layout,
                              const ClipPair& p) const;

@@ -55,7 +55,8 @@ struct EvalReport {
   double seconds = 0;
 };
 
-// Markdown: the table (mean +- sample std over trials, in %), the per-trial
+// Markdown: the table (mean +- sample std over trials, in %; CRA-2 and CRA
+// both when some row has the second content judge), the per-trial
 // values, the confusion matrices, the inputs and their checksums, the figures.
 std::string report_markdown(const EvalReport& report);
 // JSON with every number of the Markdown and the per-trial values.
@@ -65,7 +66,9 @@ std::string report_json(const EvalReport& report);
 // predicted_style_dyn, then every grounding metric (empty for a row without
 // motions, "nan" where a metric is undefined), then check_<name> for every
 // decisive-feature check (1 passes, 0 fails, empty: does not apply or not
-// read) and checks_all. Trials and pairs count from 1.
+// read) and checks_all, then, when some row has the second content judge,
+// predicted_content_pos (empty for a pair without it). Trials and pairs count
+// from 1.
 std::string pairs_csv(const EvalReport& report);
 // Writes report.md, report.json and pairs.csv into `dir` (created when
 // missing), atomically.
