@@ -7,7 +7,8 @@
 # the style clip's style but always its own, the mocap's own heading error is
 # 0), the model has a row per strength and the self-reconstruction row
 # (strength 0) after them, every row with motions has its decisive-feature
-# checks, the model's codes have their linear probes, pairs.csv has its header and one line per pair and row, --split test
+# checks, the model's codes have their linear probes, pairs.csv has its header and one line per pair and row,
+# the file with the position judge adds CRA-2 / CRA both (and the old one does not), --split test
 # reads the test takes, --calibrate-checks writes its table, and bad usage
 # exits 2, a missing file 1.
 file(REMOVE_RECURSE ${OUT})
@@ -128,6 +129,34 @@ string(JSON hash GET ${json} files 1 sha256)
 file(SHA256 ${model} want)
 if(NOT pairs EQUAL 6 OR NOT hash STREQUAL want)
   message(FATAL_ERROR "report.json: ${pairs} pairs, model sha256 ${hash} (file: ${want})")
+endif()
+
+# The old file has no position judge: no CRA-2 column, and a remark says so.
+file(READ ${OUT}/report.md md)
+if(md MATCHES "\\| CRA-2 \\|" OR NOT md MATCHES "no second content judge")
+  message(FATAL_ERROR "report.md with the three-net file: a CRA-2 column, or no remark")
+endif()
+# The file with the second content judge (docs/evaluation.md): CRA-2 and CRA
+# both in every format, the real mocap's CRA-2 high, the first judge's CRA the
+# same as with the old file (the same nets).
+string(JSON old_cra GET ${json} rows 0 cra mean)
+run(0 --model shipped=${model} --classifiers ${REPO}/docs/models/classifiers-bandai2-v2.safetensors
+    --data ${DATA} --pairs 6 --trials 1 --seed 3 --no-probes --no-figures --no-progress
+    --out ${OUT}/v2)
+file(READ ${OUT}/v2/report.json json2)
+string(JSON v2_cra GET ${json2} rows 0 cra mean)
+string(JSON v2_cra_pos GET ${json2} rows 0 cra_pos mean)
+string(JSON model_cra_both GET ${json2} rows 5 cra_both mean)  # fails when missing
+if(NOT v2_cra EQUAL old_cra OR v2_cra_pos LESS 0.8)
+  message(FATAL_ERROR "v2 file: real mocap CRA ${v2_cra} (old file ${old_cra}), CRA-2 ${v2_cra_pos}")
+endif()
+file(READ ${OUT}/v2/report.md md2)
+if(NOT md2 MATCHES "\\| row \\| CRA \\| CRA-2 \\| CRA both \\|")
+  message(FATAL_ERROR "v2 report.md has no CRA-2 / CRA both columns")
+endif()
+file(STRINGS ${OUT}/v2/pairs.csv csv2 LIMIT_COUNT 1)
+if(NOT csv2 MATCHES ",checks_all,predicted_content_pos$")
+  message(FATAL_ERROR "v2 pairs.csv header: ${csv2}")
 endif()
 
 # The test split, once, without a model: the calibration rows on the test takes.
