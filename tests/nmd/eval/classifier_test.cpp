@@ -119,6 +119,21 @@ TEST_CASE("trained on a few real takes, the classifiers learn and survive a file
   const std::vector<int> takes = split_takes(ds, io::Split::Train, true);
   REQUIRE(take_accuracy(*content.net, ds, takes, Target::Content, stats) > 0.7);
 
+  // The position judge on the same windows, read from the BVH files.
+  const std::vector<Matrix> pos_takes = position_takes(ds, dir, rotating_joint_names(ds.layout()));
+  REQUIRE(pos_takes.size() == ds.takes().size());
+  REQUIRE(pos_takes.front().rows() == 66);
+  REQUIRE(pos_takes.back().cols() == ds.takes().back().frames);  // a mirror
+  const InputStats pos_stats = position_stats(ds, pos_takes, train);
+  REQUIRE((pos_stats.stddev.array() > 0).all());
+  const WindowSource pos_source = position_source(ds, pos_takes, Target::Content);
+  REQUIRE(pos_source.batch({train.front()}).cols() == ds.window_length());
+  TrainedClassifier content_pos = train_classifier(
+      pos_source, "content_pos", ClassifierInput::Posture, pos_stats, train, {}, t);
+  const double pos_acc = window_accuracy(*content_pos.net, pos_source, train, pos_stats);
+  INFO("content from positions " << pos_acc);
+  REQUIRE(pos_acc > 0.7);
+
   // The three in one file and back: the same logits.
   ClassifierSet set;
   set.stats = stats;
