@@ -83,7 +83,9 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   add_common_options(o);
   o.add_options()("model", "model to evaluate, PATH or NAME=PATH (repeatable)",
                   cxxopts::value<std::vector<std::string>>())(
-      "classifiers", "classifier file from nmd train-classifiers (required)",
+      "classifiers",
+      "classifier file from nmd train-classifiers (required; one with the position judge adds "
+      "the CRA-2 and CRA both columns)",
       cxxopts::value<std::string>())("out", "report folder (required)",
                                      cxxopts::value<std::string>())(
       "data", "data folder (default $NMD_DATA, then ../shared/data)",
