@@ -38,6 +38,7 @@ Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& c
   t.batch = b;
   t.k = k;
   t.contents = contents;
+  t.styles = styles;
   for (auto* v : {&t.sty_pos, &t.sty_neg, &t.cont_pos, &t.cont_neg})
     v->assign(static_cast<std::size_t>(b * k), -1);
   std::vector<int> same_style, same_content;  // the two partner sets of one anchor
@@ -68,6 +69,48 @@ Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& c
   return t;
 }
 
+std::vector<int> swap_partners(const std::vector<int>& styles, const std::vector<int>& contents,
+                               Index parts) {
+  if (styles.size() != contents.size())
+    throw ShapeError(cat("swap_partners: ", styles.size(), " style labels vs ", contents.size(),
+                         " content labels"));
+  const auto b = static_cast<Index>(styles.size());
+  if (b < 1 || parts < 1 || b % parts != 0)
+    throw ShapeError(cat("swap_partners: a batch of ", b, " in ", parts, " equal parts"));
+  const Index part = b / parts;
+  std::vector<int> out(static_cast<std::size_t>(b), -1);
+  std::vector<int> order;  // the part's styles, by their first member
+  for (Index g = 0; g < parts; ++g) {
+    const Index first = g * part, end = first + part;
+    auto style = [&](Index i) { return styles[static_cast<std::size_t>(i)]; };
+    auto content = [&](Index i) { return contents[static_cast<std::size_t>(i)]; };
+    order.clear();
+    for (Index i = first; i < end; ++i)
+      if (std::find(order.begin(), order.end(), style(i)) == order.end()) order.push_back(style(i));
+    // The m-th member of cell (s, c) in the part, or -1.
+    auto member = [&](int s, int c, Index m) {
+      for (Index i = first; i < end; ++i)
+        if (style(i) == s && content(i) == c && m-- == 0) return static_cast<int>(i);
+      return -1;
+    };
+    for (Index a = first; a < end; ++a) {
+      Index m = 0;  // a is the m-th member of its cell
+      for (Index i = first; i < a; ++i) m += style(i) == style(a) && content(i) == content(a);
+      const auto at =
+          static_cast<std::size_t>(std::find(order.begin(), order.end(), style(a)) - order.begin());
+      for (std::size_t step = 1; step < order.size() && out[static_cast<std::size_t>(a)] < 0;
+           ++step)
+        out[static_cast<std::size_t>(a)] = member(order[(at + step) % order.size()], content(a), m);
+      if (out[static_cast<std::size_t>(a)] < 0)
+        throw ValueError(cat("swap_partners: member ", a, " (style ", style(a), ", content ",
+                             content(a), ") has no partner of another style and its content in ",
+                             parts > 1 ? cat("part ", g, " of the batch") : "the batch",
+                             " (the swapped-code term needs a grid of at least 2 styles)"));
+    }
+  }
+  return out;
+}
+
 Triplets slice_triplets(const Triplets& t, Index start, Index count) {
   if (start < 0 || count < 1 || start + count > t.batch)
     throw ValueError(
@@ -77,6 +120,8 @@ Triplets slice_triplets(const Triplets& t, Index start, Index count) {
   out.k = t.k;
   if (!t.contents.empty())
     out.contents.assign(t.contents.begin() + start, t.contents.begin() + start + count);
+  if (!t.styles.empty())
+    out.styles.assign(t.styles.begin() + start, t.styles.begin() + start + count);
   // The slice keeps the parts it holds whole (a process given two parts keeps both).
   const Index part = t.parts > 0 ? t.batch / t.parts : t.batch;
   if (t.parts > 1 && start % part == 0 && count % part == 0) out.parts = count / part;
@@ -263,6 +308,7 @@ Batch BatchSampler::next() {
               (*from[role])[static_cast<std::size_t>(kk * part + a)] + static_cast<int>(g * part);
   }
   t.contents = out.contents;
+  t.styles = out.styles;
   t.parts = groups_;
   return out;
 }

@@ -226,8 +226,8 @@ TEST_CASE("triplet groups: each part is the whole grid, its partners its own",
       REQUIRE(b.triplets.parts == groups);
       REQUIRE(t.parts == 1);
       // The part's content labels are its members' own.
-      REQUIRE(t.contents == std::vector<int>(b.contents.begin() + g * part,
-                                             b.contents.begin() + (g + 1) * part));
+      REQUIRE(t.contents ==
+              std::vector<int>(b.contents.begin() + g * part, b.contents.begin() + (g + 1) * part));
     }
   }
   if (groups == 2) {
@@ -256,4 +256,61 @@ TEST_CASE("a batch that cannot be split into whole grids is refused clearly",
   REQUIRE(sampler.triplet_groups() == 1);  // unchanged by the refusals
   REQUIRE_NOTHROW(nmd::check_batch_parts(grid_config(64, 4, 4, 1), 4));
   REQUIRE_THROWS_AS(nmd::check_batch_parts(grid_config(64, 4, 4, 1), 8), nmd::UsageError);
+}
+
+TEST_CASE("swap partners: another style, the same content, the anchor's part, the next style",
+          "[nmd][sampler][swap]") {
+  const Labels l = synthetic_labels();
+  // 3 styles x 2 contents x 4 per cell = 24 clips, in 1, 2 or 4 parts.
+  const Index gs = 3, gc = 2, per_cell = 4, batch = gs * gc * per_cell;
+  const Index groups = GENERATE(1, 2, 4);
+  BatchSampler sampler(l.styles, l.contents, grid_config(batch, gs, gc, 2), 8);
+  sampler.set_triplet_groups(groups);
+  const Index part = batch / groups, share = per_cell / groups;
+  for (int n = 0; n < 20; ++n) {
+    const nmd::Batch b = sampler.next();
+    REQUIRE(b.triplets.styles == b.styles);
+    const std::vector<int> p =
+        nmd::swap_partners(b.triplets.styles, b.triplets.contents, b.triplets.parts);
+    REQUIRE(static_cast<Index>(p.size()) == batch);
+    std::multiset<int> taken;
+    for (Index a = 0; a < batch; ++a) {
+      const auto at = static_cast<std::size_t>(a);
+      const int q = p[at];
+      REQUIRE((q >= 0 && q < static_cast<int>(batch)));
+      const auto qt = static_cast<std::size_t>(q);
+      REQUIRE(b.styles[qt] != b.styles[at]);
+      REQUIRE(b.contents[qt] == b.contents[at]);
+      REQUIRE(q / part == a / part);  // in the anchor's part
+      // On the grid: the same (content, member) place in the next style, cyclically.
+      const Index local = a % part;
+      REQUIRE(q == (a / part) * part + (local + gc * share) % part);
+      taken.insert(q);
+    }
+    // A permutation: every window lends its style code exactly once.
+    REQUIRE(std::set<int>(taken.begin(), taken.end()).size() == static_cast<std::size_t>(batch));
+    // A process's slice holds its part's labels and gives the same partners, re-indexed.
+    const nmd::Triplets t = nmd::slice_triplets(b.triplets, 0, part);
+    REQUIRE(t.styles == std::vector<int>(b.styles.begin(), b.styles.begin() + part));
+    const std::vector<int> local = nmd::swap_partners(t.styles, t.contents, t.parts);
+    REQUIRE(local == std::vector<int>(p.begin(), p.begin() + part));
+  }
+}
+
+TEST_CASE("swap partners: labels in any order and degenerate batches", "[nmd][sampler][swap]") {
+  // The PyTorch fixtures' 2 x 2 grid in its own order: the styles by first member are 0, 1.
+  const std::vector<int> styles = {0, 0, 1, 1, 0, 0, 1, 1};
+  const std::vector<int> contents = {0, 1, 0, 1, 1, 0, 1, 0};
+  REQUIRE(nmd::swap_partners(styles, contents) == std::vector<int>{2, 3, 0, 1, 6, 7, 4, 5});
+  // Three styles, style 2 without content 1: (1, 1) skips style 2 and takes style 0's.
+  REQUIRE(nmd::swap_partners({0, 1, 2, 0, 1}, {0, 0, 0, 1, 1}) == std::vector<int>{1, 2, 0, 4, 3});
+  // One style only, or a cell no other style has: no partner.
+  REQUIRE_THROWS_AS(nmd::swap_partners({0, 0}, {0, 1}), nmd::ValueError);
+  REQUIRE_THROWS_WITH(nmd::swap_partners({0, 0, 1}, {0, 1, 0}),
+                      Catch::Contains("member 1 (style 0, content 1)"));
+  // Each part on its own: parts {0, 1} and {0, 0} (the second has one style).
+  REQUIRE(nmd::swap_partners({0, 1, 1, 0}, {0, 0, 0, 0}, 2) == std::vector<int>{1, 0, 3, 2});
+  REQUIRE_THROWS_WITH(nmd::swap_partners({0, 1, 0, 0}, {0, 0, 0, 0}, 2), Catch::Contains("part 1"));
+  REQUIRE_THROWS_AS(nmd::swap_partners({0, 1}, {0}), nmd::ShapeError);
+  REQUIRE_THROWS_AS(nmd::swap_partners({0, 1, 0}, {0, 0, 0}, 2), nmd::ShapeError);
 }

@@ -29,6 +29,9 @@ struct Triplets {
   // content loss takes every same-content member as a positive and every
   // other-content member as a negative (losses.hpp).
   std::vector<int> contents;
+  // The style label of every batch member (B): the swapped-code term pairs each
+  // window with one of another style (swap_partners).
+  std::vector<int> styles;
   // The batch's independent parts (BatchSampler::set_triplet_groups): every
   // partner, and every contrastive negative, lies in its anchor's part.
   Index parts = 1;
@@ -46,6 +49,21 @@ struct Batch {
 // style). Throws ValueError naming the anchor when one has no valid partner.
 Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& contents, Index k,
                        Rng& rng);
+
+// The swapped-code partner b(a) of every batch member a (B entries), for the
+// lever w_swap (config.hpp): a member of the same content and the next style,
+// at the same place within its cell. In each of the `parts` equal contiguous
+// parts (Triplets::parts), the styles are ordered by their first member; a
+// member a that is the m-th of its (style, content) cell takes the m-th member
+// of cell (s', content), s' the first style after a's (cyclically) whose cell
+// of a's content has that many members. On the sampler's grid (style-major,
+// then content, per_cell windows each, in every part) that is the window at
+// the same (content, member) position in the next style of the grid. No RNG:
+// the same labels give the same partners (the PyTorch reference follows the
+// same rule). Throws ShapeError for mismatched sizes or parts, and ValueError
+// naming the member when it has no partner of another style in its part.
+std::vector<int> swap_partners(const std::vector<int>& styles, const std::vector<int>& contents,
+                               Index parts = 1);
 
 // The triplets of the `count` batch members from `start` on, re-indexed from 0
 // (the part of a batch one process of a data-parallel run trains on). Throws
