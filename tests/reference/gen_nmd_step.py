@@ -13,8 +13,9 @@ without G_N), step_tiny_no_clustering.txt (ablation without L_sty/L_cont, with
 tau small enough that the clamp is active and the adversarial term sends no
 gradient), step_tiny_segments.txt (4 content codes per window), step_tiny_levers.txt (4
 codes, the supervised contrastive L_cont, the velocity term and the KL per
-window). The ablations, the segments and the levers cases start from
-step_tiny.txt's initial weights.
+window), step_tiny_swap.txt (4 codes, the swapped-code term with the supervised
+contrastive L_cont). The ablations, the segments, the levers and the swap cases
+start from step_tiny.txt's initial weights.
 """
 import argparse
 import dataclasses
@@ -34,11 +35,11 @@ BATCH = 8
 # A 2 styles x 2 contents grid, two windows per cell (what the batch sampler yields).
 STYLES = [0, 0, 1, 1, 0, 0, 1, 1]
 CONTENTS = [0, 1, 0, 1, 1, 0, 1, 0]
-LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "vel", "total"]
+LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "vel", "swap", "total"]
 CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "triplets", "w_kl",
                "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
                "use_neutral_decoder", "use_clustering", "content_segments",
-               "content_temperature", "w_vel", "kl_per_window"]
+               "content_temperature", "w_vel", "kl_per_window", "w_swap"]
 
 
 def make_case(cfg, seed, iterations, full):
@@ -66,8 +67,8 @@ def make_case(cfg, seed, iterations, full):
         t[p + "batch"] = to_columns(batch)  # D x (T*B)
         t[p + "eps"] = eps.t()              # C x (n*B)
         for k, v in trip.items():
-            # K x B, row k, column = anchor; contents: 1 x B labels
-            t[p + k] = v.double().reshape(1, -1) if k == "contents" else v.double()
+            # K x B, row k, column = anchor; contents, styles: 1 x B labels
+            t[p + k] = v.double().reshape(1, -1) if k in ("contents", "styles") else v.double()
         for k in LOSS_KEYS:
             if k in res:
                 t[p + "loss." + k] = res[k]
@@ -110,6 +111,9 @@ def main():
         # The training levers of docs/training.md, all on.
         "step_tiny_levers": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
                                        w_vel=0.7, kl_per_window=True), 1, False),
+        # The swapped-code term, with the supervised contrastive L_cont.
+        "step_tiny_swap": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
+                                     w_swap=0.5), 1, False),
     }
     for name, (cfg, iterations, full) in cases.items():
         t = make_case(cfg, seed, iterations, full)

@@ -37,6 +37,7 @@ class NmdConfig:
     content_temperature: float = 0.0  # > 0: L_cont is the supervised contrastive loss
     w_vel: float = 0.0                # weight of the velocity (frame-difference) MSE
     kl_per_window: bool = False       # the KL summed over a window's n codes
+    w_swap: float = 0.0               # weight of the swapped-code term
 
 
 class ContentEncoder(nn.Module):
@@ -165,6 +166,49 @@ def velocity_mse(y, x):
     return F.mse_loss(y[1:] - y[:-1], x[1:] - x[:-1])
 
 
+def swap_partners(styles, contents):
+    """The swapped-code partner of every batch member (as nmd::swap_partners, one
+    part): the styles ordered by their first member; the m-th member of cell
+    (s, c) takes the m-th member of (s', c), s' the first style after s
+    (cyclically) whose cell of c has more than m members."""
+    b = len(styles)
+    order = []
+    for s in styles:
+        if s not in order:
+            order.append(s)
+    out = []
+    for a in range(b):
+        m = sum(1 for i in range(a) if styles[i] == styles[a] and contents[i] == contents[a])
+        at = order.index(styles[a])
+        partner = None
+        for step in range(1, len(order)):
+            s2 = order[(at + step) % len(order)]
+            cell = [i for i in range(b) if styles[i] == s2 and contents[i] == contents[a]]
+            if len(cell) > m:
+                partner = cell[m]
+                break
+        if partner is None:
+            raise ValueError(f"member {a} has no partner of another style")
+        out.append(partner)
+    return torch.tensor(out, dtype=torch.long)
+
+
+def swap_loss(model, batch, mu, zc, zs, partners, n):
+    """L_swap: decode a's content code with b(a)'s style code, re-encode; keep the
+    content (cos with mu), take the style (cos with z_s[b]), and decode the
+    re-encoded content with a's own style back to a (MSE)."""
+    frames = batch.shape[0]
+    zs_taken = zs[partners]
+    y = model.main_decoder(torch.cat([zc, zs_taken.repeat(n, 1)], dim=1), frames)
+    mu_y, _ = model.content_encoder(y)
+    s_y = model.style_encoder(y)
+    kept = F.cosine_similarity(flatten_segments(mu_y, n), flatten_segments(mu, n), dim=1)
+    taken = F.cosine_similarity(s_y, zs_taken, dim=1)
+    cycle = F.mse_loss(model.main_decoder(torch.cat([mu_y, zs.repeat(n, 1)], dim=1), frames),
+                       batch)
+    return (1 - kept).mean() + (1 - taken).mean() + cycle
+
+
 def _grads(params_by_name, names):
     return {n: params_by_name[n].grad.detach().clone() for n in names}
 
@@ -207,10 +251,14 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
     kl = kl_normal(mu, logvar)
     total = rec + cfg.w_kl * (n if cfg.kl_per_window else 1) * kl
     zero = torch.zeros((), dtype=batch.dtype)
-    adv, sty, cont, vel = zero, zero, zero, zero
+    adv, sty, cont, vel, swap = zero, zero, zero, zero, zero
     if cfg.w_vel > 0:
         vel = velocity_mse(decoded, batch)
         total = total + cfg.w_vel * vel
+    if cfg.w_swap > 0:
+        swap = swap_loss(model, batch, mu, zc, zs, swap_partners(trip["styles"].tolist(),
+                                                                 trip["contents"].tolist()), n)
+        total = total + cfg.w_swap * swap
     if cfg.use_neutral_decoder:
         loss_n2 = F.mse_loss(model.neutral_decoder(zc, frames), batch)
         adv = -cfg.lambda_adv * torch.clamp(loss_n2, max=cfg.tau)
@@ -232,7 +280,8 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
     for p in model.neutral_params():
         p.requires_grad_(True)
     out.update(rec=rec.detach(), kl=kl.detach(), adv=adv.detach(), sty=sty.detach(),
-               cont=cont.detach(), vel=vel.detach(), total=total.detach())
+               cont=cont.detach(), vel=vel.detach(), swap=swap.detach(),
+               total=total.detach())
     return out
 
 
@@ -255,4 +304,5 @@ def random_triplets(styles, contents, k, gen):
 
     return {"sty_pos": draw(same_style), "sty_neg": draw(same_content),
             "cont_pos": draw(same_content), "cont_neg": draw(same_style),
-            "contents": torch.tensor(contents, dtype=torch.long)}
+            "contents": torch.tensor(contents, dtype=torch.long),
+            "styles": torch.tensor(styles, dtype=torch.long)}

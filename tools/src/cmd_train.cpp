@@ -106,6 +106,11 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "w-vel", "weight of the velocity (frame-difference) reconstruction term",
       cxxopts::value<double>()->default_value("0"))(
       "kl-per-window", "weigh the KL per window (summed over its content codes), not per code")(
+      "w-swap",
+      "weight of the swapped-code term: decode each window's content with the style of a "
+      "window of another style, then ask the re-encoded result to keep the content, take the "
+      "style and decode back to the window (about 3x the cost of an iteration at 1)",
+      cxxopts::value<double>()->default_value("0"))(
       "no-neutral-decoder", "ablation: no neutral phase and no adversarial term")(
       "no-clustering-loss", "ablation: no L_sty and L_cont")(
       "validation", "fraction of takes held out for validation",
@@ -150,6 +155,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.content_temperature = a["content-temperature"].as<double>();
   c.model.w_vel = a["w-vel"].as<double>();
   c.model.kl_per_window = a.count("kl-per-window") != 0;
+  c.model.w_swap = a["w-swap"].as<double>();
   c.run.out = c.out;
   c.run.seed = a["seed"].as<std::uint64_t>();
   c.run.threads = thread_count(a);
@@ -205,6 +211,7 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   same("lr-neutral", had.lr_neutral, g.lr_neutral);
   same("content-temperature", had.content_temperature, g.content_temperature);
   same("w-vel", had.w_vel, g.w_vel);
+  same("w-swap", had.w_swap, g.w_swap);
   if (c.given_option("kl-per-window") && !had.kl_per_window)
     throw UsageError(cat("--kl-per-window: the resumed checkpoint ", c.resume,
                          " weighs the KL per code; start a new run without --resume"));
@@ -224,11 +231,14 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
     spdlog::info("--epochs {} replaces the resumed checkpoint's {}", c.model.epochs, had.epochs);
 }
 
-// " vel X" when the velocity term is trained (w_vel > 0), else nothing.
+// " vel X" when the velocity term is trained (w_vel > 0), " swap X" when the
+// swapped-code term is (w_swap > 0), else nothing.
 std::string vel_text(const IterationLosses& l) {
-  if (l.vel == 0) return "";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, " vel %.4f", l.vel);
+  char buf[48] = "";
+  int at = 0;
+  if (l.vel != 0) at = std::snprintf(buf, sizeof buf, " vel %.4f", l.vel);
+  if (l.swap != 0 && at >= 0 && static_cast<std::size_t>(at) < sizeof buf)
+    std::snprintf(buf + at, sizeof buf - static_cast<std::size_t>(at), " swap %.4f", l.swap);
   return buf;
 }
 

@@ -43,8 +43,10 @@ void NmdConfig::validate() const {
   require(triplets >= 1, "triplets", triplets, "needs at least 1");
   // Below 0.01 the logits of unit codes (up to 1 / t) leave float's exp range.
   require(content_temperature == 0 || (content_temperature >= 0.01 && content_temperature <= 10),
-          "content_temperature", content_temperature, "0 (the cosine triplet loss) or in [0.01, 10]");
+          "content_temperature", content_temperature,
+          "0 (the cosine triplet loss) or in [0.01, 10]");
   require(std::isfinite(w_vel) && w_vel >= 0, "w_vel", w_vel, "a finite weight >= 0");
+  require(std::isfinite(w_swap) && w_swap >= 0, "w_swap", w_swap, "a finite weight >= 0");
   require(std::isfinite(lr) && lr > 0, "lr", lr, "a finite rate > 0");
   require(std::isfinite(lr_neutral) && lr_neutral > 0, "lr_neutral", lr_neutral,
           "a finite rate > 0");

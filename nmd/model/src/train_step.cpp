@@ -86,6 +86,23 @@ ag::Var TrainStep::clamped_neutral(ag::Var l_neutral, double tau) {
   return tape_.constant(Matrix::Constant(1, 1, static_cast<Scalar>(tau)));
 }
 
+// L_swap (train_step.hpp): x D x (T B), mu and z_c C x (n B), z_s S x B.
+ag::Var TrainStep::swap_loss(ag::Var x, ag::Var mu, ag::Var z_c, ag::Var z_s,
+                             const Triplets& triplets) {
+  const Index b = z_s.cols();
+  swap_ = swap_partners(triplets.styles, triplets.contents, triplets.parts);
+  const ag::Var z_s_taken = gather_cols(z_s, swap_);     // S x B, z_s[b(a)]
+  const ag::Var y = model_.decode_main(z_c, z_s_taken);  // D x (T B), the swapped decode
+  const ag::Var mu_y = model_.encode_content(y, b).mu;   // C x (n B)
+  const ag::Var s_y = model_.encode_style(y, b);         // S x B
+  const ag::Var kept = ag::cosine_similarity_cols(model_.flatten_segments(mu_y),
+                                                  model_.flatten_segments(mu));  // 1 x B
+  const ag::Var taken = ag::cosine_similarity_cols(s_y, z_s_taken);              // 1 x B
+  const ag::Var cycle = ag::mse(model_.decode_main(mu_y, z_s), x);  // back to a, a's own style
+  // mean_a (1 - kept_a) + mean_a (1 - taken_a) = 2 - mean_a (kept_a + taken_a)
+  return ag::add(ag::add_scalar(ag::scale(ag::mean_all(ag::add(kept, taken)), -1), 2), cycle);
+}
+
 void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
                               IterationLosses& out) {
   const NmdConfig& c = model_.config();
@@ -107,6 +124,11 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
     total = ag::add(total, ag::scale(vel, static_cast<Scalar>(c.w_vel)));
     out.vel = vel.item();
   }
+  if (c.w_swap > 0) {
+    const ag::Var swap = swap_loss(x, code.mu, z_c, z_s, triplets);
+    total = ag::add(total, ag::scale(swap, static_cast<Scalar>(c.w_swap)));
+    out.swap = swap.item();
+  }
   if (c.use_neutral_decoder) {
     // The adversarial term: G_N is frozen, its input gradient reaches E_C.
     const ag::Var l_neutral = ag::mse(model_.decode_neutral(z_c), x);
@@ -120,11 +142,10 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
     const ag::Var sty = clustering_loss(z_s, triplets.sty_pos, triplets.sty_neg);
     // A clip's n segment codes compared as one vector.
     const ag::Var clip_codes = ag::l2_normalize_cols(model_.flatten_segments(code.mu));
-    const ag::Var cont =
-        c.content_temperature > 0
-            ? supervised_contrastive_loss(clip_codes, triplets.contents, c.content_temperature,
-                                          triplets.parts)
-            : clustering_loss(clip_codes, triplets.cont_pos, triplets.cont_neg);
+    const ag::Var cont = c.content_temperature > 0
+                             ? supervised_contrastive_loss(clip_codes, triplets.contents,
+                                                           c.content_temperature, triplets.parts)
+                             : clustering_loss(clip_codes, triplets.cont_pos, triplets.cont_neg);
     total = ag::add(total, ag::scale(ag::add(sty, cont), static_cast<Scalar>(c.beta)));
     out.sty = sty.item();
     out.cont = cont.item();
@@ -148,9 +169,15 @@ IterationLosses TrainStep::train_iteration(const Matrix& batch, const Matrix& ep
     throw ShapeError(cat("TrainStep: batch ", shape_str(batch), " and eps ", shape_str(eps),
                          ", expected ", c.features, " x (", c.frames, " * B) and ", c.content_dim,
                          " x (", n, " * B)"));
-  if (c.use_clustering && triplets.batch != b)
+  if ((c.use_clustering || c.w_swap > 0) && triplets.batch != b)
     throw ShapeError(cat("TrainStep: triplets for a batch of ", triplets.batch, ", the batch has ",
                          b, " clips"));
+  if (c.w_swap > 0 && (static_cast<Index>(triplets.styles.size()) != b ||
+                       static_cast<Index>(triplets.contents.size()) != b))
+    throw ShapeError(
+        cat("TrainStep: the swapped-code term needs a style and a content label per "
+            "clip, the triplets have ",
+            triplets.styles.size(), " and ", triplets.contents.size(), " for ", b, " clips"));
   IterationLosses out;
   if (c.use_neutral_decoder) neutral_phase(batch, eps, out);
   coupled_phase(batch, eps, triplets, out);

@@ -80,6 +80,7 @@ const std::vector<ConfigField>& config_fields() {
       field("content_temperature", &NmdConfig::content_temperature),
       field("w_vel", &NmdConfig::w_vel),
       field("kl_per_window", &NmdConfig::kl_per_window),
+      field("w_swap", &NmdConfig::w_swap),
   };
   return fields;
 }

@@ -23,6 +23,7 @@ void accumulate(IterationLosses& sum, const IterationLosses& x) {
   sum.sty += x.sty;
   sum.cont += x.cont;
   sum.vel += x.vel;
+  sum.swap += x.swap;
   sum.total += x.total;
   sum.norm_neutral += x.norm_neutral;
   sum.norm_coupled += x.norm_coupled;
@@ -30,8 +31,8 @@ void accumulate(IterationLosses& sum, const IterationLosses& x) {
 
 IterationLosses divided(IterationLosses s, double n) {
   if (n <= 0) return s;
-  for (double* v : {&s.neutral, &s.rec, &s.kl, &s.neutral_coupled, &s.adv, &s.sty, &s.cont,
-                    &s.vel, &s.total, &s.norm_neutral, &s.norm_coupled})
+  for (double* v : {&s.neutral, &s.rec, &s.kl, &s.neutral_coupled, &s.adv, &s.sty, &s.cont, &s.vel,
+                    &s.swap, &s.total, &s.norm_neutral, &s.norm_coupled})
     *v /= n;
   return s;
 }
@@ -146,8 +147,8 @@ IterationLosses TrainingRun::distributed_iteration(const Batch& batch,
     eps.middleCols(k * part, part) = eps_.middleCols(k * b + start, part);
   IterationLosses l =
       trainer_->train_iteration(x, eps, slice_triplets(batch.triplets, start, part));
-  double* fields[] = {&l.neutral, &l.rec,  &l.kl,  &l.neutral_coupled, &l.adv,
-                      &l.sty,     &l.cont, &l.vel, &l.total};
+  double* fields[] = {&l.neutral, &l.rec,  &l.kl,   &l.neutral_coupled, &l.adv, &l.sty, &l.cont,
+                      &l.vel,     &l.swap, &l.total};
   constexpr std::size_t kTerms = sizeof fields / sizeof fields[0];
   std::vector<double> v;  // the loss terms, then the stop request
   for (const double* f : fields) v.push_back(*f);

@@ -10,6 +10,7 @@
 #include <type_traits>
 
 #include "common/fixture.hpp"
+#include "nmd/core/error.hpp"
 #include "nmd/model/train_step.hpp"
 
 namespace {
@@ -50,6 +51,7 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.content_temperature = fl("content_temperature");
   c.w_vel = fl("w_vel");
   c.kl_per_window = fl("kl_per_window") != 0;
+  c.w_swap = fl("w_swap");
   c.grid_styles = 2;
   c.grid_contents = 2;
   return c;
@@ -71,6 +73,7 @@ nmd::Triplets triplets_of(const Fixture& f, const std::string& it) {
   t.cont_pos = indices(f.get(it + "cont_pos"));
   t.cont_neg = indices(f.get(it + "cont_neg"));
   t.contents = indices(f.get(it + "contents"));
+  t.styles = indices(f.get(it + "styles"));
   return t;
 }
 
@@ -84,21 +87,31 @@ void load_weights(nmd::Nmd& model, const Fixture& weights) {
   }
 }
 
+// The worst errors of a case, for the figures the swap case reports.
+struct Worst {
+  double rel = 0;   // losses, norms and gradients, as kTol measures them
+  double step = 0;  // Adam updates, as a fraction of lr (kStepTol)
+};
+Worst worst;
+
 double rel(double a, double b) {
-  return std::abs(a - b) / std::max(std::abs(b), 1e-6);
+  const double e = std::abs(a - b) / std::max(std::abs(b), 1e-6);
+  worst.rel = std::max(worst.rel, e);
+  return e;
 }
 
 // max |a - b| / max(|b|, 1e-3 max|b|) over a tensor.
 double tensor_rel(const nmd::Matrix& a, const MatrixD& b) {
-  return nmd::test::max_rel_error(a, b, std::max(1e-3 * b.cwiseAbs().maxCoeff(), 1e-12));
+  const double e = nmd::test::max_rel_error(a, b, std::max(1e-3 * b.cwiseAbs().maxCoeff(), 1e-12));
+  worst.rel = std::max(worst.rel, e);
+  return e;
 }
 
 void check_losses(const nmd::IterationLosses& got, const Fixture& f, const std::string& it,
                   const nmd::NmdConfig& c) {
-  const std::pair<const char*, double> terms[] = {{"rec", got.rec},   {"kl", got.kl},
-                                                  {"adv", got.adv},   {"sty", got.sty},
-                                                  {"cont", got.cont}, {"vel", got.vel},
-                                                  {"total", got.total}};
+  const std::pair<const char*, double> terms[] = {
+      {"rec", got.rec},   {"kl", got.kl},   {"adv", got.adv},   {"sty", got.sty},
+      {"cont", got.cont}, {"vel", got.vel}, {"swap", got.swap}, {"total", got.total}};
   for (const auto& [name, value] : terms) {
     INFO(it << "loss." << name << ": C++ " << value << " vs torch "
             << f.scalar(it + "loss." + name));
@@ -145,12 +158,14 @@ void check_steps(nmd::Nmd& model, const Fixture& f, const std::string& before,
     const MatrixD want = f.get(after + p->name) - f.get(before + p->name);
     const MatrixD got = p->value.cast<double>() - f.get(before + p->name);
     const double err = (got - want).cwiseAbs().maxCoeff() / lr;
+    worst.step = std::max(worst.step, err);
     INFO(after << p->name << ": worst update error " << err << " lr");
     CHECK(err < kStepTol);
   }
 }
 
-void run_case(const std::string& file, int iterations) {
+Worst run_case(const std::string& file, int iterations) {
+  worst = Worst{};
   const Fixture f(nmd::test::fixture_path("nmd/" + file));
   const Fixture weights(nmd::test::fixture_path("nmd/step_tiny.txt"));
   const nmd::NmdConfig c = config_of(f);
@@ -168,6 +183,7 @@ void run_case(const std::string& file, int iterations) {
       check_steps(model, f, i == 1 ? "param." : "it" + std::to_string(i - 1) + ".after.",
                   it + "after.", c);
   }
+  return worst;
 }
 
 }  // namespace
@@ -189,8 +205,30 @@ TEST_CASE("four content segments per window match PyTorch", "[nmd][train_step]")
   run_case("step_tiny_segments.txt", 1);
 }
 
-TEST_CASE("the training levers match PyTorch: supervised contrastive L_cont, velocity term, "
-          "KL per window",
-          "[nmd][train_step]") {
+TEST_CASE(
+    "the training levers match PyTorch: supervised contrastive L_cont, velocity term, "
+    "KL per window",
+    "[nmd][train_step]") {
   run_case("step_tiny_levers.txt", 1);
+}
+
+TEST_CASE("the swapped-code term matches PyTorch, with the supervised contrastive L_cont",
+          "[nmd][train_step][swap]") {
+  const Worst w = run_case("step_tiny_swap.txt", 1);
+  INFO("worst relative error of losses, norms, gradients " << w.rel);
+  CHECK(w.rel < kTol);
+}
+
+TEST_CASE("the swapped-code term needs the batch's style labels", "[nmd][train_step][swap]") {
+  const Fixture f(nmd::test::fixture_path("nmd/step_tiny_swap.txt"));
+  const nmd::NmdConfig c = config_of(f);
+  nmd::Nmd model(c, 0);
+  nmd::TrainStep trainer(model);
+  nmd::Triplets t = triplets_of(f, "it1.");
+  t.styles.clear();
+  REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
+                    nmd::ShapeError);
+  t.styles.assign(static_cast<std::size_t>(t.batch), 0);  // one style: no partner
+  REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
+                    nmd::ValueError);
 }

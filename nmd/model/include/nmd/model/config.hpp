@@ -42,6 +42,12 @@ struct NmdConfig {
   // The KL per window (the sum over its n segment codes) rather than per
   // code: w_kl then weighs a window's whole bottleneck, not 1/n of it.
   bool kl_per_window = false;
+  // Weight of the swapped-code term (train_step.hpp): G_M decodes each
+  // window's content code with the style code of a window of another style
+  // (swap_partners, sampler.hpp), and the re-encoded result must keep the
+  // content, take the style, and decode back to the window with its own style
+  // code. 0: G_M sees matched codes only.
+  double w_swap = 0;
 
   // ---- optimisation ------------------------------------------------------------------
   double lr = 1e-3;          // Adam, encoders + main decoder

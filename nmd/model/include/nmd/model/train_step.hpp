@@ -3,9 +3,14 @@
 //     clip G_N's gradients, Adam step on G_N alone (lr_neutral);
 //  2. coupled phase, G_N frozen after its update:
 //     L = MSE(G_M(z_c, z_s), M) + w_kl KL - lambda_adv min(L_neutral', tau)
-//         + beta (L_sty + L_cont) [+ w_vel L_vel];
+//         + beta (L_sty + L_cont) [+ w_vel L_vel] [+ w_swap L_swap];
 //     (config.hpp's levers: L_cont may be the supervised contrastive loss, the
-//     KL weighed per window);
+//     KL weighed per window); L_swap, with b(a) a's partner of another style
+//     (swap_partners) and y = G_M(z_c, z_s[b]) the swapped decode, mean over
+//     windows a of
+//       (1 - cos(mu'_a, mu_a)) + (1 - cos(s'_a, z_s[b(a)]))
+//     plus MSE(G_M(mu', z_s), M), where mu' = E_C(y).mu and s' = E_S(y) (the
+//     content codes compared as one vector per window);
 //     clip the encoders' and G_M's gradients, Adam step on them (lr).
 // One tape, cleared and reused by every phase of every iteration. In a
 // data-parallel run a GradientReducer averages each phase's gradients over the
@@ -34,6 +39,7 @@ struct IterationLosses {
   double sty = 0;              // L_sty, unweighted
   double cont = 0;             // L_cont, unweighted
   double vel = 0;              // the velocity term, unweighted (0 when w_vel = 0)
+  double swap = 0;             // the swapped-code term, unweighted (0 when w_swap = 0)
   double total = 0;            // the coupled objective L
   double norm_neutral = 0;     // G_N's global gradient norm before clipping
   double norm_coupled = 0;     // E_C + E_S + G_M's, before clipping
@@ -46,7 +52,8 @@ class TrainStep {
   explicit TrainStep(Nmd& model);
 
   // batch: D x (T*B); eps: C x (n*B), the reparameterisation noise of both phases;
-  // triplets: in-batch partners (ignored without the clustering losses).
+  // triplets: in-batch partners (ignored without the clustering losses), and
+  // the labels the swapped-code term pairs windows by (w_swap > 0).
   // Throws ShapeError for mismatched shapes, and ValueError when a phase's loss or
   // gradient norm is not finite: that phase then updates nothing (an earlier
   // phase of the same iteration has already stepped).
@@ -75,13 +82,15 @@ class TrainStep {
   void coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
                      IterationLosses& out);
   ag::Var clamped_neutral(ag::Var l_neutral, double tau);
+  ag::Var swap_loss(ag::Var x, ag::Var mu, ag::Var z_c, ag::Var z_s, const Triplets& triplets);
 
   Nmd& model_;
   std::vector<ag::Param*> neutral_, coupled_;
   ag::Tape tape_;
   ag::Adam adam_;
   ag::StepLR scheduler_;
-  Matrix eps_;  // C x B, drawn by the rng overload
+  Matrix eps_;             // C x B, drawn by the rng overload
+  std::vector<int> swap_;  // B swapped-code partners, borrowed by the tape until backward
   GradientReducer* reducer_ = nullptr;
 };
 
