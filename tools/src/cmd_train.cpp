@@ -109,7 +109,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "w-swap",
       "weight of the swapped-code term: decode each window's content with the style of a "
       "window of another style, then ask the re-encoded result to keep the content, take the "
-      "style and decode back to the window (about 3x the cost of an iteration at 1)",
+      "style and decode back to the window (an iteration costs about twice as much)",
       cxxopts::value<double>()->default_value("0"))(
       "no-neutral-decoder", "ablation: no neutral phase and no adversarial term")(
       "no-clustering-loss", "ablation: no L_sty and L_cont")(
