@@ -141,7 +141,9 @@ TEST_CASE("a missing or corrupt model names the file and the fault",
 }
 
 TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][pipeline][resume]") {
-  const NmdConfig c = tiny_config(xia().data.layout.dim());
+  NmdConfig c = tiny_config(xia().data.layout.dim());
+  // Also with the swapped-code lever, whose partners come from the batch order, not an RNG.
+  c.w_swap = GENERATE(0.0, 0.5);
   TrainOptions o;
   o.seed = 3;
   o.threads = 1;
@@ -163,6 +165,7 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
   REQUIRE(second.state().step == 1);
   REQUIRE(second.run() == RunEnd::Finished);
   REQUIRE(second.state().iterations == 9);
+  REQUIRE(second.model().config().w_swap == c.w_swap);  // stored in the checkpoint's config
 
   const std::vector<Matrix> a = values_of(whole.model()), b = values_of(second.model());
   for (std::size_t i = 0; i < a.size(); ++i) REQUIRE(a[i] == b[i]);  // bit for bit
@@ -195,6 +198,11 @@ TEST_CASE("checkpoint metadata is parsed strictly and sizes are bounded",
   REQUIRE_THROWS_WITH(config_from_metadata({{"config.w_kl", "0.1 0.2"}}),
                       Catch::Contains("config.w_kl"));
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).hidden == 64);
+  // A checkpoint written before a lever has no key for it: the lever is off.
+  REQUIRE(config_from_metadata({{"config.hidden", "64"}}).w_swap == 0);
+  NmdConfig swapped;
+  swapped.w_swap = 0.25;
+  REQUIRE(config_from_metadata(config_to_metadata(swapped)).w_swap == 0.25);
   NmdConfig c = config_from_metadata({{"config.frames", "1000000000"}});
   REQUIRE_THROWS_WITH(c.validate(), Catch::Contains("frames = 1000000000 (in [1, 1024])"));
   c = NmdConfig{};
