@@ -49,6 +49,7 @@ void NmdConfig::validate() const {
           content_cross_style,
           "only with the supervised contrastive loss (content_temperature > 0)");
   require(std::isfinite(w_vel) && w_vel >= 0, "w_vel", w_vel, "a finite weight >= 0");
+  require(std::isfinite(w_swap) && w_swap >= 0, "w_swap", w_swap, "a finite weight >= 0");
   require(std::isfinite(lr) && lr > 0, "lr", lr, "a finite rate > 0");
   require(std::isfinite(lr_neutral) && lr_neutral > 0, "lr_neutral", lr_neutral,
           "a finite rate > 0");
