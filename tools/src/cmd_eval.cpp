@@ -210,9 +210,23 @@ std::string shortest(const std::string& text) {
 // The configuration values that tell the models of a table apart.
 // The training configuration a model's checkpoint records (its config.* metadata).
 std::string config_summary(const std::string& path) {
-  static const char* keys[] = {"hidden", "content_dim",         "style_dim",     "content_segments",
-                               "w_kl",   "lambda_adv",          "tau",           "beta",
-                               "epochs", "use_neutral_decoder", "use_clustering"};
+  // The training levers of issue 13 too (absent from older checkpoints, then left out).
+  static const char* keys[] = {"hidden",
+                               "content_dim",
+                               "style_dim",
+                               "content_segments",
+                               "w_kl",
+                               "lambda_adv",
+                               "tau",
+                               "beta",
+                               "epochs",
+                               "use_neutral_decoder",
+                               "use_clustering",
+                               "content_temperature",
+                               "content_cross_style",
+                               "w_vel",
+                               "kl_per_window",
+                               "w_swap"};
   const std::map<std::string, std::string> meta = io::Checkpoint::load(path).all_metadata();
   std::string s;
   for (const char* want : keys) {
@@ -228,7 +242,8 @@ std::string strength_row_name(const std::string& model, double strength) {
   if (strength == 1.0) return model;
   if (strength == 0.0) return model + " self-reconstruction";
   char buf[32];
-  return model + " strength " + std::string(buf, std::to_chars(buf, buf + sizeof buf, strength).ptr);
+  return model + " strength " +
+         std::string(buf, std::to_chars(buf, buf + sizeof buf, strength).ptr);
 }
 
 void log_row(const eval::RowResult& r) {
@@ -243,10 +258,12 @@ void log_row(const eval::RowResult& r) {
                  100 * r.cra_pos_stat.mean, 100 * r.cra_pos_stat.std, 100 * r.cra_both_stat.mean,
                  100 * r.cra_both_stat.std);
   if (r.checks.pairs > 0)
-    spdlog::info("{:<24} decisive checks pass on {:.1f}% of {} pairs, with the content judge {:.1f}%",
-                 "", 100.0 * static_cast<double>(r.checks.all_passed) / static_cast<double>(r.checks.pairs),
-                 r.checks.pairs,
-                 100.0 * static_cast<double>(r.checks.judge_and_checks) / static_cast<double>(r.checks.pairs));
+    spdlog::info(
+        "{:<24} decisive checks pass on {:.1f}% of {} pairs, with the content judge {:.1f}%", "",
+        100.0 * static_cast<double>(r.checks.all_passed) / static_cast<double>(r.checks.pairs),
+        r.checks.pairs,
+        100.0 * static_cast<double>(r.checks.judge_and_checks) /
+            static_cast<double>(r.checks.pairs));
   if (r.grounding.pairs > 0)  // mean[0..3]: skate_planted, skate_floor, height_planted, heading
     spdlog::info("{:<24} skate {:.2f} cm/s on planted frames, height {:.2f} cm, heading {:.1f} deg",
                  "", r.grounding.mean[0], r.grounding.mean[2], r.grounding.mean[3]);
@@ -265,9 +282,9 @@ int calibrate_checks(const EvalConfig& c) {
     takes.push_back({ds.contents()[static_cast<std::size_t>(clip.label.content)],
                      eval::decisive_features(clip.motion)});
   }
-  const std::string md = cat("# Decisive-feature checks on the ", clips.size(),
-                             " original training takes of ", set.key, "\n\n",
-                             eval::check_calibration_markdown(takes));
+  const std::string md =
+      cat("# Decisive-feature checks on the ", clips.size(), " original training takes of ",
+          set.key, "\n\n", eval::check_calibration_markdown(takes));
   std::filesystem::create_directories(c.out);
   const std::string path = (std::filesystem::path(c.out) / "check-calibration.md").string();
   nmd::write_file_atomic(path, reinterpret_cast<const unsigned char*>(md.data()), md.size());
@@ -417,9 +434,9 @@ int cmd_eval(int argc, char** argv) {
       for (const eval::ProbeResult& p : probes)
         spdlog::info("{:<24} probe {:<16} {:5.1f}% (chance {:.1f}%)", m.name, p.name,
                      100 * p.accuracy, 100 * p.chance);
-      spdlog::info("{}: probes in {:.1f} s", m.name,
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - probe_start)
-                       .count());
+      spdlog::info(
+          "{}: probes in {:.1f} s", m.name,
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - probe_start).count());
       report.probes.emplace_back(m.name, std::move(probes));
     }
     if (c.figures) {

@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <functional>
 
 #include "cli.hpp"
 #include "commands.hpp"
@@ -85,6 +86,27 @@ std::string percent(double x) {
   return fmt::format("{:.1f}", 100.0 * x);
 }
 
+// The progress line (on a terminal) and the log line per epoch of one
+// classifier's training.
+std::function<void(const eval::ClassifierProgress&)> progress_line(const char* name, bool tty) {
+  return [name, tty](const eval::ClassifierProgress& p) {
+    if (!tty) return;
+    std::fprintf(stderr, "\r\033[K%s epoch %d/%d step %ld/%ld | loss %.4f acc %.3f", name,
+                 p.epoch + 1, p.epochs, static_cast<long>(p.step), static_cast<long>(p.steps),
+                 p.loss, p.accuracy);
+    std::fflush(stderr);
+  };
+}
+
+std::function<void(const eval::ClassifierEpoch&)> epoch_line(const char* name, bool tty) {
+  return [name, tty](const eval::ClassifierEpoch& e) {
+    if (tty) std::fprintf(stderr, "\r\033[K");
+    spdlog::info("{} epoch {}: loss {:.4f}, training accuracy {}%, validation {}% ({:.1f} s)", name,
+                 e.epoch + 1, e.loss, percent(e.train_accuracy), percent(e.validation_accuracy),
+                 e.seconds);
+  };
+}
+
 }  // namespace
 
 int cmd_train_classifiers(int argc, char** argv) {
@@ -147,19 +169,8 @@ int cmd_train_classifiers(int argc, char** argv) {
     if (from_base) break;
     spdlog::info("training the {} classifier ({} labels, {} input)", job.name,
                  eval::target_name(job.target), eval::input_name(job.input));
-    auto on_progress = [&](const eval::ClassifierProgress& p) {
-      if (!tty) return;
-      std::fprintf(stderr, "\r\033[K%s epoch %d/%d step %ld/%ld | loss %.4f acc %.3f", job.name,
-                   p.epoch + 1, p.epochs, static_cast<long>(p.step), static_cast<long>(p.steps),
-                   p.loss, p.accuracy);
-      std::fflush(stderr);
-    };
-    auto on_epoch = [&](const eval::ClassifierEpoch& e) {
-      if (tty) std::fprintf(stderr, "\r\033[K");
-      spdlog::info("{} epoch {}: loss {:.4f}, training accuracy {}%, validation {}% ({:.1f} s)",
-                   job.name, e.epoch + 1, e.loss, percent(e.train_accuracy),
-                   percent(e.validation_accuracy), e.seconds);
-    };
+    const auto on_progress = progress_line(job.name, tty);
+    const auto on_epoch = epoch_line(job.name, tty);
     eval::TrainedClassifier t =
         eval::train_classifier(ds, job.name, job.target, job.input, out.stats, train, validation,
                                c.train, on_progress, on_epoch);
@@ -192,19 +203,8 @@ int cmd_train_classifiers(int argc, char** argv) {
     const eval::WindowSource source = eval::position_source(ds, pos_takes, eval::Target::Content);
     const char* name = "content_pos";
     spdlog::info("training the {} classifier (content labels, posture input on positions)", name);
-    auto on_progress = [&](const eval::ClassifierProgress& p) {
-      if (!tty) return;
-      std::fprintf(stderr, "\r\033[K%s epoch %d/%d step %ld/%ld | loss %.4f acc %.3f", name,
-                   p.epoch + 1, p.epochs, static_cast<long>(p.step), static_cast<long>(p.steps),
-                   p.loss, p.accuracy);
-      std::fflush(stderr);
-    };
-    auto on_epoch = [&](const eval::ClassifierEpoch& e) {
-      if (tty) std::fprintf(stderr, "\r\033[K");
-      spdlog::info("{} epoch {}: loss {:.4f}, training accuracy {}%, validation {}% ({:.1f} s)",
-                   name, e.epoch + 1, e.loss, percent(e.train_accuracy),
-                   percent(e.validation_accuracy), e.seconds);
-    };
+    const auto on_progress = progress_line(name, tty);
+    const auto on_epoch = epoch_line(name, tty);
     eval::TrainedClassifier t =
         eval::train_classifier(source, name, eval::ClassifierInput::Posture, out.pos_stats, train,
                                validation, c.train, on_progress, on_epoch);
