@@ -215,23 +215,25 @@ TEST_CASE(
 
 TEST_CASE("the cross-style supervised contrastive L_cont matches PyTorch", "[nmd][train_step]") {
   run_case("step_tiny_cross_style.txt", 1);
-  TEST_CASE("the swapped-code term matches PyTorch, with the supervised contrastive L_cont",
-            "[nmd][train_step][swap]") {
-    const Worst w = run_case("step_tiny_swap.txt", 1);
-    INFO("worst relative error of losses, norms, gradients " << w.rel);
-    CHECK(w.rel < kTol);
-  }
+}
 
-  TEST_CASE("the swapped-code term needs the batch's style labels", "[nmd][train_step][swap]") {
-    const Fixture f(nmd::test::fixture_path("nmd/step_tiny_swap.txt"));
-    const nmd::NmdConfig c = config_of(f);
-    nmd::Nmd model(c, 0);
-    nmd::TrainStep trainer(model);
-    nmd::Triplets t = triplets_of(f, "it1.");
-    t.styles.clear();
-    REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
-                      nmd::ShapeError);
-    t.styles.assign(static_cast<std::size_t>(t.batch), 0);  // one style: no partner
-    REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
-                      nmd::ValueError);
-  }
+TEST_CASE("the swapped-code term matches PyTorch, with the supervised contrastive L_cont",
+          "[nmd][train_step][swap]") {
+  const Worst w = run_case("step_tiny_swap.txt", 1);
+  INFO("worst relative error of losses, norms, gradients " << w.rel);
+  CHECK(w.rel < kTol);
+}
+
+TEST_CASE("the swapped-code term needs the batch's style labels", "[nmd][train_step][swap]") {
+  const Fixture f(nmd::test::fixture_path("nmd/step_tiny_swap.txt"));
+  const nmd::NmdConfig c = config_of(f);
+  nmd::Nmd model(c, 0);
+  nmd::TrainStep trainer(model);
+  nmd::Triplets t = triplets_of(f, "it1.");
+  t.styles.clear();
+  REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
+                    nmd::ShapeError);
+  t.styles.assign(static_cast<std::size_t>(t.batch), 0);  // one style: no partner
+  REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
+                    nmd::ValueError);
+}
