@@ -15,8 +15,11 @@ gradient), step_tiny_segments.txt (4 content codes per window), step_tiny_levers
 codes, the supervised contrastive L_cont, the velocity term and the KL per
 window), step_tiny_cross_style.txt (4 codes, that L_cont with its positives in
 other styles only), step_tiny_swap.txt (4 codes, the swapped-code term with the
-supervised contrastive L_cont). The ablations, the segments, the levers, the
-cross-style and the swap cases start from step_tiny.txt's initial weights.
+supervised contrastive L_cont), step_tiny_style_adv.txt (4 codes, the style
+adversary's phase and confusion term, with the supervised contrastive L_cont).
+The ablations, the segments, the levers, the cross-style, the swap and the
+style-adversary cases start from step_tiny.txt's initial weights (the last
+also stores the initial weights of its classifier D).
 """
 import argparse
 import dataclasses
@@ -27,7 +30,8 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from fixture_io import write_fixture  # noqa: E402
-from nmd_reference import (Nmd, NmdConfig, make_optimizers, random_triplets,  # noqa: E402
+from nmd_reference import (Nmd, NmdConfig, make_optimizers, make_style_optimizer,
+                           random_triplets,  # noqa: E402
                            to_columns, train_iteration)
 
 # Odd, distinct sizes so a swapped dimension cannot pass unnoticed.
@@ -36,11 +40,13 @@ BATCH = 8
 # A 2 styles x 2 contents grid, two windows per cell (what the batch sampler yields).
 STYLES = [0, 0, 1, 1, 0, 0, 1, 1]
 CONTENTS = [0, 1, 0, 1, 1, 0, 1, 0]
-LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "vel", "swap", "total"]
+LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "vel", "swap", "style_clf",
+             "style_adv", "total"]
 CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "triplets", "w_kl",
                "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
                "use_neutral_decoder", "use_clustering", "content_segments",
-               "content_temperature", "w_vel", "kl_per_window", "content_cross_style", "w_swap"]
+               "content_temperature", "w_vel", "kl_per_window", "content_cross_style", "w_swap",
+               "w_style_adv", "style_classes"]
 
 
 def make_case(cfg, seed, iterations, full):
@@ -48,6 +54,7 @@ def make_case(cfg, seed, iterations, full):
     model = Nmd(cfg).double()
     # Non-zero biases everywhere (PyTorch's init already draws them uniform).
     opt_n, opt_r = make_optimizers(model, cfg)
+    opt_s = make_style_optimizer(model, cfg) if cfg.style_classes > 0 else None
     gen = torch.Generator().manual_seed(seed + 1)
     t = {}
     for k in CONFIG_KEYS:
@@ -56,6 +63,10 @@ def make_case(cfg, seed, iterations, full):
     if full:
         for name, p in model.state_dict().items():
             t["param." + name] = p.clone()
+    elif cfg.style_classes > 0:
+        # D's initial weights (the rest are step_tiny.txt's).
+        for name, p in model.style_classifier.state_dict().items():
+            t["param.style_classifier." + name] = p.clone()
 
     for it in range(1, iterations + 1):
         # Data on the scale of z-scored features, shrunk so L_neutral stays under tau = 1.
@@ -63,7 +74,7 @@ def make_case(cfg, seed, iterations, full):
         eps = torch.randn(cfg.content_segments * BATCH, cfg.content_dim, generator=gen,
                           dtype=torch.float64)
         trip = random_triplets(STYLES, CONTENTS, cfg.triplets, gen)
-        res = train_iteration(model, opt_n, opt_r, batch, eps, trip, cfg)
+        res = train_iteration(model, opt_n, opt_r, batch, eps, trip, cfg, opt_s)
         p = f"it{it}."
         t[p + "batch"] = to_columns(batch)  # D x (T*B)
         t[p + "eps"] = eps.t()              # C x (n*B)
@@ -75,7 +86,7 @@ def make_case(cfg, seed, iterations, full):
                 t[p + "loss." + k] = res[k]
         if "neutral_coupled" in res:
             t[p + "loss.neutral_coupled"] = res["neutral_coupled"]
-        for k in ("norm_neutral", "norm_rest"):
+        for k in ("norm_neutral", "norm_rest", "norm_style"):
             if k in res:
                 t[p + k] = res[k]
         if it == 1:
@@ -118,6 +129,9 @@ def main():
         # The swapped-code term, with the supervised contrastive L_cont.
         "step_tiny_swap": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
                                      w_swap=0.5), 1, False),
+        # The style adversary D (its phase and the confusion term), K = the 2 styles.
+        "step_tiny_style_adv": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
+                                          w_style_adv=0.5, style_classes=2), 1, False),
     }
     for name, (cfg, iterations, full) in cases.items():
         t = make_case(cfg, seed, iterations, full)

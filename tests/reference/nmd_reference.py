@@ -39,6 +39,8 @@ class NmdConfig:
     w_vel: float = 0.0                # weight of the velocity (frame-difference) MSE
     kl_per_window: bool = False       # the KL summed over a window's n codes
     w_swap: float = 0.0               # weight of the swapped-code term
+    w_style_adv: float = 0.0          # weight of the style adversary's confusion term
+    style_classes: int = 0            # K styles of the style classifier D (0: no D)
 
 
 class ContentEncoder(nn.Module):
@@ -99,9 +101,16 @@ class Nmd(nn.Module):
         self.style_encoder = StyleEncoder(cfg)
         self.main_decoder = Decoder(cfg.content_dim + cfg.style_dim, cfg)
         self.neutral_decoder = Decoder(cfg.content_dim, cfg)
+        if cfg.style_classes > 0:
+            # D, drawn after the rest: the other modules' initial weights do not change.
+            self.style_classifier = nn.Linear(cfg.content_segments * cfg.content_dim,
+                                              cfg.style_classes)
 
     def neutral_params(self):
         return list(self.neutral_decoder.parameters())
+
+    def style_params(self):
+        return list(self.style_classifier.parameters()) if self.cfg.style_classes > 0 else []
 
     def coupled_params(self):
         return (list(self.content_encoder.parameters()) + list(self.style_encoder.parameters())
@@ -113,6 +122,11 @@ def make_optimizers(model, cfg):
     parameter, so two optimisers equal one with two param groups stepped apart."""
     return (torch.optim.Adam(model.neutral_params(), lr=cfg.lr_neutral),
             torch.optim.Adam(model.coupled_params(), lr=cfg.lr))
+
+
+def make_style_optimizer(model, cfg):
+    """Adam for the style classifier D, at G_N's rate (its own group in the engine)."""
+    return torch.optim.Adam(model.style_params(), lr=cfg.lr_neutral)
 
 
 def to_columns(x):
@@ -220,8 +234,10 @@ def _grads(params_by_name, names):
     return {n: params_by_name[n].grad.detach().clone() for n in names}
 
 
-def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
-    """One iteration: the neutral phase then the coupled phase on one batch.
+def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_style=None):
+    """One iteration: the neutral phase, the style phase (w_style_adv > 0: D
+    alone learns the style labels from E_C's means, opt_style), then the coupled
+    phase on one batch.
 
     batch: (T, B, D); eps: (n*B, C); trip: dict of (K, B) long tensors
     sty_pos, sty_neg, cont_pos, cont_neg. Returns a dict with every loss term,
@@ -229,7 +245,9 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
     frames = batch.shape[0]
     named = dict(model.named_parameters())
     neutral_names = ["neutral_decoder." + n for n, _ in model.neutral_decoder.named_parameters()]
-    rest_names = [n for n in named if n not in neutral_names]
+    style_names = ["style_classifier." + n for n, _ in model.style_classifier.named_parameters()
+                   ] if cfg.style_classes > 0 else []
+    rest_names = [n for n in named if n not in neutral_names and n not in style_names]
     out = {"grads": {}}
 
     # Phase 1: G_N alone, E_C's sample a constant.
@@ -245,20 +263,33 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
         opt_neutral.step()
         out["neutral"] = loss_n.detach()
 
-    # Phase 2: encoders and G_M; G_N frozen after its update.
-    for p in model.neutral_params():
+    n = cfg.content_segments
+    # The style phase: D alone, on E_C's means (constants); cross-entropy of the styles.
+    if cfg.w_style_adv > 0:
+        with torch.no_grad():
+            mu, _ = model.content_encoder(batch)
+            flat = flatten_segments(mu, n)  # (B, n*C)
+        opt_style.zero_grad(set_to_none=False)
+        loss_clf = F.cross_entropy(model.style_classifier(flat), trip["styles"])
+        loss_clf.backward()
+        out["grads"].update(_grads(named, style_names))
+        out["norm_style"] = nn.utils.clip_grad_norm_(model.style_params(), cfg.clip_norm)
+        opt_style.step()
+        out["style_clf"] = loss_clf.detach()
+
+    # Phase 2: encoders and G_M; G_N (and D) frozen after their update.
+    for p in model.neutral_params() + model.style_params():
         p.requires_grad_(False)
     opt_rest.zero_grad(set_to_none=False)
     mu, logvar = model.content_encoder(batch)
     zc = mu + eps * torch.exp(0.5 * logvar)
     zs = model.style_encoder(batch)
-    n = cfg.content_segments
     decoded = model.main_decoder(torch.cat([zc, zs.repeat(n, 1)], dim=1), frames)
     rec = F.mse_loss(decoded, batch)
     kl = kl_normal(mu, logvar)
     total = rec + cfg.w_kl * (n if cfg.kl_per_window else 1) * kl
     zero = torch.zeros((), dtype=batch.dtype)
-    adv, sty, cont, vel, swap = zero, zero, zero, zero, zero
+    adv, sty, cont, vel, swap, style_adv = zero, zero, zero, zero, zero, zero
     if cfg.w_vel > 0:
         vel = velocity_mse(decoded, batch)
         total = total + cfg.w_vel * vel
@@ -266,6 +297,10 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
         swap = swap_loss(model, batch, mu, zc, zs, swap_partners(trip["styles"].tolist(),
                                                                  trip["contents"].tolist()), n)
         total = total + cfg.w_swap * swap
+    if cfg.w_style_adv > 0:
+        # Cross-entropy of D's softmax against the uniform distribution over the K styles.
+        style_adv = -F.log_softmax(model.style_classifier(flatten_segments(mu, n)), dim=1).mean()
+        total = total + cfg.w_style_adv * style_adv
     if cfg.use_neutral_decoder:
         loss_n2 = F.mse_loss(model.neutral_decoder(zc, frames), batch)
         adv = -cfg.lambda_adv * torch.clamp(loss_n2, max=cfg.tau)
@@ -285,11 +320,12 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg):
     out["grads"].update(_grads(named, rest_names))
     out["norm_rest"] = nn.utils.clip_grad_norm_(model.coupled_params(), cfg.clip_norm)
     opt_rest.step()
-    for p in model.neutral_params():
+    for p in model.neutral_params() + model.style_params():
         p.requires_grad_(True)
+    out.setdefault("style_clf", zero)
     out.update(rec=rec.detach(), kl=kl.detach(), adv=adv.detach(), sty=sty.detach(),
                cont=cont.detach(), vel=vel.detach(), swap=swap.detach(),
-               total=total.detach())
+               style_adv=style_adv.detach(), total=total.detach())
     return out
 
 

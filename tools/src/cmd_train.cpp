@@ -114,6 +114,11 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "window of another style, then ask the re-encoded result to keep the content, take the "
       "style and decode back to the window (an iteration costs about twice as much)",
       cxxopts::value<double>()->default_value("0"))(
+      "w-style-adv",
+      "weight of the style adversary's confusion term: a linear classifier learns the style "
+      "from the content code in its own phase, and the content encoder is trained to leave it "
+      "at chance (the cross-entropy of its prediction against uniform styles)",
+      cxxopts::value<double>()->default_value("0"))(
       "no-neutral-decoder", "ablation: no neutral phase and no adversarial term")(
       "no-clustering-loss", "ablation: no L_sty and L_cont")(
       "validation", "fraction of takes held out for validation",
@@ -160,6 +165,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.w_vel = a["w-vel"].as<double>();
   c.model.kl_per_window = a.count("kl-per-window") != 0;
   c.model.w_swap = a["w-swap"].as<double>();
+  c.model.w_style_adv = a["w-style-adv"].as<double>();
   c.run.out = c.out;
   c.run.seed = a["seed"].as<std::uint64_t>();
   c.run.threads = thread_count(a);
@@ -216,6 +222,7 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   same("content-temperature", had.content_temperature, g.content_temperature);
   same("w-vel", had.w_vel, g.w_vel);
   same("w-swap", had.w_swap, g.w_swap);
+  same("w-style-adv", had.w_style_adv, g.w_style_adv);
   if (c.given_option("content-cross-style") && !had.content_cross_style)
     throw UsageError(cat("--content-cross-style: the resumed checkpoint ", c.resume,
                          " takes every same-content window as a positive; start a new run "
@@ -240,14 +247,25 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
 }
 
 // " vel X" when the velocity term is trained (w_vel > 0), " swap X" when the
-// swapped-code term is (w_swap > 0), else nothing.
+// swapped-code term is (w_swap > 0), " sadv X sclf Y" when the style
+// adversary is (w_style_adv > 0: L_conf, then D's own cross-entropy), else
+// nothing.
 std::string vel_text(const IterationLosses& l) {
-  char buf[48] = "";
-  int at = 0;
-  if (l.vel != 0) at = std::snprintf(buf, sizeof buf, " vel %.4f", l.vel);
-  if (l.swap != 0 && at >= 0 && static_cast<std::size_t>(at) < sizeof buf)
-    std::snprintf(buf + at, sizeof buf - static_cast<std::size_t>(at), " swap %.4f", l.swap);
-  return buf;
+  std::string out;
+  char buf[48];
+  if (l.vel != 0) {
+    std::snprintf(buf, sizeof buf, " vel %.4f", l.vel);
+    out += buf;
+  }
+  if (l.swap != 0) {
+    std::snprintf(buf, sizeof buf, " swap %.4f", l.swap);
+    out += buf;
+  }
+  if (l.style_adv != 0 || l.style_clf != 0) {
+    std::snprintf(buf, sizeof buf, " sadv %.4f sclf %.4f", l.style_adv, l.style_clf);
+    out += buf;
+  }
+  return out;
 }
 
 std::string losses_text(const IterationLosses& l) {

@@ -50,6 +50,12 @@ void NmdConfig::validate() const {
           "only with the supervised contrastive loss (content_temperature > 0)");
   require(std::isfinite(w_vel) && w_vel >= 0, "w_vel", w_vel, "a finite weight >= 0");
   require(std::isfinite(w_swap) && w_swap >= 0, "w_swap", w_swap, "a finite weight >= 0");
+  require(std::isfinite(w_style_adv) && w_style_adv >= 0, "w_style_adv", w_style_adv,
+          "a finite weight >= 0");
+  require(style_classes == 0 || (style_classes >= 2 && style_classes <= 4096), "style_classes",
+          style_classes, "0 (no style classifier) or in [2, 4096]");
+  require(w_style_adv == 0 || style_classes >= 2, "w_style_adv", w_style_adv,
+          "needs style_classes >= 2 (the styles the classifier tells apart)");
   require(std::isfinite(lr) && lr > 0, "lr", lr, "a finite rate > 0");
   require(std::isfinite(lr_neutral) && lr_neutral > 0, "lr_neutral", lr_neutral,
           "a finite rate > 0");

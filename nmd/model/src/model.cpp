@@ -63,7 +63,12 @@ Nmd::Nmd(const NmdConfig& config, std::uint64_t seed)
       content_encoder_(config_, rng_),
       style_encoder_(config_, rng_),
       main_decoder_(schema::kMainDecoder, config_.content_dim + config_.style_dim, config_, rng_),
-      neutral_decoder_(schema::kNeutralDecoder, config_.content_dim, config_, rng_) {}
+      neutral_decoder_(schema::kNeutralDecoder, config_.content_dim, config_, rng_) {
+  if (config_.style_classes > 0)
+    style_classifier_.emplace(schema::kStyleClassifier,
+                              config_.content_segments * config_.content_dim, config_.style_classes,
+                              rng_);
+}
 
 ContentCode Nmd::encode_content(ag::Var x, Index batch) {
   check_clip(x, batch, config_, "Nmd::encode_content");
@@ -144,8 +149,23 @@ ag::Var Nmd::flatten_segments(ag::Var z_c) const {
   return ag::concat_rows(parts);
 }
 
+ag::Var Nmd::classify_style(ag::Var flat_codes) {
+  if (!style_classifier_)
+    throw ValueError("Nmd::classify_style: the model has no style classifier");
+  const Index rows = config_.content_segments * config_.content_dim;
+  if (flat_codes.rows() != rows)
+    throw ShapeError(cat("Nmd::classify_style: codes ", shape_str(flat_codes.value()),
+                         ", expected ", rows, " x B"));
+  return style_classifier_->forward(flat_codes);
+}
+
 std::vector<ag::Param*> Nmd::params() {
-  return joined(coupled_params(), neutral_params());
+  return joined(coupled_params(), neutral_params(), style_params());
+}
+
+std::vector<ag::Param*> Nmd::style_params() {
+  if (!style_classifier_) return {};
+  return style_classifier_->params();
 }
 
 std::vector<ag::Param*> Nmd::coupled_params() {
@@ -167,6 +187,7 @@ void Nmd::set_num_threads(int n) {
        {&content_encoder_.mu, &content_encoder_.logvar, &style_encoder_.out, &main_decoder_.init,
         &main_decoder_.out, &neutral_decoder_.init, &neutral_decoder_.out})
     l->set_num_threads(n);
+  if (style_classifier_) style_classifier_->set_num_threads(n);
 }
 
 }  // namespace nmd

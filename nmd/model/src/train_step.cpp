@@ -13,8 +13,18 @@ namespace {
 
 std::vector<ag::ParamGroup> groups(Nmd& m) {
   const NmdConfig& c = m.config();
-  return {ag::ParamGroup{m.neutral_params(), c.lr_neutral, 0.0},
-          ag::ParamGroup{m.coupled_params(), c.lr, 0.0}};
+  std::vector<ag::ParamGroup> g = {ag::ParamGroup{m.neutral_params(), c.lr_neutral, 0.0},
+                                   ag::ParamGroup{m.coupled_params(), c.lr, 0.0}};
+  // The style adversary D learns at G_N's rate, in a third group.
+  if (!m.style_params().empty()) g.push_back(ag::ParamGroup{m.style_params(), c.lr_neutral, 0.0});
+  return g;
+}
+
+template <typename... Lists>
+std::vector<ag::Param*> joined(const Lists&... lists) {
+  std::vector<ag::Param*> all;
+  (all.insert(all.end(), lists.begin(), lists.end()), ...);
+  return all;
 }
 
 ag::AdamOptions adam_options(const NmdConfig& c) {
@@ -51,12 +61,16 @@ TrainStep::TrainStep(Nmd& model)
     : model_(model),
       neutral_(model.neutral_params()),
       coupled_(model.coupled_params()),
+      style_(model.style_params()),
+      not_neutral_(joined(coupled_, style_)),
+      not_coupled_(joined(neutral_, style_)),
+      not_style_(joined(neutral_, coupled_)),
       adam_(groups(model), adam_options(model.config())),
       scheduler_(adam_, model.config().step_epochs(), model.config().lr_gamma) {}
 
 void TrainStep::neutral_phase(const Matrix& batch, const Matrix& eps, IterationLosses& out) {
   const NmdConfig& c = model_.config();
-  const PhaseGroups phase(neutral_, coupled_);
+  const PhaseGroups phase(neutral_, not_neutral_);
   tape_.clear();
   const ag::Var x = tape_.constant(batch);
   ag::Var z_c;
@@ -65,6 +79,8 @@ void TrainStep::neutral_phase(const Matrix& batch, const Matrix& eps, IterationL
     const ag::NoGradGuard no_grad(tape_);
     const ContentCode code = model_.encode_content(x, eps.cols() / c.content_segments);
     z_c = ag::reparameterize(code.mu, code.logvar, tape_.constant(eps));
+    // The style phase reads the same means (E_C does not move in between).
+    if (c.w_style_adv > 0) flat_means_ = model_.flatten_segments(code.mu).value();
   }
   const ag::Var loss = ag::mse(model_.decode_neutral(z_c), x);
   out.neutral = loss.item();
@@ -72,6 +88,35 @@ void TrainStep::neutral_phase(const Matrix& batch, const Matrix& eps, IterationL
   if (reducer_ != nullptr) reducer_->average_gradients(neutral_);
   out.norm_neutral = ag::clip_grad_norm(neutral_, c.clip_norm, /*error_if_nonfinite=*/true);
   adam_.step();  // the rest is frozen: only G_N moves
+}
+
+// The style phase (train_step.hpp): D alone, on E_C's means as constants.
+void TrainStep::style_phase(const Matrix& batch, const Triplets& triplets, bool have_means,
+                            IterationLosses& out) {
+  const NmdConfig& c = model_.config();
+  const Index b = batch.cols() / c.frames, k = c.style_classes;
+  const PhaseGroups phase(style_, not_style_);
+  tape_.clear();
+  ag::Var flat;
+  if (have_means) {
+    flat = tape_.constant(flat_means_);
+  } else {
+    const ag::NoGradGuard no_grad(tape_);
+    const ag::Var x = tape_.constant(batch);
+    flat = model_.flatten_segments(model_.encode_content(x, b).mu);
+  }
+  // CE = -1/B sum_b log p(y_b | b): log_softmax . W with W(y_b, b) = -1/B.
+  Matrix target = Matrix::Zero(k, b);
+  for (Index j = 0; j < b; ++j)
+    target(triplets.styles[static_cast<std::size_t>(j)], j) =
+        static_cast<Scalar>(-1.0 / static_cast<double>(b));
+  const ag::Var loss =
+      ag::dot(ag::log_softmax_cols(model_.classify_style(flat)), tape_.constant(target));
+  out.style_clf = loss.item();
+  tape_.backward(loss);
+  if (reducer_ != nullptr) reducer_->average_gradients(style_);
+  out.norm_style = ag::clip_grad_norm(style_, c.clip_norm, /*error_if_nonfinite=*/true);
+  adam_.step();  // the rest is frozen: only D moves
 }
 
 // min(L_neutral', tau). Alone, the clamp of this process's loss. Data parallel,
@@ -107,7 +152,7 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
                               IterationLosses& out) {
   const NmdConfig& c = model_.config();
   const Index b = eps.cols() / c.content_segments;
-  const PhaseGroups phase(coupled_, neutral_);
+  const PhaseGroups phase(coupled_, not_coupled_);
   tape_.clear();
   const ag::Var x = tape_.constant(batch);
   const ContentCode code = model_.encode_content(x, b);
@@ -128,6 +173,16 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
     const ag::Var swap = swap_loss(x, code.mu, z_c, z_s, triplets);
     total = ag::add(total, ag::scale(swap, static_cast<Scalar>(c.w_swap)));
     out.swap = swap.item();
+  }
+  if (c.w_style_adv > 0) {
+    // The confusion term: D is frozen, its input gradient reaches E_C through
+    // the means. -1/(K B) sum_{k,b} log p_k(b): the mean over windows of the
+    // cross-entropy of D's softmax against the uniform distribution.
+    const ag::Var log_p =
+        ag::log_softmax_cols(model_.classify_style(model_.flatten_segments(code.mu)));
+    const ag::Var conf = ag::scale(ag::mean_all(log_p), -1);
+    total = ag::add(total, ag::scale(conf, static_cast<Scalar>(c.w_style_adv)));
+    out.style_adv = conf.item();
   }
   if (c.use_neutral_decoder) {
     // The adversarial term: G_N is frozen, its input gradient reaches E_C.
@@ -180,8 +235,20 @@ IterationLosses TrainStep::train_iteration(const Matrix& batch, const Matrix& ep
         cat("TrainStep: the swapped-code term needs a style and a content label per "
             "clip, the triplets have ",
             triplets.styles.size(), " and ", triplets.contents.size(), " for ", b, " clips"));
+  if (c.w_style_adv > 0) {
+    if (static_cast<Index>(triplets.styles.size()) != b)
+      throw ShapeError(
+          cat("TrainStep: the style adversary needs a style label per clip, the "
+              "triplets have ",
+              triplets.styles.size(), " for ", b, " clips"));
+    for (int s : triplets.styles)
+      if (s < 0 || s >= c.style_classes)
+        throw ValueError(cat("TrainStep: style label ", s, " outside the ", c.style_classes,
+                             " styles of the style classifier"));
+  }
   IterationLosses out;
   if (c.use_neutral_decoder) neutral_phase(batch, eps, out);
+  if (c.w_style_adv > 0) style_phase(batch, triplets, c.use_neutral_decoder, out);
   coupled_phase(batch, eps, triplets, out);
   return out;
 }

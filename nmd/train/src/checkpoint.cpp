@@ -82,6 +82,8 @@ const std::vector<ConfigField>& config_fields() {
       field("w_vel", &NmdConfig::w_vel),
       field("kl_per_window", &NmdConfig::kl_per_window),
       field("w_swap", &NmdConfig::w_swap),
+      field("w_style_adv", &NmdConfig::w_style_adv),
+      field("style_classes", &NmdConfig::style_classes),
   };
   return fields;
 }
@@ -227,20 +229,25 @@ LoadedModel load_checkpoint(const std::string& path) {
     const std::size_t n = s.adam.steps.size();
     if (n != num_params)
       throw fail(cat("train.adam.steps has ", n, " entries for ", num_params, " parameters"));
-    // Adam's parameters are ordered by group (neutral first, then the rest);
-    // the shapes come from that order.
+    // Adam's parameters are ordered by group (neutral first, then the rest,
+    // then the style classifier D when there is one); the shapes come from
+    // that order.
     std::vector<ag::Param*> ordered = out.model->neutral_params();
     for (ag::Param* p : out.model->coupled_params()) ordered.push_back(p);
+    for (ag::Param* p : out.model->style_params()) ordered.push_back(p);
     for (std::size_t i = 0; i < n; ++i) {
       const std::string idx = std::to_string(i);
       const Index r = ordered[i]->rows(), cc = ordered[i]->cols();
       s.adam.m.push_back(c.matrix("train.adam.m." + idx, r, cc));
       s.adam.v.push_back(c.matrix("train.adam.v." + idx, r, cc));
     }
-    const MatrixD lrs = c.matrix_f64("train.adam.lrs", 2, 1);
-    s.adam.lrs = {lrs(0, 0), lrs(1, 0)};
-    const MatrixD base = c.matrix_f64("train.scheduler.base_lrs", 2, 1);
-    s.scheduler.base_lrs = {base(0, 0), base(1, 0)};
+    const Index groups = out.model->style_params().empty() ? 2 : 3;
+    const MatrixD lrs = c.matrix_f64("train.adam.lrs", groups, 1);
+    const MatrixD base = c.matrix_f64("train.scheduler.base_lrs", groups, 1);
+    for (Index g = 0; g < groups; ++g) {
+      s.adam.lrs.push_back(lrs(g, 0));
+      s.scheduler.base_lrs.push_back(base(g, 0));
+    }
     s.sampler_rng = read_rng(c, "train.sampler_rng");
     s.noise_rng = read_rng(c, "train.noise_rng");
     s.elapsed_seconds = c.matrix_f64("train.elapsed_seconds", 1, 1)(0, 0);

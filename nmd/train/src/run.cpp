@@ -2,6 +2,7 @@
 // periodic atomic checkpoints and exact resumption.
 #include "nmd/train/run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -24,15 +25,19 @@ void accumulate(IterationLosses& sum, const IterationLosses& x) {
   sum.cont += x.cont;
   sum.vel += x.vel;
   sum.swap += x.swap;
+  sum.style_clf += x.style_clf;
+  sum.style_adv += x.style_adv;
   sum.total += x.total;
   sum.norm_neutral += x.norm_neutral;
   sum.norm_coupled += x.norm_coupled;
+  sum.norm_style += x.norm_style;
 }
 
 IterationLosses divided(IterationLosses s, double n) {
   if (n <= 0) return s;
-  for (double* v : {&s.neutral, &s.rec, &s.kl, &s.neutral_coupled, &s.adv, &s.sty, &s.cont, &s.vel,
-                    &s.swap, &s.total, &s.norm_neutral, &s.norm_coupled})
+  for (double* v :
+       {&s.neutral, &s.rec, &s.kl, &s.neutral_coupled, &s.adv, &s.sty, &s.cont, &s.vel, &s.swap,
+        &s.style_clf, &s.style_adv, &s.total, &s.norm_neutral, &s.norm_coupled, &s.norm_style})
     *v /= n;
   return s;
 }
@@ -71,6 +76,13 @@ TrainingRun::TrainingRun(TrainingData data, const NmdConfig& config, const Train
     state_ = *loaded.state;
     options_.seed = state_.seed;
   } else {
+    // The style adversary tells apart the data set's styles (its vocabulary,
+    // or 1 + the largest label when the data carry none).
+    if (cfg.w_style_adv > 0 && cfg.style_classes == 0) {
+      Index k = static_cast<Index>(data_.model_data.styles.size());
+      for (int s : data_.styles) k = std::max<Index>(k, s + 1);
+      cfg.style_classes = k;
+    }
     cfg.validate();
     model_ = std::make_unique<Nmd>(cfg, options.seed);
     state_.seed = options.seed;
@@ -147,8 +159,8 @@ IterationLosses TrainingRun::distributed_iteration(const Batch& batch,
     eps.middleCols(k * part, part) = eps_.middleCols(k * b + start, part);
   IterationLosses l =
       trainer_->train_iteration(x, eps, slice_triplets(batch.triplets, start, part));
-  double* fields[] = {&l.neutral, &l.rec,  &l.kl,   &l.neutral_coupled, &l.adv, &l.sty, &l.cont,
-                      &l.vel,     &l.swap, &l.total};
+  double* fields[] = {&l.neutral, &l.rec, &l.kl,   &l.neutral_coupled, &l.adv,       &l.sty,
+                      &l.cont,    &l.vel, &l.swap, &l.style_clf,       &l.style_adv, &l.total};
   constexpr std::size_t kTerms = sizeof fields / sizeof fields[0];
   std::vector<double> v;  // the loss terms, then the stop request
   for (const double* f : fields) v.push_back(*f);

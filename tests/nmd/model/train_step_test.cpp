@@ -53,6 +53,8 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.kl_per_window = fl("kl_per_window") != 0;
   c.content_cross_style = fl("content_cross_style") != 0;
   c.w_swap = fl("w_swap");
+  c.w_style_adv = fl("w_style_adv");
+  c.style_classes = ix("style_classes");
   c.grid_styles = 2;
   c.grid_contents = 2;
   return c;
@@ -78,9 +80,12 @@ nmd::Triplets triplets_of(const Fixture& f, const std::string& it) {
   return t;
 }
 
-void load_weights(nmd::Nmd& model, const Fixture& weights) {
+// The case's own initial weights where it has them (the style classifier D),
+// else step_tiny.txt's.
+void load_weights(nmd::Nmd& model, const Fixture& weights, const Fixture& own) {
   for (nmd::ag::Param* p : model.params()) {
-    const MatrixD& w = weights.get("param." + p->name);
+    const std::string key = "param." + p->name;
+    const MatrixD& w = own.has(key) ? own.get(key) : weights.get(key);
     INFO(p->name);
     REQUIRE(w.rows() == p->rows());
     REQUIRE(w.cols() == p->cols());
@@ -110,9 +115,16 @@ double tensor_rel(const nmd::Matrix& a, const MatrixD& b) {
 
 void check_losses(const nmd::IterationLosses& got, const Fixture& f, const std::string& it,
                   const nmd::NmdConfig& c) {
-  const std::pair<const char*, double> terms[] = {
-      {"rec", got.rec},   {"kl", got.kl},   {"adv", got.adv},   {"sty", got.sty},
-      {"cont", got.cont}, {"vel", got.vel}, {"swap", got.swap}, {"total", got.total}};
+  const std::pair<const char*, double> terms[] = {{"rec", got.rec},
+                                                  {"kl", got.kl},
+                                                  {"adv", got.adv},
+                                                  {"sty", got.sty},
+                                                  {"cont", got.cont},
+                                                  {"vel", got.vel},
+                                                  {"swap", got.swap},
+                                                  {"style_clf", got.style_clf},
+                                                  {"style_adv", got.style_adv},
+                                                  {"total", got.total}};
   for (const auto& [name, value] : terms) {
     INFO(it << "loss." << name << ": C++ " << value << " vs torch "
             << f.scalar(it + "loss." + name));
@@ -120,6 +132,10 @@ void check_losses(const nmd::IterationLosses& got, const Fixture& f, const std::
   }
   INFO(it << "norm_coupled " << got.norm_coupled);
   CHECK(rel(got.norm_coupled, f.scalar(it + "norm_rest")) < kTol);
+  if (c.w_style_adv > 0)
+    CHECK(rel(got.norm_style, f.scalar(it + "norm_style")) < kTol);
+  else
+    CHECK(got.norm_style == 0);
   if (c.use_neutral_decoder) {
     CHECK(rel(got.neutral, f.scalar(it + "loss.neutral")) < kTol);
     CHECK(rel(got.neutral_coupled, f.scalar(it + "loss.neutral_coupled")) < kTol);
@@ -148,13 +164,19 @@ void check_grads(nmd::Nmd& model, const Fixture& f, const std::string& it,
     else
       CHECK(p->grad.isZero());  // G_N takes no part without the neutral phase
   }
+  for (nmd::ag::Param* p : model.style_params()) {  // D: its own phase's gradient
+    INFO(it << "grad." << p->name);
+    CHECK(tensor_rel(p->grad, f.get(it + "grad." + p->name) * scale("norm_style")) < kTol);
+  }
 }
 
 // Each parameter's update (after - before) against PyTorch's, relative to its lr.
 void check_steps(nmd::Nmd& model, const Fixture& f, const std::string& before,
                  const std::string& after, const nmd::NmdConfig& c) {
   for (nmd::ag::Param* p : model.params()) {
-    const bool neutral = p->name.rfind("neutral_decoder.", 0) == 0;
+    // G_N and D learn at lr_neutral.
+    const bool neutral =
+        p->name.rfind("neutral_decoder.", 0) == 0 || p->name.rfind("style_classifier.", 0) == 0;
     const double lr = neutral ? c.lr_neutral : c.lr;
     const MatrixD want = f.get(after + p->name) - f.get(before + p->name);
     const MatrixD got = p->value.cast<double>() - f.get(before + p->name);
@@ -171,7 +193,7 @@ Worst run_case(const std::string& file, int iterations) {
   const Fixture weights(nmd::test::fixture_path("nmd/step_tiny.txt"));
   const nmd::NmdConfig c = config_of(f);
   nmd::Nmd model(c, 0);
-  load_weights(model, weights);
+  load_weights(model, weights, f);
   nmd::TrainStep trainer(model);
   for (int i = 1; i <= iterations; ++i) {
     const std::string it = "it" + std::to_string(i) + ".";
@@ -236,4 +258,41 @@ TEST_CASE("the swapped-code term needs the batch's style labels", "[nmd][train_s
   t.styles.assign(static_cast<std::size_t>(t.batch), 0);  // one style: no partner
   REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
                     nmd::ValueError);
+}
+
+TEST_CASE("the style adversary matches PyTorch: its phase and the confusion term",
+          "[nmd][train_step][style_adv]") {
+  const Worst w = run_case("step_tiny_style_adv.txt", 1);
+  INFO("worst relative error of losses, norms, gradients " << w.rel);
+  WARN("step_tiny_style_adv: worst relative error " << w.rel);
+  CHECK(w.rel < kTol);
+}
+
+TEST_CASE("the style adversary needs a style label per clip within its K styles",
+          "[nmd][train_step][style_adv]") {
+  const Fixture f(nmd::test::fixture_path("nmd/step_tiny_style_adv.txt"));
+  const nmd::NmdConfig c = config_of(f);
+  REQUIRE(c.style_classes == 2);
+  nmd::Nmd model(c, 0);
+  REQUIRE(model.style_params().size() == 2);
+  nmd::TrainStep trainer(model);
+  REQUIRE(trainer.optimizer().num_groups() == 3);
+  nmd::Triplets t = triplets_of(f, "it1.");
+  t.styles.clear();
+  REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
+                    nmd::ShapeError);
+  t.styles.assign(static_cast<std::size_t>(t.batch), 2);  // outside the 2 styles
+  REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
+                    nmd::ValueError);
+  // Off by default: no classifier, two groups.
+  nmd::NmdConfig off = c;
+  off.w_style_adv = 0;
+  off.style_classes = 0;
+  nmd::Nmd plain(off, 0);
+  REQUIRE(plain.style_params().empty());
+  nmd::TrainStep plain_trainer(plain);
+  REQUIRE(plain_trainer.optimizer().num_groups() == 2);
+  // The weight needs the classifier's K.
+  off.w_style_adv = 0.5;
+  REQUIRE_THROWS_AS(off.validate(), nmd::UsageError);
 }

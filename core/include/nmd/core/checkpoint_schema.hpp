@@ -25,6 +25,8 @@ inline constexpr const char* kStyleLstm = "style_encoder.lstm";
 inline constexpr const char* kStyleOut = "style_encoder.out";
 inline constexpr const char* kMainDecoder = "main_decoder";
 inline constexpr const char* kNeutralDecoder = "neutral_decoder";
+// The style adversary D (config.style_classes > 0, training only: inference ignores it).
+inline constexpr const char* kStyleClassifier = "style_classifier";
 // A decoder's parts under its prefix: h0 = tanh(init(code)), the GRU, the output Linear.
 inline constexpr const char* kDecoderInit = ".init";
 inline constexpr const char* kDecoderGru = ".gru";

@@ -54,6 +54,16 @@ struct NmdConfig {
   // content, take the style, and decode back to the window with its own style
   // code. 0: G_M sees matched codes only.
   double w_swap = 0;
+  // Weight of the style adversary's confusion term (train_step.hpp): a linear
+  // style classifier D reads each window's flattened content means, is
+  // trained in its own phase to name the window's style, and the coupled
+  // phase adds w_style_adv times the cross-entropy of D's softmax against the
+  // uniform distribution over the styles, so that E_C drops what tells the
+  // style apart (and only that). 0: no classifier.
+  double w_style_adv = 0;
+  // K, the style labels D tells apart (the data set's style vocabulary, set by
+  // the training run when w_style_adv > 0); 0: the model has no classifier.
+  Index style_classes = 0;
 
   // ---- optimisation ------------------------------------------------------------------
   double lr = 1e-3;          // Adam, encoders + main decoder

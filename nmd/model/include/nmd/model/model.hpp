@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -73,11 +74,18 @@ class Nmd {
   // (what L_cont compares, and what `nmd encode` and the latent plots show).
   ag::Var flatten_segments(ag::Var z_c) const;
 
-  // Every parameter in checkpoint order (PyTorch's state_dict order).
+  // The style adversary D (config.style_classes = K > 0): a Linear(n*C -> K)
+  // on flatten_segments of a content code, (n*C) x B -> K x B logits. Throws
+  // ValueError when the model has no classifier.
+  ag::Var classify_style(ag::Var flat_codes);
+
+  // Every parameter in checkpoint order (PyTorch's state_dict order), D's last.
   std::vector<ag::Param*> params();
   // G_N (the neutral phase's group) and E_C + E_S + G_M (the coupled phase's group).
   std::vector<ag::Param*> neutral_params() { return neutral_decoder_.params(); }
   std::vector<ag::Param*> coupled_params();
+  // D's weight and bias (the style phase's group); empty without a classifier.
+  std::vector<ag::Param*> style_params();
   // The parameter of that name; throws ValueError naming it if there is none.
   ag::Param& param(const std::string& name);
 
@@ -95,6 +103,8 @@ class Nmd {
   StyleEncoder style_encoder_;
   Decoder main_decoder_;
   Decoder neutral_decoder_;
+  // Drawn after every other module: their initialisation does not depend on it.
+  std::optional<layers::Linear> style_classifier_;
 };
 
 }  // namespace nmd

@@ -12,6 +12,14 @@
 //     plus MSE(G_M(mu', z_s), M), where mu' = E_C(y).mu and s' = E_S(y) (the
 //     content codes compared as one vector per window);
 //     clip the encoders' and G_M's gradients, Adam step on them (lr).
+// With w_style_adv > 0 a style phase runs between the two: the style
+// classifier D (model.hpp, classify_style) reads the flattened content means
+// f = flatten_segments(mu) of E_C (constants of the phase) and is trained
+// alone on L_clf = CE(D(f), the windows' style labels) (clip, Adam step at
+// lr_neutral, its own group); the coupled phase, D frozen, then adds
+//     w_style_adv L_conf,  L_conf = -mean_b 1/K sum_k log softmax(D(f))_k,
+// the cross-entropy of D's prediction against the uniform distribution over
+// the K styles, lowest when D cannot tell the style from the content code.
 // One tape, cleared and reused by every phase of every iteration. In a
 // data-parallel run a GradientReducer averages each phase's gradients over the
 // processes between backward and clipping (gradient_reducer.hpp).
@@ -40,9 +48,12 @@ struct IterationLosses {
   double cont = 0;             // L_cont, unweighted
   double vel = 0;              // the velocity term, unweighted (0 when w_vel = 0)
   double swap = 0;             // the swapped-code term, unweighted (0 when w_swap = 0)
+  double style_clf = 0;        // style phase: D's cross-entropy (0 when w_style_adv = 0)
+  double style_adv = 0;        // L_conf, unweighted (0 when w_style_adv = 0)
   double total = 0;            // the coupled objective L
   double norm_neutral = 0;     // G_N's global gradient norm before clipping
   double norm_coupled = 0;     // E_C + E_S + G_M's, before clipping
+  double norm_style = 0;       // D's, before clipping (0 when w_style_adv = 0)
 };
 
 class TrainStep {
@@ -53,7 +64,8 @@ class TrainStep {
 
   // batch: D x (T*B); eps: C x (n*B), the reparameterisation noise of both phases;
   // triplets: in-batch partners (ignored without the clustering losses), and
-  // the labels the swapped-code term pairs windows by (w_swap > 0).
+  // the labels the swapped-code term pairs windows by (w_swap > 0) and the
+  // style adversary learns (w_style_adv > 0: labels in [0, style_classes)).
   // Throws ShapeError for mismatched shapes, and ValueError when a phase's loss or
   // gradient norm is not finite: that phase then updates nothing (an earlier
   // phase of the same iteration has already stepped).
@@ -76,21 +88,27 @@ class TrainStep {
   ag::StepLR& scheduler() { return scheduler_; }
   static constexpr int kNeutralGroup = 0;  // the Adam group of G_N
   static constexpr int kCoupledGroup = 1;  // the Adam group of E_C, E_S and G_M
+  static constexpr int kStyleGroup = 2;    // the Adam group of D (style_classes > 0)
 
  private:
   void neutral_phase(const Matrix& batch, const Matrix& eps, IterationLosses& out);
   void coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
                      IterationLosses& out);
+  void style_phase(const Matrix& batch, const Triplets& triplets, bool have_means,
+                   IterationLosses& out);
   ag::Var clamped_neutral(ag::Var l_neutral, double tau);
   ag::Var swap_loss(ag::Var x, ag::Var mu, ag::Var z_c, ag::Var z_s, const Triplets& triplets);
 
   Nmd& model_;
-  std::vector<ag::Param*> neutral_, coupled_;
+  std::vector<ag::Param*> neutral_, coupled_, style_;
+  // What each phase freezes: every parameter outside its group.
+  std::vector<ag::Param*> not_neutral_, not_coupled_, not_style_;
   ag::Tape tape_;
   ag::Adam adam_;
   ag::StepLR scheduler_;
   Matrix eps_;             // C x B, drawn by the rng overload
   std::vector<int> swap_;  // B swapped-code partners, borrowed by the tape until backward
+  Matrix flat_means_;      // (n C) x B, the neutral phase's means for the style phase
   GradientReducer* reducer_ = nullptr;
 };
 
