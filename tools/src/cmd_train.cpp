@@ -290,7 +290,8 @@ int train(Distributed& dist, int argc, char** argv) {
   c.run.distributed = &dist;
   if (c.resume.empty()) {  // before the data loads (a resumed run checks its own config)
     NmdConfig probe = c.model;
-    probe.features = 4;  // the one size the data set gives; every option is checked now
+    probe.features = 4;  // the sizes the data set gives; every option is checked now
+    if (probe.w_style_adv > 0) probe.style_classes = 2;
     probe.validate();
     check_batch_parts(c.model, c.run.triplet_groups == 0 ? dist.size() : c.run.triplet_groups);
   }
@@ -330,6 +331,12 @@ int train(Distributed& dist, int argc, char** argv) {
       dopt.canonical ? "canonical" : "legacy", dopt.std_floor,
       ds.loaded_from_cache() ? "loaded from the cache" : "built", ds.build_seconds());
   c.model.features = ds.dim();
+  if (c.resume.empty() && c.model.w_style_adv > 0) {
+    // The style adversary tells apart the data set's styles.
+    c.model.style_classes = static_cast<Index>(ds.styles().size());
+    spdlog::info("style adversary: a classifier of the {} styles, weight {:g}",
+                 c.model.style_classes, c.model.w_style_adv);
+  }
   TrainingData data = training_data_from(ds, set.key);
   if (!dist.root()) data.validation.clear();  // process 0 alone validates
   spdlog::info("training on {} windows, validating on {} batches", data.styles.size(),

@@ -90,9 +90,11 @@ nmd::infer::Model load(const std::string& path) {
 
 // A small random model with 4 content segments per window on the shipped
 // model's skeleton and statistics (with `layout` changed by `adjust`), saved
-// by the trainer's save_checkpoint once per name.
+// by the trainer's save_checkpoint once per name; with style_classes > 0 it
+// also holds the style adversary's classifier (a training-only module).
 template <class Adjust>
-std::string small_model(const std::string& name, std::uint64_t seed, Adjust adjust) {
+std::string small_model(const std::string& name, std::uint64_t seed, Adjust adjust,
+                        Index style_classes = 0) {
   nmd::LoadedModel shipped = nmd::load_checkpoint(shipped_model());
   nmd::NmdConfig config;
   config.features = shipped.model->config().features;
@@ -100,6 +102,8 @@ std::string small_model(const std::string& name, std::uint64_t seed, Adjust adju
   config.content_dim = 12;
   config.style_dim = 10;
   config.content_segments = 4;
+  config.style_classes = style_classes;
+  config.w_style_adv = style_classes > 0 ? 0.5 : 0.0;
   nmd::Nmd model(config, seed);
   adjust(shipped.data.layout);
   const fs::path dir = fs::temp_directory_path() / "nmd_infer_test";
@@ -196,6 +200,14 @@ TEST_CASE("the inference path equals the training side with 4 content segments p
           "[infer][parity]") {
   REQUIRE(load(segments4_model()).config().content_segments == 4);
   check_parity(segments4_model());
+}
+
+TEST_CASE("a model holding the style adversary's classifier loads, which inference ignores",
+          "[infer][parity]") {
+  const std::string path = small_model(
+      "style_adv", 7, [](nmd::io::FeatureLayout&) {}, 3);
+  REQUIRE(nmd::load_checkpoint(path).model->style_params().size() == 2);
+  check_parity(path);
 }
 
 TEST_CASE("the inference path equals the training side on the canonical features",

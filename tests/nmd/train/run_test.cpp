@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -144,6 +145,8 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
   NmdConfig c = tiny_config(xia().data.layout.dim());
   // Also with the swapped-code lever, whose partners come from the batch order, not an RNG.
   c.w_swap = GENERATE(0.0, 0.5);
+  // And with the style adversary: its classifier D and D's Adam group are in the checkpoint.
+  c.w_style_adv = GENERATE(0.0, 0.5);
   TrainOptions o;
   o.seed = 3;
   o.threads = 1;
@@ -166,12 +169,25 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
   REQUIRE(second.run() == RunEnd::Finished);
   REQUIRE(second.state().iterations == 9);
   REQUIRE(second.model().config().w_swap == c.w_swap);  // stored in the checkpoint's config
+  REQUIRE(second.model().config().w_style_adv == c.w_style_adv);
+  // K from the data's style vocabulary (at least its 4 labels), when the adversary is on.
+  const Index k = std::max<Index>(static_cast<Index>(xia().data.styles.size()), 4);
+  REQUIRE(second.model().config().style_classes == (c.w_style_adv > 0 ? k : 0));
+  REQUIRE(second.model().style_params().size() == (c.w_style_adv > 0 ? 2u : 0u));
 
   const std::vector<Matrix> a = values_of(whole.model()), b = values_of(second.model());
   for (std::size_t i = 0; i < a.size(); ++i) REQUIRE(a[i] == b[i]);  // bit for bit
   // And the run really trained: the weights moved from the initialisation.
-  Nmd init(c, 3);
+  Nmd init(second.model().config(), 3);
   REQUIRE(values_of(init)[0] != a[0]);
+  if (c.w_style_adv > 0) {  // D learned too, and a model-only copy still loads
+    REQUIRE(values_of(init).back() != a.back());
+    const std::string exported = temp_path("exported.safetensors");
+    save_checkpoint(exported, second.model(), synthetic_data(c).model_data);
+    const LoadedModel m = load_checkpoint(exported);
+    REQUIRE(!m.state);
+    REQUIRE(m.model->config().style_classes == k);
+  }
 }
 
 TEST_CASE("a stop request checkpoints and returns", "[nmd][pipeline][resume]") {
@@ -200,9 +216,17 @@ TEST_CASE("checkpoint metadata is parsed strictly and sizes are bounded",
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).hidden == 64);
   // A checkpoint written before a lever has no key for it: the lever is off.
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).w_swap == 0);
+  REQUIRE(config_from_metadata({{"config.hidden", "64"}}).w_style_adv == 0);
+  REQUIRE(config_from_metadata({{"config.hidden", "64"}}).style_classes == 0);
   NmdConfig swapped;
   swapped.w_swap = 0.25;
   REQUIRE(config_from_metadata(config_to_metadata(swapped)).w_swap == 0.25);
+  NmdConfig adversary;
+  adversary.w_style_adv = 0.5;
+  adversary.style_classes = 7;
+  const NmdConfig back = config_from_metadata(config_to_metadata(adversary));
+  REQUIRE(back.w_style_adv == 0.5);
+  REQUIRE(back.style_classes == 7);
   NmdConfig c = config_from_metadata({{"config.frames", "1000000000"}});
   REQUIRE_THROWS_WITH(c.validate(), Catch::Contains("frames = 1000000000 (in [1, 1024])"));
   c = NmdConfig{};
