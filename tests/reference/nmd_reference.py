@@ -245,8 +245,7 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_sty
     frames = batch.shape[0]
     named = dict(model.named_parameters())
     neutral_names = ["neutral_decoder." + n for n, _ in model.neutral_decoder.named_parameters()]
-    style_names = ["style_classifier." + n for n, _ in model.style_classifier.named_parameters()
-                   ] if cfg.style_classes > 0 else []
+    style_names = [n for n in named if n.startswith("style_classifier.")]
     rest_names = [n for n in named if n not in neutral_names and n not in style_names]
     out = {"grads": {}}
 
