@@ -71,7 +71,7 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "blend-codes",
       "at a strength between 0 and 1, decode one blended style code (the outputs of the two "
       "codes are blended by default)")("hop", "window hop in frames",
-                                                    cxxopts::value<long>()->default_value("8"))(
+                                       cxxopts::value<long>()->default_value("8"))(
       "no-foot-lock",
       "keep the decoded legs as they are (the feet are pinned where the content "
       "clip plants them by default)")(

@@ -186,8 +186,8 @@ void markdown_probes(std::ostringstream& out, const EvalReport& r) {
   if (r.probes.empty()) return;
   out << "## Linear probes (disentanglement; docs/evaluation.md)\n\n"
          "A softmax regression per row, trained on the codes of every window (every "
-      << r.probe_hop
-      << " frames) of the original training takes and scored on those of the " << r.split
+      << r.probe_hop << " frames) of the original training takes and scored on those of the "
+      << r.split
       << " takes. \"style from z_c\" and \"content from z_s\" read what should not be in the "
          "code (near chance: disentangled); the other two what should. Chance: the evaluated "
          "windows' majority share; uniform: 1/K.\n\n"
@@ -457,7 +457,8 @@ std::string report_json(const EvalReport& r) {
     if (row.strength >= 0) out << ",\n      \"strength\": " << json_number(row.strength);
     const CheckSummary& cs = row.checks;
     if (cs.pairs > 0) {
-      out << ",\n      \"checks\": {\"pairs\": " << cs.pairs << ", \"all_passed\": " << cs.all_passed
+      out << ",\n      \"checks\": {\"pairs\": " << cs.pairs
+          << ", \"all_passed\": " << cs.all_passed
           << ", \"judge_and_checks\": " << cs.judge_and_checks << ", \"agree\": " << cs.agree;
       for (std::size_t c = 0; c < check_names().size(); ++c)
         out << ", \"" << check_names()[c] << "\": {\"applies\": " << cs.applies[c]
