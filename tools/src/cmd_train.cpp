@@ -250,7 +250,7 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
 // swapped-code term is (w_swap > 0), " sadv X sclf Y" when the style
 // adversary is (w_style_adv > 0: L_conf, then D's own cross-entropy), else
 // nothing.
-std::string vel_text(const IterationLosses& l) {
+std::string lever_text(const IterationLosses& l) {
   std::string out;
   char buf[48];
   if (l.vel != 0) {
@@ -272,7 +272,7 @@ std::string losses_text(const IterationLosses& l) {
   char buf[256];
   std::snprintf(buf, sizeof buf,
                 "rec %.4f kl %.3f neutral %.4f adv %.4f sty %.3f cont %.3f%s total %.4f", l.rec,
-                l.kl, l.neutral, l.adv, l.sty, l.cont, vel_text(l).c_str(), l.total);
+                l.kl, l.neutral, l.adv, l.sty, l.cont, lever_text(l).c_str(), l.total);
   return buf;
 }
 

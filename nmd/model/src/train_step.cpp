@@ -91,14 +91,13 @@ void TrainStep::neutral_phase(const Matrix& batch, const Matrix& eps, IterationL
 }
 
 // The style phase (train_step.hpp): D alone, on E_C's means as constants.
-void TrainStep::style_phase(const Matrix& batch, const Triplets& triplets, bool have_means,
-                            IterationLosses& out) {
+void TrainStep::style_phase(const Matrix& batch, const Triplets& triplets, IterationLosses& out) {
   const NmdConfig& c = model_.config();
   const Index b = batch.cols() / c.frames, k = c.style_classes;
   const PhaseGroups phase(style_, not_style_);
   tape_.clear();
   ag::Var flat;
-  if (have_means) {
+  if (c.use_neutral_decoder) {  // the neutral phase has just computed them
     flat = tape_.constant(flat_means_);
   } else {
     const ag::NoGradGuard no_grad(tape_);
@@ -248,7 +247,7 @@ IterationLosses TrainStep::train_iteration(const Matrix& batch, const Matrix& ep
   }
   IterationLosses out;
   if (c.use_neutral_decoder) neutral_phase(batch, eps, out);
-  if (c.w_style_adv > 0) style_phase(batch, triplets, c.use_neutral_decoder, out);
+  if (c.w_style_adv > 0) style_phase(batch, triplets, out);
   coupled_phase(batch, eps, triplets, out);
   return out;
 }

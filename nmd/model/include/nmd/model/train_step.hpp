@@ -94,8 +94,7 @@ class TrainStep {
   void neutral_phase(const Matrix& batch, const Matrix& eps, IterationLosses& out);
   void coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
                      IterationLosses& out);
-  void style_phase(const Matrix& batch, const Triplets& triplets, bool have_means,
-                   IterationLosses& out);
+  void style_phase(const Matrix& batch, const Triplets& triplets, IterationLosses& out);
   ag::Var clamped_neutral(ag::Var l_neutral, double tau);
   ag::Var swap_loss(ag::Var x, ag::Var mu, ag::Var z_c, ag::Var z_s, const Triplets& triplets);
 
