@@ -2,6 +2,7 @@
 # training step.
 set(NMD_MODEL_SOURCES
   src/config.cpp
+  src/foot_kinematics.cpp
   src/losses.cpp
   src/model.cpp
   src/sampler.cpp

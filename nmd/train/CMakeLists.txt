@@ -10,6 +10,7 @@ endif()
 add_library(nmd_train
   src/checkpoint.cpp
   src/distributed_common.cpp
+  src/foot_contacts.cpp
   ${nmd_distributed_source}
   src/run.cpp
 )

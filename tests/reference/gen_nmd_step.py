@@ -16,7 +16,10 @@ codes, the supervised contrastive L_cont, the velocity term and the KL per
 window), step_tiny_cross_style.txt (4 codes, that L_cont with its positives in
 other styles only), step_tiny_swap.txt (4 codes, the swapped-code term with the
 supervised contrastive L_cont), step_tiny_style_adv.txt (4 codes, the style
-adversary's phase and confusion term, with the supervised contrastive L_cont).
+adversary's phase and confusion term, with the supervised contrastive L_cont),
+step_tiny_foot.txt (the foot-speed term: a two-legged skeleton over the 3
+rotating joints, its statistics, and each iteration's contacts, with 4 codes
+and the supervised contrastive L_cont; two iterations and the Adam steps).
 The ablations, the segments, the levers, the cross-style, the swap and the
 style-adversary cases start from step_tiny.txt's initial weights (the last
 also stores the initial weights of its classifier D).
@@ -41,12 +44,32 @@ BATCH = 8
 STYLES = [0, 0, 1, 1, 0, 0, 1, 1]
 CONTENTS = [0, 1, 0, 1, 1, 0, 1, 0]
 LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "vel", "swap", "style_clf",
-             "style_adv", "total"]
+             "style_adv", "foot", "total"]
 CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "triplets", "w_kl",
                "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
                "use_neutral_decoder", "use_clustering", "content_segments",
                "content_temperature", "w_vel", "kl_per_window", "content_cross_style", "w_swap",
-               "w_style_adv", "style_classes"]
+               "w_style_adv", "style_classes", "w_foot"]
+
+
+def tiny_foot_skeleton(cfg, gen):
+    """A root (quaternion 0) with two legs: upper leg (quaternion 1 left, 2 right),
+    then an ankle and a toe that do not rotate (fixed pre-rotations); every joint
+    with a random pre-rotation and offset; each quaternion's mean a random unit
+    quaternion, its std in [0.15, 0.35]. Outputs: left ankle, left toe, right
+    ankle, right toe."""
+    def unit():
+        q = torch.randn(4, generator=gen, dtype=torch.float64)
+        return q / q.norm()
+    parents = [-1, 0, 1, 2, 0, 4, 5]
+    features = [0, 1, -1, -1, 2, -1, -1]
+    pre = torch.stack([unit() for _ in parents])
+    offsets = 0.5 * torch.randn(len(parents), 3, generator=gen, dtype=torch.float64)
+    offsets[0] = 0
+    mean = torch.cat([unit() for _ in range(cfg.features // 4)])
+    std = 0.15 + 0.2 * torch.rand(cfg.features, generator=gen, dtype=torch.float64)
+    return dict(parents=parents, features=features, pre=pre, offsets=offsets,
+                outputs=[2, 3, 5, 6], mean=mean, std=std, velocity_scale=1.0)
 
 
 def make_case(cfg, seed, iterations, full):
@@ -57,6 +80,18 @@ def make_case(cfg, seed, iterations, full):
     opt_s = make_style_optimizer(model, cfg) if cfg.style_classes > 0 else None
     gen = torch.Generator().manual_seed(seed + 1)
     t = {}
+    foot = None
+    if cfg.w_foot > 0:
+        # Its own generator: the batches, noise and triplets are drawn as in the other cases.
+        foot_gen = torch.Generator().manual_seed(seed + 2)
+        foot = tiny_foot_skeleton(cfg, foot_gen)
+        for k in ("parents", "features", "outputs"):
+            t["foot." + k] = torch.tensor(foot[k], dtype=torch.float64).reshape(1, -1)
+        t["foot.pre"] = foot["pre"]                    # J x 4, (w, x, y, z)
+        t["foot.offsets"] = foot["offsets"]            # J x 3
+        t["foot.mean"] = foot["mean"].reshape(-1, 1)   # D x 1
+        t["foot.std"] = foot["std"].reshape(-1, 1)
+        t["foot.velocity_scale"] = torch.tensor([[foot["velocity_scale"]]])
     for k in CONFIG_KEYS:
         t["config." + k] = float(getattr(cfg, k))
     t["config.batch"] = float(BATCH)
@@ -74,8 +109,13 @@ def make_case(cfg, seed, iterations, full):
         eps = torch.randn(cfg.content_segments * BATCH, cfg.content_dim, generator=gen,
                           dtype=torch.float64)
         trip = random_triplets(STYLES, CONTENTS, cfg.triplets, gen)
-        res = train_iteration(model, opt_n, opt_r, batch, eps, trip, cfg, opt_s)
+        contacts = None
+        if foot is not None:  # (T, B, F), planted on about 60% of the frames
+            contacts = (torch.rand(cfg.frames, BATCH, 4, generator=foot_gen) < 0.6).double()
+        res = train_iteration(model, opt_n, opt_r, batch, eps, trip, cfg, opt_s, foot, contacts)
         p = f"it{it}."
+        if contacts is not None:
+            t[p + "contacts"] = contacts.reshape(cfg.frames * BATCH, 4).t()  # F x (T*B)
         t[p + "batch"] = to_columns(batch)  # D x (T*B)
         t[p + "eps"] = eps.t()              # C x (n*B)
         for k, v in trip.items():
@@ -133,6 +173,10 @@ def main():
         "step_tiny_style_adv": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
                                           w_style_adv=0.5, style_classes=2), 1, False),
     }
+    # The foot-speed term, beside the supervised contrastive L_cont; two
+    # iterations (the second on its own contacts) and the Adam steps.
+    cases["step_tiny_foot"] = (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
+                                         w_foot=0.5), 2, True)
     for name, (cfg, iterations, full) in cases.items():
         t = make_case(cfg, seed, iterations, full)
         comment = (f"{name}: generated by tests/reference/gen_nmd_step.py (torch {torch.__version__},"

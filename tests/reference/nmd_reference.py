@@ -41,6 +41,7 @@ class NmdConfig:
     w_swap: float = 0.0               # weight of the swapped-code term
     w_style_adv: float = 0.0          # weight of the style adversary's confusion term
     style_classes: int = 0            # K styles of the style classifier D (0: no D)
+    w_foot: float = 0.0               # weight of the foot-speed term (foot_velocity_loss)
 
 
 class ContentEncoder(nn.Module):
@@ -187,6 +188,50 @@ def velocity_mse(y, x):
     return F.mse_loss(y[1:] - y[:-1], x[1:] - x[:-1])
 
 
+def quaternion_matrix(q):
+    """(..., 4) unit quaternions (w, x, y, z) -> (..., 3, 3) rotation matrices."""
+    w, x, y, z = q.unbind(-1)
+    rows = [torch.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            torch.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            torch.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)]
+    return torch.stack(rows, -2)
+
+
+def foot_positions(x, skel):
+    """Forward kinematics of z-scored quaternion features x (T, B, D) to the
+    root-centred positions of the skeleton's foot joints, (T, B, F, 3). skel:
+    parents, features (quaternion index or -1), pre (J, 4), offsets (J, 3),
+    outputs (F,), mean and std (D,): u = x * std + mean per quaternion,
+    normalised; L_j = R(pre_j) R(q_j); G_j = G_parent L_j; p_j = p_parent + G_parent t_j."""
+    u = x * skel["std"] + skel["mean"]
+    g, p = [], []
+    for j, parent in enumerate(skel["parents"]):
+        local = quaternion_matrix(skel["pre"][j]).expand(x.shape[0], x.shape[1], 3, 3)
+        k = skel["features"][j]
+        if k >= 0:
+            local = local @ quaternion_matrix(F.normalize(u[..., 4 * k:4 * k + 4], dim=-1))
+        if parent < 0:
+            g.append(local)
+            p.append(torch.zeros(x.shape[0], x.shape[1], 3, dtype=x.dtype))
+        else:
+            g.append(g[parent] @ local)
+            p.append(p[parent] + g[parent] @ skel["offsets"][j])
+    return torch.stack([p[o] for o in skel["outputs"]], dim=2)
+
+
+def foot_velocity_loss(y, x, contacts, skel):
+    """The foot-speed term: y, x (T, B, D) decoded and target, contacts (T, B, F)
+    the target's planted joints; the mean over the (t, b, f) planted on frames t
+    and t + 1 of |s (v_y - v_x)|^2, v the frame difference of foot_positions and
+    s skel["velocity_scale"]; 0 without a planted pair."""
+    py, px = foot_positions(y, skel), foot_positions(x, skel)
+    e = skel["velocity_scale"] * ((py[1:] - py[:-1]) - (px[1:] - px[:-1]))  # (T-1, B, F, 3)
+    pair = contacts[1:] * contacts[:-1]
+    if pair.sum() == 0:
+        return torch.zeros((), dtype=y.dtype)
+    return (pair * e.pow(2).sum(-1)).sum() / pair.sum()
+
+
 def swap_partners(styles, contents):
     """The swapped-code partner of every batch member (as nmd::swap_partners, one
     part): the styles ordered by their first member; the m-th member of cell
@@ -234,7 +279,8 @@ def _grads(params_by_name, names):
     return {n: params_by_name[n].grad.detach().clone() for n in names}
 
 
-def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_style=None):
+def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_style=None,
+                    foot=None, contacts=None):
     """One iteration: the neutral phase, the style phase (w_style_adv > 0: D
     alone learns the style labels from E_C's means, opt_style), then the coupled
     phase on one batch.
@@ -288,10 +334,13 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_sty
     kl = kl_normal(mu, logvar)
     total = rec + cfg.w_kl * (n if cfg.kl_per_window else 1) * kl
     zero = torch.zeros((), dtype=batch.dtype)
-    adv, sty, cont, vel, swap, style_adv = zero, zero, zero, zero, zero, zero
+    adv, sty, cont, vel, swap, style_adv, foot_term = zero, zero, zero, zero, zero, zero, zero
     if cfg.w_vel > 0:
         vel = velocity_mse(decoded, batch)
         total = total + cfg.w_vel * vel
+    if cfg.w_foot > 0:  # foot: the skeleton (foot_positions); contacts: (T, B, F)
+        foot_term = foot_velocity_loss(decoded, batch, contacts, foot)
+        total = total + cfg.w_foot * foot_term
     if cfg.w_swap > 0:
         swap = swap_loss(model, batch, mu, zc, zs, swap_partners(trip["styles"].tolist(),
                                                                  trip["contents"].tolist()), n)
@@ -323,7 +372,7 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_sty
         p.requires_grad_(True)
     out.setdefault("style_clf", zero)
     out.update(rec=rec.detach(), kl=kl.detach(), adv=adv.detach(), sty=sty.detach(),
-               cont=cont.detach(), vel=vel.detach(), swap=swap.detach(),
+               cont=cont.detach(), vel=vel.detach(), swap=swap.detach(), foot=foot_term.detach(),
                style_adv=style_adv.detach(), total=total.detach())
     return out
 

@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 
@@ -19,6 +20,7 @@
 #include "nmd/io/safetensors.hpp"
 #include "nmd/model/sampler.hpp"
 #include "nmd/train/checkpoint.hpp"
+#include "nmd/train/foot_contacts.hpp"
 #include "nmd/train/run.hpp"
 
 namespace nmd::tools {
@@ -119,6 +121,12 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "from the content code in its own phase, and the content encoder is trained to leave it "
       "at chance (the cross-entropy of its prediction against uniform styles)",
       cxxopts::value<double>()->default_value("0"))(
+      "w-foot",
+      "weight of the foot-speed term: on the frames where the training window's foot is "
+      "planted, the squared error of the decoded foot's root-frame velocity (forward "
+      "kinematics on the tape, in m/s) against the window's (reads every take's BVH file "
+      "once, to label its contacts)",
+      cxxopts::value<double>()->default_value("0"))(
       "no-neutral-decoder", "ablation: no neutral phase and no adversarial term")(
       "no-clustering-loss", "ablation: no L_sty and L_cont")(
       "validation", "fraction of takes held out for validation",
@@ -166,6 +174,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.kl_per_window = a.count("kl-per-window") != 0;
   c.model.w_swap = a["w-swap"].as<double>();
   c.model.w_style_adv = a["w-style-adv"].as<double>();
+  c.model.w_foot = a["w-foot"].as<double>();
   c.run.out = c.out;
   c.run.seed = a["seed"].as<std::uint64_t>();
   c.run.threads = thread_count(a);
@@ -223,6 +232,8 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   same("w-vel", had.w_vel, g.w_vel);
   same("w-swap", had.w_swap, g.w_swap);
   same("w-style-adv", had.w_style_adv, g.w_style_adv);
+  same("w-foot", had.w_foot, g.w_foot);
+  c.model.w_foot = had.w_foot;  // the resumed run's term decides whether contacts load
   if (c.given_option("content-cross-style") && !had.content_cross_style)
     throw UsageError(cat("--content-cross-style: the resumed checkpoint ", c.resume,
                          " takes every same-content window as a positive; start a new run "
@@ -247,7 +258,8 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
 }
 
 // " vel X" when the velocity term is trained (w_vel > 0), " swap X" when the
-// swapped-code term is (w_swap > 0), " sadv X sclf Y" when the style
+// swapped-code term is (w_swap > 0), " foot X" when the foot-speed term is
+// (w_foot > 0; 0 on a batch without planted feet), " sadv X sclf Y" when the style
 // adversary is (w_style_adv > 0: L_conf, then D's own cross-entropy), else
 // nothing.
 std::string lever_text(const IterationLosses& l) {
@@ -259,6 +271,10 @@ std::string lever_text(const IterationLosses& l) {
   }
   if (l.swap != 0) {
     std::snprintf(buf, sizeof buf, " swap %.4f", l.swap);
+    out += buf;
+  }
+  if (l.foot != 0) {
+    std::snprintf(buf, sizeof buf, " foot %.4f", l.foot);
     out += buf;
   }
   if (l.style_adv != 0 || l.style_clf != 0) {
@@ -338,6 +354,14 @@ int train(Distributed& dist, int argc, char** argv) {
                  c.model.style_classes, c.model.w_style_adv);
   }
   TrainingData data = training_data_from(ds, set.key);
+  if (c.model.w_foot > 0) {
+    const auto start = std::chrono::steady_clock::now();
+    add_foot_contacts(data, ds);
+    spdlog::info("foot-speed term: contacts of {} takes labelled in {:.1f} s, weight {:g}",
+                 ds.takes().size(),
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+                 c.model.w_foot);
+  }
   if (!dist.root()) data.validation.clear();  // process 0 alone validates
   spdlog::info("training on {} windows, validating on {} batches", data.styles.size(),
                data.validation.size());

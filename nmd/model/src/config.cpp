@@ -52,6 +52,7 @@ void NmdConfig::validate() const {
   require(std::isfinite(w_swap) && w_swap >= 0, "w_swap", w_swap, "a finite weight >= 0");
   require(std::isfinite(w_style_adv) && w_style_adv >= 0, "w_style_adv", w_style_adv,
           "a finite weight >= 0");
+  require(std::isfinite(w_foot) && w_foot >= 0, "w_foot", w_foot, "a finite weight >= 0");
   require(style_classes == 0 || (style_classes >= 2 && style_classes <= 4096), "style_classes",
           style_classes, "0 (no style classifier) or in [2, 4096]");
   require(w_style_adv == 0 || style_classes >= 2, "w_style_adv", w_style_adv,

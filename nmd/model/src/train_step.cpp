@@ -148,7 +148,7 @@ ag::Var TrainStep::swap_loss(ag::Var x, ag::Var mu, ag::Var z_c, ag::Var z_s,
 }
 
 void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
-                              IterationLosses& out) {
+                              const Matrix* foot_contacts, IterationLosses& out) {
   const NmdConfig& c = model_.config();
   const Index b = eps.cols() / c.content_segments;
   const PhaseGroups phase(coupled_, not_coupled_);
@@ -167,6 +167,11 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
     const ag::Var vel = velocity_mse(decoded, x, b);
     total = ag::add(total, ag::scale(vel, static_cast<Scalar>(c.w_vel)));
     out.vel = vel.item();
+  }
+  if (c.w_foot > 0) {
+    const ag::Var foot = foot_velocity_loss(decoded, x, *foot_contacts, b, *foot_);
+    total = ag::add(total, ag::scale(foot, static_cast<Scalar>(c.w_foot)));
+    out.foot = foot.item();
   }
   if (c.w_swap > 0) {
     const ag::Var swap = swap_loss(x, code.mu, z_c, z_s, triplets);
@@ -215,8 +220,13 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
   adam_.step();  // G_N is frozen: only the encoders and G_M move
 }
 
+void TrainStep::set_foot_skeleton(const FootSkeleton* skeleton) {
+  if (skeleton != nullptr) skeleton->validate(model_.config().features);
+  foot_ = skeleton;
+}
+
 IterationLosses TrainStep::train_iteration(const Matrix& batch, const Matrix& eps,
-                                           const Triplets& triplets) {
+                                           const Triplets& triplets, const Matrix* foot_contacts) {
   const NmdConfig& c = model_.config();
   const Index n = c.content_segments;
   const Index b = eps.cols() / n;
@@ -245,19 +255,28 @@ IterationLosses TrainStep::train_iteration(const Matrix& batch, const Matrix& ep
         throw ValueError(cat("TrainStep: style label ", s, " outside the ", c.style_classes,
                              " styles of the style classifier"));
   }
+  if (c.w_foot > 0) {
+    if (foot_ == nullptr || foot_contacts == nullptr)
+      throw ShapeError(
+          "TrainStep: the foot-speed term (w_foot > 0) needs a foot skeleton "
+          "(set_foot_skeleton) and the batch's foot contacts");
+    if (foot_contacts->rows() != foot_->foot_joints() || foot_contacts->cols() != batch.cols())
+      throw ShapeError(cat("TrainStep: foot contacts ", shape_str(*foot_contacts), ", expected ",
+                           foot_->foot_joints(), " x ", batch.cols()));
+  }
   IterationLosses out;
   if (c.use_neutral_decoder) neutral_phase(batch, eps, out);
   if (c.w_style_adv > 0) style_phase(batch, triplets, out);
-  coupled_phase(batch, eps, triplets, out);
+  coupled_phase(batch, eps, triplets, foot_contacts, out);
   return out;
 }
 
-IterationLosses TrainStep::train_iteration(const Matrix& batch, const Triplets& triplets,
-                                           Rng& rng) {
+IterationLosses TrainStep::train_iteration(const Matrix& batch, const Triplets& triplets, Rng& rng,
+                                           const Matrix* foot_contacts) {
   const NmdConfig& c = model_.config();
   eps_.resize(c.content_dim, c.content_segments * (batch.cols() / c.frames));
   rng.fill_normal(eps_);
-  return train_iteration(batch, eps_, triplets);
+  return train_iteration(batch, eps_, triplets, foot_contacts);
 }
 
 }  // namespace nmd

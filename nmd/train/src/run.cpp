@@ -25,6 +25,7 @@ void accumulate(IterationLosses& sum, const IterationLosses& x) {
   sum.cont += x.cont;
   sum.vel += x.vel;
   sum.swap += x.swap;
+  sum.foot += x.foot;
   sum.style_clf += x.style_clf;
   sum.style_adv += x.style_adv;
   sum.total += x.total;
@@ -35,9 +36,9 @@ void accumulate(IterationLosses& sum, const IterationLosses& x) {
 
 IterationLosses divided(IterationLosses s, double n) {
   if (n <= 0) return s;
-  for (double* v :
-       {&s.neutral, &s.rec, &s.kl, &s.neutral_coupled, &s.adv, &s.sty, &s.cont, &s.vel, &s.swap,
-        &s.style_clf, &s.style_adv, &s.total, &s.norm_neutral, &s.norm_coupled, &s.norm_style})
+  for (double* v : {&s.neutral, &s.rec, &s.kl, &s.neutral_coupled, &s.adv, &s.sty, &s.cont, &s.vel,
+                    &s.swap, &s.foot, &s.style_clf, &s.style_adv, &s.total, &s.norm_neutral,
+                    &s.norm_coupled, &s.norm_style})
     *v /= n;
   return s;
 }
@@ -101,6 +102,13 @@ TrainingRun::TrainingRun(TrainingData data, const NmdConfig& config, const Train
         cat("--triplet-groups ", groups, " must be a multiple of the ", n, " processes"));
   if (groups != 1) sampler_->set_triplet_groups(groups);
   if (n > 1) trainer_->set_reducer(options_.distributed);
+  if (cfg.w_foot > 0) {
+    if (!data_.train_contacts)
+      throw UsageError(
+          "training: the foot-speed term (w_foot > 0) needs the data set's foot contacts "
+          "(add_foot_contacts)");
+    trainer_->set_foot_skeleton(&data_.foot);
+  }
   if (!resume_from.empty()) {
     trainer_->optimizer().set_state(state_.adam);
     trainer_->scheduler().set_state(state_.scheduler);
@@ -157,10 +165,13 @@ IterationLosses TrainingRun::distributed_iteration(const Batch& batch,
   Matrix eps(c.content_dim, segments * part);  // C x (n*B/N)
   for (Index k = 0; k < segments; ++k)
     eps.middleCols(k * part, part) = eps_.middleCols(k * b + start, part);
-  IterationLosses l =
-      trainer_->train_iteration(x, eps, slice_triplets(batch.triplets, start, part));
-  double* fields[] = {&l.neutral, &l.rec, &l.kl,   &l.neutral_coupled, &l.adv,       &l.sty,
-                      &l.cont,    &l.vel, &l.swap, &l.style_clf,       &l.style_adv, &l.total};
+  Matrix contacts;  // F x (T*B/N), the part's foot contacts (w_foot > 0)
+  if (c.w_foot > 0) contacts = data_.train_contacts(windows);
+  IterationLosses l = trainer_->train_iteration(x, eps, slice_triplets(batch.triplets, start, part),
+                                                c.w_foot > 0 ? &contacts : nullptr);
+  double* fields[] = {
+      &l.neutral, &l.rec,  &l.kl,   &l.neutral_coupled, &l.adv,       &l.sty,  &l.cont,
+      &l.vel,     &l.swap, &l.foot, &l.style_clf,       &l.style_adv, &l.total};
   constexpr std::size_t kTerms = sizeof fields / sizeof fields[0];
   std::vector<double> v;  // the loss terms, then the stop request
   for (const double* f : fields) v.push_back(*f);
@@ -218,7 +229,10 @@ RunEnd TrainingRun::run(const std::atomic<bool>* stop) {
       IterationLosses losses;
       if (alone) {
         const Matrix x = data_.train_batch(batch.windows);
-        losses = trainer_->train_iteration(x, batch.triplets, noise_rng_);
+        Matrix contacts;  // F x (T*B) (w_foot > 0)
+        if (cfg.w_foot > 0) contacts = data_.train_contacts(batch.windows);
+        losses = trainer_->train_iteration(x, batch.triplets, noise_rng_,
+                                           cfg.w_foot > 0 ? &contacts : nullptr);
       } else {
         losses = distributed_iteration(batch, stop);
       }

@@ -5,5 +5,5 @@ nmd_add_test(test_model
   SOURCES sampler_test.cpp model_test.cpp train_step_test.cpp
   LIBS nmd::model)
 nmd_add_test(test_model_f64
-  SOURCES train_step_test.cpp losses_test.cpp
+  SOURCES train_step_test.cpp losses_test.cpp foot_kinematics_test.cpp
   LIBS nmd::model_f64)

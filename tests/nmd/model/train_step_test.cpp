@@ -55,6 +55,7 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.w_swap = fl("w_swap");
   c.w_style_adv = fl("w_style_adv");
   c.style_classes = ix("style_classes");
+  c.w_foot = fl("w_foot");
   c.grid_styles = 2;
   c.grid_contents = 2;
   return c;
@@ -122,6 +123,7 @@ void check_losses(const nmd::IterationLosses& got, const Fixture& f, const std::
                                                   {"cont", got.cont},
                                                   {"vel", got.vel},
                                                   {"swap", got.swap},
+                                                  {"foot", got.foot},
                                                   {"style_clf", got.style_clf},
                                                   {"style_adv", got.style_adv},
                                                   {"total", got.total}};
@@ -187,6 +189,27 @@ void check_steps(nmd::Nmd& model, const Fixture& f, const std::string& before,
   }
 }
 
+// The foot-speed term's skeleton of a fixture (gen_nmd_step.py, tiny_foot_skeleton).
+nmd::FootSkeleton foot_skeleton_of(const Fixture& f) {
+  nmd::FootSkeleton s;
+  const MatrixD parents = f.get("foot.parents"), features = f.get("foot.features");
+  const MatrixD pre = f.get("foot.pre"), offsets = f.get("foot.offsets");
+  for (Index j = 0; j < parents.cols(); ++j) {
+    nmd::FootSkeleton::Joint joint;
+    joint.parent = static_cast<int>(parents(0, j));
+    joint.feature = static_cast<int>(features(0, j));
+    joint.pre = pre.row(j).transpose();
+    joint.offset = offsets.row(j).transpose();
+    s.joints.push_back(joint);
+  }
+  for (Index k = 0; k < f.get("foot.outputs").cols(); ++k)
+    s.outputs.push_back(static_cast<int>(f.get("foot.outputs")(0, k)));
+  s.mean = f.get("foot.mean").col(0);
+  s.stddev = f.get("foot.std").col(0);
+  s.velocity_scale = f.scalar("foot.velocity_scale");
+  return s;
+}
+
 Worst run_case(const std::string& file, int iterations) {
   worst = Worst{};
   const Fixture f(nmd::test::fixture_path("nmd/" + file));
@@ -195,11 +218,18 @@ Worst run_case(const std::string& file, int iterations) {
   nmd::Nmd model(c, 0);
   load_weights(model, weights, f);
   nmd::TrainStep trainer(model);
+  nmd::FootSkeleton foot;
+  if (c.w_foot > 0) {
+    foot = foot_skeleton_of(f);
+    trainer.set_foot_skeleton(&foot);
+  }
   for (int i = 1; i <= iterations; ++i) {
     const std::string it = "it" + std::to_string(i) + ".";
     const nmd::Triplets t = triplets_of(f, it);
-    const nmd::IterationLosses got =
-        trainer.train_iteration(f.getf(it + "batch"), f.getf(it + "eps"), t);
+    const nmd::Matrix contacts =
+        c.w_foot > 0 ? f.getf(it + "contacts") : nmd::Matrix(nmd::Matrix::Zero(0, 0));
+    const nmd::IterationLosses got = trainer.train_iteration(
+        f.getf(it + "batch"), f.getf(it + "eps"), t, c.w_foot > 0 ? &contacts : nullptr);
     check_losses(got, f, it, c);
     if (f.has(it + "grad." + model.params().front()->name)) check_grads(model, f, it, c);
     if (f.has(it + "after." + model.params().front()->name))
@@ -244,6 +274,41 @@ TEST_CASE("the swapped-code term matches PyTorch, with the supervised contrastiv
   const Worst w = run_case("step_tiny_swap.txt", 1);
   INFO("worst relative error of losses, norms, gradients " << w.rel);
   CHECK(w.rel < kTol);
+}
+
+TEST_CASE("two iterations with the foot-speed term match PyTorch: losses, gradients, Adam steps",
+          "[nmd][train_step][foot]") {
+  const Worst w = run_case("step_tiny_foot.txt", 2);
+  INFO("worst relative error of losses, norms, gradients " << w.rel << ", of the Adam updates "
+                                                           << w.step << " lr");
+  CHECK(w.rel < kTol);
+}
+
+TEST_CASE("the foot-speed term needs its skeleton and the batch's contacts",
+          "[nmd][train_step][foot]") {
+  const Fixture f(nmd::test::fixture_path("nmd/step_tiny_foot.txt"));
+  const nmd::NmdConfig c = config_of(f);
+  REQUIRE(c.w_foot > 0);
+  nmd::Nmd model(c, 0);
+  nmd::TrainStep trainer(model);
+  const nmd::Triplets t = triplets_of(f, "it1.");
+  const nmd::Matrix contacts = f.getf("it1.contacts");
+  REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t, &contacts),
+                    nmd::ShapeError);  // no skeleton
+  const nmd::FootSkeleton foot = foot_skeleton_of(f);
+  trainer.set_foot_skeleton(&foot);
+  REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
+                    nmd::ShapeError);  // no contacts
+  const nmd::Matrix short_contacts = contacts.leftCols(8);
+  REQUIRE_THROWS_AS(
+      trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t, &short_contacts),
+      nmd::ShapeError);
+  nmd::FootSkeleton wrong = foot;
+  wrong.mean.resize(8);
+  REQUIRE_THROWS_AS(trainer.set_foot_skeleton(&wrong), nmd::ValueError);
+  nmd::NmdConfig bad = c;
+  bad.w_foot = -1;
+  REQUIRE_THROWS_AS(bad.validate(), nmd::UsageError);
 }
 
 TEST_CASE("the swapped-code term needs the batch's style labels", "[nmd][train_step][swap]") {

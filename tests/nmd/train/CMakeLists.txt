@@ -1,7 +1,7 @@
 # Tests of nmd::train: checkpoints (round trip, errors, the training state),
 # the training run and its exact resume.
 nmd_add_test(test_train
-  SOURCES run_test.cpp
+  SOURCES run_test.cpp foot_contacts_test.cpp
   LIBS nmd::train)
 
 # Data-parallel nmd train under mpirun (tests/nmd/train/mpi_test.sh): 2 processes

@@ -13,7 +13,9 @@
 #include "io/xia_model_data.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/features.hpp"
+#include "nmd/io/rig.hpp"
 #include "nmd/train/checkpoint.hpp"
+#include "nmd/train/foot_contacts.hpp"
 #include "nmd/train/run.hpp"
 
 namespace {
@@ -70,6 +72,27 @@ TrainingData synthetic_data(const NmdConfig& c) {
   };
   d.validation.push_back(d.train_batch({0, 5, 9, 17}));
   d.model_data = xia().data;
+  if (c.w_foot > 0) {
+    // The foot-speed term on the Xia skeleton's feet, with contacts drawn per
+    // window (about half the frames planted) and the data's statistics.
+    d.foot = foot_skeleton(io::derive_rig(d.model_data.layout), d.model_data.mean,
+                           d.model_data.stddev, 30.0);
+    auto planted = std::make_shared<std::vector<Matrix>>();
+    for (std::size_t w = 0; w < windows->size(); ++w) {
+      Matrix m(4, t);
+      for (Index i = 0; i < m.size(); ++i) m(i) = rng.uniform01() < 0.5 ? 1 : 0;
+      planted->push_back(m);
+    }
+    d.train_contacts = [planted, t](const std::vector<int>& ids) {
+      const Index b = static_cast<Index>(ids.size());
+      Matrix x(4, t * b);
+      for (Index j = 0; j < b; ++j)
+        for (Index k = 0; k < t; ++k)
+          x.col(k * b + j) =
+              (*planted)[static_cast<std::size_t>(ids[static_cast<std::size_t>(j)])].col(k);
+      return x;
+    };
+  }
   return d;
 }
 
@@ -147,6 +170,8 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
   c.w_swap = GENERATE(0.0, 0.5);
   // And with the style adversary: its classifier D and D's Adam group are in the checkpoint.
   c.w_style_adv = GENERATE(0.0, 0.5);
+  // And with the foot-speed term, whose contacts come with the batch's windows.
+  c.w_foot = GENERATE(0.0, 0.5);
   TrainOptions o;
   o.seed = 3;
   o.threads = 1;
@@ -170,6 +195,7 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
   REQUIRE(second.state().iterations == 9);
   REQUIRE(second.model().config().w_swap == c.w_swap);  // stored in the checkpoint's config
   REQUIRE(second.model().config().w_style_adv == c.w_style_adv);
+  REQUIRE(second.model().config().w_foot == c.w_foot);
   // K from the data's style vocabulary (at least its 4 labels), when the adversary is on.
   const Index k = std::max<Index>(static_cast<Index>(xia().data.styles.size()), 4);
   REQUIRE(second.model().config().style_classes == (c.w_style_adv > 0 ? k : 0));
@@ -188,6 +214,16 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
     REQUIRE(!m.state);
     REQUIRE(m.model->config().style_classes == k);
   }
+}
+
+TEST_CASE("the foot-speed term needs the data's contacts", "[nmd][pipeline][foot]") {
+  NmdConfig c = tiny_config(xia().data.layout.dim());
+  c.w_foot = 0.5;
+  TrainingData d = synthetic_data(c);
+  d.train_contacts = nullptr;
+  TrainOptions o;
+  o.threads = 1;
+  REQUIRE_THROWS_AS(TrainingRun(std::move(d), c, o), UsageError);
 }
 
 TEST_CASE("a stop request checkpoints and returns", "[nmd][pipeline][resume]") {
@@ -218,6 +254,10 @@ TEST_CASE("checkpoint metadata is parsed strictly and sizes are bounded",
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).w_swap == 0);
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).w_style_adv == 0);
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).style_classes == 0);
+  REQUIRE(config_from_metadata({{"config.hidden", "64"}}).w_foot == 0);
+  NmdConfig feet;
+  feet.w_foot = 0.125;
+  REQUIRE(config_from_metadata(config_to_metadata(feet)).w_foot == 0.125);
   NmdConfig swapped;
   swapped.w_swap = 0.25;
   REQUIRE(config_from_metadata(config_to_metadata(swapped)).w_swap == 0.25);

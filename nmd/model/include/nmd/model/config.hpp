@@ -61,6 +61,12 @@ struct NmdConfig {
   // uniform distribution over the styles, so that E_C drops what tells the
   // style apart (and only that). 0: no classifier.
   double w_style_adv = 0;
+  // Weight of the foot-speed term (train_step.hpp, foot_kinematics.hpp): on the
+  // frames where the target window's foot joint is planted, the squared error of
+  // the decoded foot's root-frame velocity against the target's, through
+  // forward kinematics on the tape. Needs the data set's contact labels and
+  // skeleton (nmd/train/foot_contacts.hpp). 0: no kinematics in training.
+  double w_foot = 0;
   // K, the style labels D tells apart (the data set's style vocabulary, set by
   // the training run when w_style_adv > 0); 0: the model has no classifier.
   Index style_classes = 0;

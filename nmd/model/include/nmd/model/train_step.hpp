@@ -3,7 +3,8 @@
 //     clip G_N's gradients, Adam step on G_N alone (lr_neutral);
 //  2. coupled phase, G_N frozen after its update:
 //     L = MSE(G_M(z_c, z_s), M) + w_kl KL - lambda_adv min(L_neutral', tau)
-//         + beta (L_sty + L_cont) [+ w_vel L_vel] [+ w_swap L_swap];
+//         + beta (L_sty + L_cont) [+ w_vel L_vel] [+ w_swap L_swap]
+//         [+ w_foot L_foot];
 //     (config.hpp's levers: L_cont may be the supervised contrastive loss, the
 //     KL weighed per window); L_swap, with b(a) a's partner of another style
 //     (swap_partners) and y = G_M(z_c, z_s[b]) the swapped decode, mean over
@@ -11,6 +12,10 @@
 //       (1 - cos(mu'_a, mu_a)) + (1 - cos(s'_a, z_s[b(a)]))
 //     plus MSE(G_M(mu', z_s), M), where mu' = E_C(y).mu and s' = E_S(y) (the
 //     content codes compared as one vector per window);
+//     L_foot, the foot-speed term (foot_kinematics.hpp, foot_velocity_loss):
+//     with v(p) the per-frame velocity of a foot joint's root-frame position
+//     p = FK(features), the mean over the pairs of frames on which the TARGET
+//     window's joint is planted of |v(FK(G_M(z_c, z_s))) - v(FK(M))|^2;
 //     clip the encoders' and G_M's gradients, Adam step on them (lr).
 // With w_style_adv > 0 a style phase runs between the two: the style
 // classifier D (model.hpp, classify_style) reads the flattened content means
@@ -30,6 +35,7 @@
 
 #include "nmd/autograd/optim.hpp"
 #include "nmd/autograd/tape.hpp"
+#include "nmd/model/foot_kinematics.hpp"
 #include "nmd/model/gradient_reducer.hpp"
 #include "nmd/model/model.hpp"
 #include "nmd/model/sampler.hpp"
@@ -48,6 +54,7 @@ struct IterationLosses {
   double cont = 0;             // L_cont, unweighted
   double vel = 0;              // the velocity term, unweighted (0 when w_vel = 0)
   double swap = 0;             // the swapped-code term, unweighted (0 when w_swap = 0)
+  double foot = 0;             // the foot-speed term, unweighted (0 when w_foot = 0)
   double style_clf = 0;        // style phase: D's cross-entropy (0 when w_style_adv = 0)
   double style_adv = 0;        // L_conf, unweighted (0 when w_style_adv = 0)
   double total = 0;            // the coupled objective L
@@ -66,12 +73,21 @@ class TrainStep {
   // triplets: in-batch partners (ignored without the clustering losses), and
   // the labels the swapped-code term pairs windows by (w_swap > 0) and the
   // style adversary learns (w_style_adv > 0: labels in [0, style_classes)).
-  // Throws ShapeError for mismatched shapes, and ValueError when a phase's loss or
+  // foot_contacts (w_foot > 0): F x (T*B), 1 where the batch's joint f
+  // (FootSkeleton::outputs order) is planted (nmd/train/foot_contacts.hpp).
+  // Throws ShapeError for mismatched shapes (or missing contacts or skeleton
+  // with w_foot > 0), and ValueError when a phase's loss or
   // gradient norm is not finite: that phase then updates nothing (an earlier
   // phase of the same iteration has already stepped).
-  IterationLosses train_iteration(const Matrix& batch, const Matrix& eps, const Triplets& triplets);
+  IterationLosses train_iteration(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
+                                  const Matrix* foot_contacts = nullptr);
   // The same with eps ~ N(0, 1) drawn from rng.
-  IterationLosses train_iteration(const Matrix& batch, const Triplets& triplets, Rng& rng);
+  IterationLosses train_iteration(const Matrix& batch, const Triplets& triplets, Rng& rng,
+                                  const Matrix* foot_contacts = nullptr);
+
+  // The skeleton and statistics of the foot-speed term (w_foot > 0), borrowed:
+  // it must outlive the trainer. Validated against the model's features.
+  void set_foot_skeleton(const FootSkeleton* skeleton);
 
   // Data parallel: each phase's gradients go through `reducer` (borrowed; it
   // must outlive the trainer) after backward and before clipping, and the clamp
@@ -93,7 +109,7 @@ class TrainStep {
  private:
   void neutral_phase(const Matrix& batch, const Matrix& eps, IterationLosses& out);
   void coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,
-                     IterationLosses& out);
+                     const Matrix* foot_contacts, IterationLosses& out);
   void style_phase(const Matrix& batch, const Triplets& triplets, IterationLosses& out);
   ag::Var clamped_neutral(ag::Var l_neutral, double tau);
   ag::Var swap_loss(ag::Var x, ag::Var mu, ag::Var z_c, ag::Var z_s, const Triplets& triplets);
@@ -109,6 +125,7 @@ class TrainStep {
   std::vector<int> swap_;  // B swapped-code partners, borrowed by the tape until backward
   Matrix flat_means_;      // (n C) x B, the neutral phase's means for the style phase
   GradientReducer* reducer_ = nullptr;
+  const FootSkeleton* foot_ = nullptr;
 };
 
 }  // namespace nmd

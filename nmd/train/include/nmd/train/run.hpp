@@ -30,6 +30,11 @@ struct TrainingData {
   // D x (T*B) batches of the validation windows (may be empty).
   std::vector<Matrix> validation;
   ModelData model_data;  // written into every checkpoint
+  // The foot-speed term's data (NmdConfig::w_foot > 0; foot_contacts.hpp,
+  // add_foot_contacts): F x (T*B) contacts of the given training windows, and
+  // the feet's kinematic chain. Empty when the term is off.
+  std::function<Matrix(const std::vector<int>& windows)> train_contacts;
+  FootSkeleton foot;
 };
 
 // The training and validation windows of a data set (borrowed: it must outlive
