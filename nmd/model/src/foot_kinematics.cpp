@@ -172,8 +172,16 @@ ag::Var foot_positions(ag::Var x, const FootSkeleton& skeleton) {
   return out;
 }
 
+double planted_pairs(const Matrix& contacts, Index batch) {
+  double count = 0;
+  for (Index f = 0; f < contacts.rows(); ++f)
+    for (Index c = 0; c + batch < contacts.cols(); ++c)
+      count += contacts(f, c) > 0 && contacts(f, c + batch) > 0 ? 1 : 0;
+  return count;
+}
+
 ag::Var foot_velocity_loss(ag::Var decoded, ag::Var target, const Matrix& contacts, Index batch,
-                           const FootSkeleton& skeleton) {
+                           const FootSkeleton& skeleton, double pairs) {
   const Index cols = decoded.cols(), feet = skeleton.foot_joints();
   if (batch < 1 || cols % batch != 0 || cols / batch < 2 || target.cols() != cols ||
       target.rows() != decoded.rows() || contacts.rows() != feet || contacts.cols() != cols)
@@ -194,7 +202,8 @@ ag::Var foot_velocity_loss(ag::Var decoded, ag::Var target, const Matrix& contac
       }
   ag::Tape& tape = *decoded.tape;
   if (count == 0) return tape.constant(Matrix::Zero(1, 1));
-  weight *= static_cast<Scalar>(skeleton.velocity_scale * skeleton.velocity_scale / count);
+  const double divisor = pairs > 0 ? pairs : count;
+  weight *= static_cast<Scalar>(skeleton.velocity_scale * skeleton.velocity_scale / divisor);
   auto velocity = [&](ag::Var p) {
     return ag::sub(ag::slice_cols(p, batch, n), ag::slice_cols(p, 0, n));
   };

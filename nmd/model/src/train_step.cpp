@@ -169,7 +169,11 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
     out.vel = vel.item();
   }
   if (c.w_foot > 0) {
-    const ag::Var foot = foot_velocity_loss(decoded, x, *foot_contacts, b, *foot_);
+    // Data parallel: each process's sum over the mean count of the processes,
+    // so that the averaged gradients are those of the global batch's mean.
+    const double pairs =
+        reducer_ == nullptr ? 0.0 : reducer_->average(planted_pairs(*foot_contacts, b));
+    const ag::Var foot = foot_velocity_loss(decoded, x, *foot_contacts, b, *foot_, pairs);
     total = ag::add(total, ag::scale(foot, static_cast<Scalar>(c.w_foot)));
     out.foot = foot.item();
   }

@@ -131,6 +131,12 @@ TEST_CASE("foot_velocity_loss: the mean over planted pairs, and its gradient", "
   const double got =
       nmd::foot_velocity_loss(tape.constant(dec), tape.constant(tgt), contacts, B, s).item();
   CHECK(std::abs(got - sum / count) < 1e-12 * std::max(1.0, sum / count));
+  CHECK(nmd::planted_pairs(contacts, B) == count);
+  // A data-parallel process divides by the processes' mean count instead.
+  const double halved =
+      nmd::foot_velocity_loss(tape.constant(dec), tape.constant(tgt), contacts, B, s, 2 * count)
+          .item();
+  CHECK(std::abs(halved - sum / (2 * count)) < 1e-12 * std::max(1.0, sum / count));
 
   const nmd::test::GradCheckReport r = nmd::test::gradcheck(
       [&](nmd::ag::Tape&, const std::vector<nmd::ag::Var>& in) {

@@ -59,7 +59,14 @@ ag::Var foot_positions(ag::Var x, const FootSkeleton& skeleton);
 //   |v(decoded) - v(target)|^2  (summed over xyz).
 // contacts: F x (T B), 1 where the target's joint is planted, else 0. With no
 // planted pair in the batch the term is 0 (a constant). decoded, target: D x (T B).
+// pairs > 0 replaces the divisor, the batch's own planted_pairs: a data-parallel
+// process divides its sum by the mean count over the processes, so that the
+// average of the processes' terms is the mean over the global batch's pairs.
 ag::Var foot_velocity_loss(ag::Var decoded, ag::Var target, const Matrix& contacts, Index batch,
-                           const FootSkeleton& skeleton);
+                           const FootSkeleton& skeleton, double pairs = 0);
+
+// The (joint, window, t) with contacts planted on both frames t and t + 1:
+// the pairs foot_velocity_loss averages over. contacts: F x (T B).
+double planted_pairs(const Matrix& contacts, Index batch);
 
 }  // namespace nmd
