@@ -65,9 +65,32 @@ struct Chain {
   }
 };
 
+}  // namespace
+
+void FootSkeleton::validate(Index features) const {
+  if (joints.empty() || joints[0].parent != -1)
+    throw ValueError("FootSkeleton: the first joint must be the root (parent -1)");
+  for (std::size_t j = 0; j < joints.size(); ++j) {
+    const Joint& joint = joints[j];
+    if (j > 0 && (joint.parent < 0 || static_cast<std::size_t>(joint.parent) >= j))
+      throw ValueError(cat("FootSkeleton: joint ", j, " has parent ", joint.parent,
+                           " (a parent comes before its child)"));
+    if (joint.feature >= 0 && 4 * static_cast<Index>(joint.feature) + 4 > features)
+      throw ValueError(cat("FootSkeleton: joint ", j, " reads quaternion ", joint.feature, " of ",
+                           features / 4));
+  }
+  for (int o : outputs)
+    if (o < 0 || static_cast<std::size_t>(o) >= joints.size())
+      throw ValueError(cat("FootSkeleton: output ", o, " outside the ", joints.size(), " joints"));
+  if (outputs.empty()) throw ValueError("FootSkeleton: no foot joints");
+  if (mean.size() != features || stddev.size() != features)
+    throw ValueError(cat("FootSkeleton: mean and std of ", mean.size(), " and ", stddev.size(),
+                         " channels for ", features, " features"));
+}
+
 // dE/dx from dE/d(foot positions), column by column, the chain recomputed
 // (cheaper than keeping J rotations per column on the tape).
-void foot_positions_backward(ag::Tape& tape, const ag::Node& self) {
+static void foot_positions_backward(ag::Tape& tape, const ag::Node& self) {
   const auto& s = *static_cast<const FootSkeleton*>(self.extra);
   const Matrix& x = tape.value(self.inputs[0]);
   Matrix& gx = tape.grad(self.inputs[0]);
@@ -123,29 +146,6 @@ void foot_positions_backward(ag::Tape& tape, const ag::Node& self) {
       for (int i = 0; i < 4; ++i) gx(r + i, n) += static_cast<Scalar>(gu[i] * s.stddev[r + i]);
     }
   }
-}
-
-}  // namespace
-
-void FootSkeleton::validate(Index features) const {
-  if (joints.empty() || joints[0].parent != -1)
-    throw ValueError("FootSkeleton: the first joint must be the root (parent -1)");
-  for (std::size_t j = 0; j < joints.size(); ++j) {
-    const Joint& joint = joints[j];
-    if (j > 0 && (joint.parent < 0 || static_cast<std::size_t>(joint.parent) >= j))
-      throw ValueError(cat("FootSkeleton: joint ", j, " has parent ", joint.parent,
-                           " (a parent comes before its child)"));
-    if (joint.feature >= 0 && 4 * static_cast<Index>(joint.feature) + 4 > features)
-      throw ValueError(cat("FootSkeleton: joint ", j, " reads quaternion ", joint.feature, " of ",
-                           features / 4));
-  }
-  for (int o : outputs)
-    if (o < 0 || static_cast<std::size_t>(o) >= joints.size())
-      throw ValueError(cat("FootSkeleton: output ", o, " outside the ", joints.size(), " joints"));
-  if (outputs.empty()) throw ValueError("FootSkeleton: no foot joints");
-  if (mean.size() != features || stddev.size() != features)
-    throw ValueError(cat("FootSkeleton: mean and std of ", mean.size(), " and ", stddev.size(),
-                         " channels for ", features, " features"));
 }
 
 ag::Var foot_positions(ag::Var x, const FootSkeleton& skeleton) {

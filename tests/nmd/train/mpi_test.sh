@@ -3,7 +3,9 @@
 #   mpi_test.sh CASE NMD REPO DATA OUT
 # CASE: equivalence  2 processes of B/2 equal 1 process of B (with --triplet-groups 2)
 #                    to float tolerance: every iteration's losses, the weights and
-#                    Adam's moments (both phases) after 5 iterations;
+#                    Adam's moments (both phases) after 5 iterations; and with the
+#                    foot-speed term (--w-foot 1), whose mean over planted pairs
+#                    each process divides by the processes' mean count;
 #       resume       2 processes -> 1 and 1 -> 2 continue the run exactly;
 #       kill         a rank killed by SIGKILL after iteration 2 ends the job,
 #                    non-zero, well within 60 s;
@@ -39,6 +41,12 @@ case $case_name in
     $compare --meta "$out/one.st" train.ranks 1
     # Only process 0 reports: one line per iteration in the 2-process log.
     [[ $(grep -c "iteration 3:" "$out/two.log") == 1 ]] || fail "not exactly one report of iteration 3"
+    "$nmd" train "${common[@]}" --w-foot 1 --triplet-groups 2 --max-iterations 5 \
+      --out "$out/one_foot.st" > "$out/one_foot.log" 2>&1 || fail "1 process, --w-foot"
+    $mpirun 2 "$nmd" train "${common[@]}" --w-foot 1 --max-iterations 5 --out "$out/two_foot.st" \
+      > "$out/two_foot.log" 2>&1 || fail "2 processes, --w-foot: $(tail -5 "$out/two_foot.log")"
+    $compare "$out/one_foot.st" "$out/two_foot.st" 2e-5 || fail "1 and 2 processes differ, --w-foot"
+    $compare "$out/one.st" "$out/one_foot.st" 1e-6 --differ || fail "--w-foot changed nothing"
     ;;
   resume)
     "$nmd" train "${common[@]}" --triplet-groups 2 --max-iterations 6 --out "$out/one6.st" > /dev/null 2>&1
