@@ -5,6 +5,7 @@
 // batch layout of the training windows' contacts.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <filesystem>
 
 #include "io/motion_data.hpp"
@@ -47,6 +48,32 @@ TEST_CASE("foot_positions of a real take's features is io's kinematics, root-cen
   // equal set 2's position channels to 1e-5 cm.
   CHECK(worst < 1e-3);
   CHECK(s.velocity_scale == Approx(0.3));  // 30 fps, unit_scale 1: cm per frame -> m/s
+
+  // Canonical features: the root's quaternion without its heading, so the same
+  // positions come out turned about the up axis (Y) by the frame's heading:
+  // the heights and the horizontal distances from the root are io's.
+  nmd::io::FeatureLayout canonical = layout;
+  for (std::size_t k = 0; k < layout.rotating.size(); ++k)
+    if (layout.rotating[k] == layout.root) canonical.heading_joint = static_cast<int>(k);
+  REQUIRE(canonical.heading_joint == 0);
+  canonical.side_axis = nmd::io::root_side_axis(canonical);
+  nmd::MatrixT<float> xc = nmd::io::motion_to_features(m, layout).cast<float>();
+  nmd::io::canonicalize_take(xc, canonical);
+  const Matrix pc = nmd::foot_positions(tape.constant(xc.cast<nmd::Scalar>()), s).value();
+  double worst_c = 0, turned = 0;
+  for (Index f = 0; f < m.num_frames(); ++f)
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d want = pose.position(f, joints[k]) - pose.position(f, root);
+      const Eigen::Vector3d got = pc.block<3, 1>(3 * k, f).cast<double>();
+      worst_c = std::max(worst_c, std::abs(got.y() - want.y()));
+      worst_c = std::max(worst_c,
+                         std::abs(std::hypot(got.x(), got.z()) - std::hypot(want.x(), want.z())));
+      turned = std::max(turned, (got - want).norm());
+    }
+  INFO("canonical: worst height or horizontal-distance error " << worst_c << " cm, largest turn "
+                                                               << turned << " cm");
+  CHECK(worst_c < 1e-3);
+  CHECK(turned > 1);  // the heading really was taken out
 }
 
 TEST_CASE("contact labels of a data set: hand-checked frames, mirrors, batches", "[train][foot]") {
