@@ -226,7 +226,9 @@ std::string config_summary(const std::string& path) {
                                "content_cross_style",
                                "w_vel",
                                "kl_per_window",
-                               "w_swap"};
+                               "w_swap",
+                               "w_style_adv",
+                               "confusable_contents"};
   const std::map<std::string, std::string> meta = io::Checkpoint::load(path).all_metadata();
   std::string s;
   for (const char* want : keys) {

@@ -119,6 +119,10 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "from the content code in its own phase, and the content encoder is trained to leave it "
       "at chance (the cross-entropy of its prediction against uniform styles)",
       cxxopts::value<double>()->default_value("0"))(
+      "confusable-contents",
+      "draw every batch's contents in confusable pairs: each content brings its nearest other "
+      "content (by the distance of their mean training windows), so that the contents the codes "
+      "confuse are negatives of each other in every batch")(
       "no-neutral-decoder", "ablation: no neutral phase and no adversarial term")(
       "no-clustering-loss", "ablation: no L_sty and L_cont")(
       "validation", "fraction of takes held out for validation",
@@ -166,6 +170,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.kl_per_window = a.count("kl-per-window") != 0;
   c.model.w_swap = a["w-swap"].as<double>();
   c.model.w_style_adv = a["w-style-adv"].as<double>();
+  c.model.confusable_contents = a.count("confusable-contents") != 0;
   c.run.out = c.out;
   c.run.seed = a["seed"].as<std::uint64_t>();
   c.run.threads = thread_count(a);
@@ -227,6 +232,10 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
     throw UsageError(cat("--content-cross-style: the resumed checkpoint ", c.resume,
                          " takes every same-content window as a positive; start a new run "
                          "without --resume"));
+  if (c.given_option("confusable-contents") && !had.confusable_contents)
+    throw UsageError(cat("--confusable-contents: the resumed checkpoint ", c.resume,
+                         " draws its batches' contents independently; start a new run without "
+                         "--resume"));
   if (c.given_option("kl-per-window") && !had.kl_per_window)
     throw UsageError(cat("--kl-per-window: the resumed checkpoint ", c.resume,
                          " weighs the KL per code; start a new run without --resume"));
@@ -343,6 +352,20 @@ int train(Distributed& dist, int argc, char** argv) {
                data.validation.size());
 
   TrainingRun run(std::move(data), c.model, c.run, c.resume);
+  if (!run.content_partners().empty()) {
+    const auto& names = ds.contents();
+    const auto name = [&](int k) {
+      return k >= 0 && static_cast<std::size_t>(k) < names.size()
+                 ? names[static_cast<std::size_t>(k)]
+                 : std::to_string(k);
+    };
+    std::string pairs;
+    for (std::size_t k = 0; k < run.content_partners().size(); ++k)
+      pairs +=
+          fmt::format("{}{} -> {}", k == 0 ? "" : ", ", name(static_cast<int>(k)),
+                      run.content_partners()[k] < 0 ? "none" : name(run.content_partners()[k]));
+    spdlog::info("confusable contents (each batch's contents come with their partners): {}", pairs);
+  }
   if (!c.resume.empty())
     spdlog::info("resuming {} at epoch {} step {} ({} iterations done)", c.resume,
                  run.state().epoch, run.state().step, run.state().iterations);

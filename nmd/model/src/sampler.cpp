@@ -2,6 +2,7 @@
 #include "nmd/model/sampler.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <string>
 
 #include "nmd/core/error.hpp"
@@ -213,6 +214,40 @@ void BatchSampler::set_triplet_groups(Index groups) {
   groups_ = groups;
 }
 
+void BatchSampler::set_content_partners(std::vector<int> partner) {
+  if (partner.empty()) {
+    partner_.clear();
+    return;
+  }
+  if (static_cast<int>(partner.size()) != num_contents_)
+    throw ShapeError(cat("BatchSampler: ", partner.size(), " content partners for ", num_contents_,
+                         " content labels"));
+  for (std::size_t c = 0; c < partner.size(); ++c)
+    if (partner[c] < -1 || partner[c] >= num_contents_ || partner[c] == static_cast<int>(c))
+      throw ValueError(cat("BatchSampler: content ", c, " has partner ", partner[c],
+                           ", expected -1 or another of the ", num_contents_, " contents"));
+  partner_ = std::move(partner);
+}
+
+std::vector<int> nearest_contents(const Matrix& centroids) {
+  const Index n = centroids.cols();
+  if (n < 2) throw ValueError(cat("nearest_contents: ", n, " contents, needs at least 2"));
+  std::vector<int> nearest(static_cast<std::size_t>(n), -1);
+  for (Index a = 0; a < n; ++a) {
+    if (!centroids.col(a).allFinite()) continue;
+    double best = std::numeric_limits<double>::infinity();
+    for (Index b = 0; b < n; ++b) {
+      if (b == a || !centroids.col(b).allFinite()) continue;
+      const double d = (centroids.col(a) - centroids.col(b)).cast<double>().squaredNorm();
+      if (d < best) {  // strict: a tie keeps the lower label
+        best = d;
+        nearest[static_cast<std::size_t>(a)] = static_cast<int>(b);
+      }
+    }
+  }
+  return nearest;
+}
+
 const std::vector<int>& BatchSampler::cell(int style, int content) const {
   return cells_[static_cast<std::size_t>(style * num_contents_ + content)];
 }
@@ -235,8 +270,28 @@ void BatchSampler::draw_grid(std::vector<int>& grid_styles, std::vector<int>& gr
       if (all) candidates.push_back(c);
     }
     if (static_cast<Index>(candidates.size()) < grid_contents_) continue;
-    random_prefix(candidates, static_cast<std::size_t>(grid_contents_), rng_);
-    grid_contents.assign(candidates.begin(), candidates.begin() + grid_contents_);
+    if (partner_.empty()) {
+      random_prefix(candidates, static_cast<std::size_t>(grid_contents_), rng_);
+      grid_contents.assign(candidates.begin(), candidates.begin() + grid_contents_);
+      return;
+    }
+    // Confusable pairs: a random order of the candidates, each taken with its
+    // partner (when the partner is a candidate and not yet taken).
+    random_prefix(candidates, candidates.size(), rng_);
+    grid_contents.clear();
+    const auto full = [&] { return static_cast<Index>(grid_contents.size()) == grid_contents_; };
+    const auto taken = [&](int c) {
+      return std::find(grid_contents.begin(), grid_contents.end(), c) != grid_contents.end();
+    };
+    for (const int c : candidates) {
+      if (full()) break;
+      if (taken(c)) continue;
+      grid_contents.push_back(c);
+      const int p = partner_[static_cast<std::size_t>(c)];
+      if (p >= 0 && !full() && !taken(p) &&
+          std::find(candidates.begin(), candidates.end(), p) != candidates.end())
+        grid_contents.push_back(p);
+    }
     return;
   }
   throw ValueError(cat("BatchSampler: found no ", grid_styles_, " styles x ", grid_contents_,

@@ -84,6 +84,7 @@ const std::vector<ConfigField>& config_fields() {
       field("w_swap", &NmdConfig::w_swap),
       field("w_style_adv", &NmdConfig::w_style_adv),
       field("style_classes", &NmdConfig::style_classes),
+      field("confusable_contents", &NmdConfig::confusable_contents),
   };
   return fields;
 }

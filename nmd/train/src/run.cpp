@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "nmd/autograd/ops.hpp"
 #include "nmd/core/error.hpp"
@@ -40,6 +41,48 @@ IterationLosses divided(IterationLosses s, double n) {
         &s.style_clf, &s.style_adv, &s.total, &s.norm_neutral, &s.norm_coupled, &s.norm_style})
     *v /= n;
   return s;
+}
+
+// D x contents: each content's mean training window (frames and windows
+// averaged; NaN for a content without windows), from at most kCentroidWindows
+// windows per content, the first in the data's order, so that a resumed run
+// finds the same partners.
+Matrix content_centroids(const TrainingData& data) {
+  constexpr std::size_t kCentroidWindows = 512, kChunk = 128;
+  int contents = 0;
+  for (int c : data.contents) contents = std::max(contents, c + 1);
+  std::vector<std::vector<int>> by_content(static_cast<std::size_t>(contents));
+  for (std::size_t w = 0; w < data.contents.size(); ++w) {
+    auto& v = by_content[static_cast<std::size_t>(data.contents[w])];
+    if (v.size() < kCentroidWindows) v.push_back(static_cast<int>(w));
+  }
+  std::vector<Vector> means(static_cast<std::size_t>(contents));
+  Index rows = 0;
+  for (std::size_t c = 0; c < by_content.size(); ++c) {
+    const auto& ids = by_content[c];
+    Index columns = 0;
+    for (std::size_t from = 0; from < ids.size(); from += kChunk) {
+      const auto first = ids.begin() + static_cast<std::ptrdiff_t>(from);
+      const auto last =
+          ids.begin() + static_cast<std::ptrdiff_t>(std::min(ids.size(), from + kChunk));
+      const Matrix x = data.train_batch(std::vector<int>(first, last));  // D x (T * chunk)
+      if (means[c].size() == 0) means[c] = Vector::Zero(x.rows());
+      means[c] += x.rowwise().sum();
+      columns += x.cols();
+    }
+    if (columns > 0) {
+      means[c] /= static_cast<Scalar>(columns);
+      rows = means[c].size();
+    }
+  }
+  Matrix out(rows, contents);
+  for (std::size_t c = 0; c < means.size(); ++c) {
+    if (means[c].size() > 0)
+      out.col(static_cast<Index>(c)) = means[c];
+    else
+      out.col(static_cast<Index>(c)).setConstant(std::numeric_limits<Scalar>::quiet_NaN());
+  }
+  return out;
 }
 
 }  // namespace
@@ -92,6 +135,10 @@ TrainingRun::TrainingRun(TrainingData data, const NmdConfig& config, const Train
   sampler_ = std::make_unique<BatchSampler>(data_.styles, data_.contents, cfg,
                                             options_.seed ^ 0x5a5a5a5aULL);
   noise_rng_.reseed(options_.seed ^ 0xa5a5a5a5ULL);
+  if (cfg.confusable_contents) {
+    content_partners_ = nearest_contents(content_centroids(data_));
+    sampler_->set_content_partners(content_partners_);
+  }
   // Data parallel: every process draws the same global batch and trains on its
   // part; the clustering partners are drawn within parts that no process spans.
   const std::int64_t n = processes();

@@ -3,6 +3,7 @@
 // seed (or a saved state) reproduces the batches.
 #include <catch2/catch.hpp>
 
+#include <limits>
 #include <map>
 #include <set>
 #include <utility>
@@ -313,4 +314,74 @@ TEST_CASE("swap partners: labels in any order and degenerate batches", "[nmd][sa
   REQUIRE_THROWS_WITH(nmd::swap_partners({0, 1, 0, 0}, {0, 0, 0, 0}, 2), Catch::Contains("part 1"));
   REQUIRE_THROWS_AS(nmd::swap_partners({0, 1}, {0}), nmd::ShapeError);
   REQUIRE_THROWS_AS(nmd::swap_partners({0, 1, 0}, {0, 0, 0}, 2), nmd::ShapeError);
+}
+
+TEST_CASE("confusable contents: every drawn content brings its partner, the grid stays whole",
+          "[nmd][sampler][confusable]") {
+  // A full 4 x 8 grid (every cell 3 windows); partners pair 0-1, 2-3, 4-5 and
+  // give 6 the partner 7 but not 7 the partner 6.
+  Labels l;
+  for (int s = 0; s < 4; ++s)
+    for (int c = 0; c < 8; ++c)
+      for (int i = 0; i < 3; ++i) {
+        l.styles.push_back(s);
+        l.contents.push_back(c);
+      }
+  const std::vector<int> partner = {1, 0, 3, 2, 5, 4, 7, -1};
+  BatchSampler sampler(l.styles, l.contents, grid_config(32, 2, 4, 2), 5);
+  sampler.set_content_partners(partner);
+  int with_pairs = 0;
+  for (int n = 0; n < 200; ++n) {
+    const nmd::Batch b = sampler.next();
+    const std::set<int> contents(b.contents.begin(), b.contents.end());
+    REQUIRE(contents.size() == 4);
+    check_triplet_rules(b);
+    // Every content whose partner is -1 or 7 may stand alone; every other
+    // content of the batch has its partner beside it, except one drawn last
+    // into the grid's final place (then its partner could not fit).
+    int alone = 0;
+    for (int c : contents) {
+      const int p = partner[static_cast<std::size_t>(c)];
+      if (p >= 0 && c != 7 && contents.count(p) == 0) ++alone;
+    }
+    REQUIRE(alone <= 1);
+    if (alone == 0) ++with_pairs;
+  }
+  // Pairs are the rule (independent draws pair every content in about 1 batch in 20).
+  CHECK(with_pairs > 150);
+
+  // The same seed without partners draws independent contents: pairs are rare.
+  BatchSampler plain(l.styles, l.contents, grid_config(32, 2, 4, 2), 5);
+  int plain_pairs = 0;
+  for (int n = 0; n < 200; ++n) {
+    const nmd::Batch b = plain.next();
+    const std::set<int> contents(b.contents.begin(), b.contents.end());
+    bool all = true;
+    for (int c : contents)
+      if (partner[static_cast<std::size_t>(c)] >= 0 && c != 7 &&
+          contents.count(partner[static_cast<std::size_t>(c)]) == 0)
+        all = false;
+    plain_pairs += all ? 1 : 0;
+  }
+  CHECK(plain_pairs < 60);
+
+  // Bad partner tables are refused.
+  CHECK_THROWS_AS(sampler.set_content_partners({1, 0}), nmd::ShapeError);
+  CHECK_THROWS_AS(sampler.set_content_partners({0, 0, 3, 2, 5, 4, 7, -1}), nmd::ValueError);
+  CHECK_THROWS_AS(sampler.set_content_partners({1, 0, 3, 2, 5, 4, 8, -1}), nmd::ValueError);
+}
+
+TEST_CASE("nearest contents: by centroid distance, ties to the lower label, NaN columns skipped",
+          "[nmd][sampler][confusable]") {
+  // 0 and 1 close, 2 far from both, 3 equidistant from 2 and 4, 4 missing.
+  const nmd::Scalar x[] = {0, 0.1f, 5, 6, std::numeric_limits<nmd::Scalar>::quiet_NaN()};
+  nmd::Matrix c = nmd::Matrix::Zero(2, 5);
+  for (Index j = 0; j < 5; ++j) c(0, j) = x[j];
+  const std::vector<int> n = nmd::nearest_contents(c);
+  CHECK(n == std::vector<int>{1, 0, 3, 2, -1});
+  nmd::Matrix tie = nmd::Matrix::Zero(1, 3);
+  tie(0, 1) = -1;  // 0 is as far from 1 as from 2: the lower label wins
+  tie(0, 2) = 1;
+  CHECK(nmd::nearest_contents(tie)[0] == 1);
+  CHECK_THROWS_AS(nmd::nearest_contents(nmd::Matrix::Zero(3, 1)), nmd::ValueError);
 }

@@ -147,6 +147,8 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
   c.w_swap = GENERATE(0.0, 0.5);
   // And with the style adversary: its classifier D and D's Adam group are in the checkpoint.
   c.w_style_adv = GENERATE(0.0, 0.5);
+  // And with confusable content pairs, whose partners a resumed run recomputes from the data.
+  c.confusable_contents = GENERATE(false, true);
   TrainOptions o;
   o.seed = 3;
   o.threads = 1;
@@ -170,6 +172,9 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
   REQUIRE(second.state().iterations == 9);
   REQUIRE(second.model().config().w_swap == c.w_swap);  // stored in the checkpoint's config
   REQUIRE(second.model().config().w_style_adv == c.w_style_adv);
+  REQUIRE(second.model().config().confusable_contents == c.confusable_contents);
+  REQUIRE(second.content_partners() == first.content_partners());
+  REQUIRE(second.content_partners().size() == (c.confusable_contents ? 4u : 0u));
   // K from the data's style vocabulary (at least its 4 labels), when the adversary is on.
   const Index k = std::max<Index>(static_cast<Index>(xia().data.styles.size()), 4);
   REQUIRE(second.model().config().style_classes == (c.w_style_adv > 0 ? k : 0));

@@ -61,6 +61,13 @@ struct NmdConfig {
   // uniform distribution over the styles, so that E_C drops what tells the
   // style apart (and only that). 0: no classifier.
   double w_style_adv = 0;
+  // Every batch's contents come in confusable pairs: each content the sampler
+  // draws brings its nearest other content (BatchSampler::set_content_partners;
+  // nearest by the distance between the contents' mean training windows), so
+  // the contents the codes confuse (a wave and a raise of the same hand, a walk
+  // and a turn) meet as negatives in every batch, not in about one batch of
+  // eight. false: the grid's contents are drawn independently.
+  bool confusable_contents = false;
   // K, the style labels D tells apart (the data set's style vocabulary, set by
   // the training run when w_style_adv > 0); 0: the model has no classifier.
   Index style_classes = 0;

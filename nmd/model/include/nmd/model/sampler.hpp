@@ -71,6 +71,14 @@ std::vector<int> swap_partners(const std::vector<int>& styles, const std::vector
 // ValueError when a partner lies outside the part.
 Triplets slice_triplets(const Triplets& t, Index start, Index count);
 
+// The nearest other content of every content, by the squared Euclidean
+// distance between the contents' centroids (D x contents, one column each: a
+// content's mean window); ties go to the lower label. A column of NaN (a
+// content without windows) is nobody's nearest and gets -1. For
+// BatchSampler::set_content_partners. Throws ValueError for fewer than 2
+// columns.
+std::vector<int> nearest_contents(const Matrix& centroids);
+
 // Throws UsageError unless config.batch splits into `parts` equal parts that
 // each hold the whole grid: B a multiple of parts * S_b * C_b.
 void check_batch_parts(const NmdConfig& config, Index parts);
@@ -94,6 +102,17 @@ class BatchSampler {
   void set_triplet_groups(Index groups);
   Index triplet_groups() const { return groups_; }
 
+  // Confusable pairs (NmdConfig::confusable_contents): partner[c] is the
+  // content that content c brings into every batch it is drawn for (-1: none).
+  // The grid's contents are then drawn as before, but each drawn content is
+  // followed by its partner while the grid has room and the partner has
+  // windows for every chosen style; a partner already in the grid is skipped.
+  // With C_b = 4: two contents and their two partners (fewer when partners
+  // coincide). Throws ShapeError unless partner has one entry per content
+  // label, and ValueError for an entry outside [-1, contents) or c itself.
+  // Empty: the independent draw (the default).
+  void set_content_partners(std::vector<int> partner);
+
   // The next batch (deterministic for the seed and the number of calls so far).
   Batch next();
   // ceil(N / B): an epoch covers the training windows once on average.
@@ -112,6 +131,7 @@ class BatchSampler {
   std::vector<int> styles_, contents_;
   Index batch_, grid_styles_, grid_contents_, k_;
   Index groups_ = 1;
+  std::vector<int> partner_;               // content -> its confusable partner, or -1; empty: none
   int num_styles_ = 0, num_contents_ = 0;  // 1 + the largest label
   std::vector<std::vector<int>> cells_;    // [style * num_contents_ + content] -> windows
   std::vector<int> styles_present_;        // styles with at least one window

@@ -101,6 +101,9 @@ class TrainingRun {
   Nmd& model() { return *model_; }
   const TrainState& state() const { return state_; }
   std::int64_t failed_checkpoints() const { return failed_checkpoints_; }
+  // With NmdConfig::confusable_contents: the partner of every content label
+  // (-1: none), from the training windows' content centroids; else empty.
+  const std::vector<int>& content_partners() const { return content_partners_; }
   // MSE of G_M(mu(E_C(M)), E_S(M)) against M over the validation batches.
   double validation_loss();
   void save(const std::string& path);
@@ -123,6 +126,7 @@ class TrainingRun {
   Matrix eps_;                // C x (n*B): the global batch's noise, drawn by every process
   bool stop_agreed_ = false;  // a stop request seen by any process (data parallel)
   std::int64_t failed_checkpoints_ = 0;
+  std::vector<int> content_partners_;
 };
 
 }  // namespace nmd
