@@ -85,6 +85,7 @@ const std::vector<ConfigField>& config_fields() {
       field("w_style_adv", &NmdConfig::w_style_adv),
       field("style_classes", &NmdConfig::style_classes),
       field("w_foot", &NmdConfig::w_foot),
+      field("confusable_contents", &NmdConfig::confusable_contents),
   };
   return fields;
 }
