@@ -191,14 +191,18 @@ void Dataset::assemble(Raw&& raw) {
     count += static_cast<double>(t.frames);
   }
   if (count == 0) throw ValueError("data set: the training split is empty");
-  const Eigen::VectorXd mean = sum / count;
+  Eigen::VectorXd mean = sum / count;
   for (const DatasetTake& t : takes_) {
     if (t.split != Split::Train) continue;
     sq += (frames_.middleCols(t.first_frame, t.frames).cast<double>().colwise() - mean)
               .rowwise()
               .squaredNorm();
   }
-  const Eigen::VectorXd sd = (sq / count).cwiseSqrt().cwiseMax(options_.std_floor);
+  Eigen::VectorXd sd = (sq / count).cwiseSqrt().cwiseMax(options_.std_floor);
+  // The contact channels stay 0/1 (mean 0, std 1): a z-score would make the
+  // decoder's target depend on how often a foot is planted in the set, and
+  // the model's output is read back against the threshold 1/2.
+  for (Index r = layout_.contact_row(); r < layout_.dim(); ++r) mean[r] = 0, sd[r] = 1;
   mean_ = mean.cast<Scalar>();
   std_ = sd.cast<Scalar>();
 }
@@ -211,24 +215,26 @@ void Dataset::canonicalize() {
   if (layout_.heading_joint >= 0) layout_.side_axis = root_side_axis(layout_);
   FeatureLayout heading_only = layout_;
   heading_only.sign_reference.clear();
+  // The quaternion rows only: the grounded channels after them are no rotations.
+  const Index Q = layout_.rotation_dim();
   for (const DatasetTake& t : takes_)
-    canonicalize_take(frames_.middleCols(t.first_frame, t.frames), heading_only);
+    canonicalize_take(frames_.block(0, t.first_frame, Q, t.frames), heading_only);
   // The references from the training frames, then one sign per take and joint.
-  MatrixT<float> train(frames_.rows(), 0);
+  MatrixT<float> train(Q, 0);
   Index n = 0;
   for (const DatasetTake& t : takes_) n += t.split == Split::Train ? t.frames : 0;
-  train.resize(frames_.rows(), n);
+  train.resize(Q, n);
   n = 0;
   for (const DatasetTake& t : takes_) {
     if (t.split != Split::Train) continue;
-    train.middleCols(n, t.frames) = frames_.middleCols(t.first_frame, t.frames);
+    train.middleCols(n, t.frames) = frames_.block(0, t.first_frame, Q, t.frames);
     n += t.frames;
   }
   layout_.sign_reference = sign_references(train);
   FeatureLayout signs_only = layout_;
   signs_only.heading_joint = -1;
   for (const DatasetTake& t : takes_)
-    canonicalize_take(frames_.middleCols(t.first_frame, t.frames), signs_only);
+    canonicalize_take(frames_.block(0, t.first_frame, Q, t.frames), signs_only);
 }
 
 int Dataset::style_id(const std::string& name) const {

@@ -55,6 +55,9 @@ void Dataset::save_cache(const std::string& path, const std::string& key, const 
   w.add_i64("layout.root", {l.root}, {1});
   w.add_i64("layout.constant_columns", to_i64(l.constant_columns), {l.constant_columns.size()});
   w.add_i64("layout.static_joints", to_i64(l.static_joints), {l.static_joints.size()});
+  if (l.root_channels) w.add_i64("layout.root_channels", {1}, {1});
+  if (!l.contact_joints.empty())
+    w.add_i64("layout.contact_joints", to_i64(l.contact_joints), {l.contact_joints.size()});
   w.add_f64("layout.constant_values",
             Eigen::Map<const MatrixD>(l.constant_values.data(),
                                       static_cast<Index>(l.constant_values.size()), 1));
@@ -92,6 +95,9 @@ bool Dataset::load_cache(const std::string& path, const std::string& key, Raw& r
     r.layout.root = static_cast<int>(c.int64s("layout.root", 1)[0]);
     r.layout.constant_columns = to_int(c.int64s("layout.constant_columns"));
     r.layout.static_joints = to_int(c.int64s("layout.static_joints"));
+    r.layout.root_channels = c.has("layout.root_channels");
+    if (c.has("layout.contact_joints"))
+      r.layout.contact_joints = to_int(c.int64s("layout.contact_joints"));
     const Index nc = static_cast<Index>(r.layout.constant_columns.size());
     const MatrixD cv = c.matrix_f64("layout.constant_values", nc, 1);
     r.layout.constant_values.assign(cv.data(), cv.data() + nc);

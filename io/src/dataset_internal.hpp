@@ -53,6 +53,7 @@ inline std::string cache_key_text(const std::vector<std::string>& files, const D
   k << kCacheVersion << "\nset " << set.key << " " << static_cast<int>(set.pattern) << "\nfps "
     << o.fps << " mirror " << o.mirror << " merge " << o.merge_walk_run << " static "
     << o.static_tolerance << " T " << o.windows.length << "\n";
+  if (o.grounded) k << "grounded 1\n";     // absent otherwise: the caches before it still hit
   for (const LabelRow& r : o.labels.rows)  // a labels file's rows decide the takes' labels
     k << "label " << r.stem << "\t" << r.content << "\t" << r.style << "\n";
   for (const std::string& f : files) {

@@ -221,10 +221,30 @@ Dataset::Raw Dataset::read_sources(const std::vector<std::string>& files, const 
   }
   std::vector<Index> first(all.size() + 1, 0);
   for (std::size_t i = 0; i < all.size(); ++i) first[i + 1] = first[i] + all[i]->num_frames();
+  // The grounded channels need the facing frame of the heading-free root
+  // (the one Dataset::canonicalize sets again) and the joint map's feet.
+  FeatureLayout grounded = raw.layout;
+  if (options.grounded) {
+    if (!options.canonical)
+      throw ValueError("data set: the grounded channels need the canonical features");
+    grounded.joint_map = options.joint_map;
+    for (std::size_t k = 0; k < grounded.rotating.size(); ++k)
+      if (grounded.rotating[k] == grounded.root) grounded.heading_joint = static_cast<int>(k);
+    if (grounded.heading_joint < 0)
+      throw ValueError("data set: the grounded channels need a root joint that moves and rotates");
+    grounded.side_axis = root_side_axis(grounded);
+    grounded.root_channels = raw.layout.root_channels = true;
+    grounded.contact_joints = raw.layout.contact_joints =
+        contact_joints(raw.layout.skeleton, options.joint_map);
+  }
+  const Index Q = raw.layout.rotation_dim();
   raw.frames.resize(raw.layout.dim(), first.back());
   parallel_for(all.size(), options.threads, [&](std::size_t i) {
-    const MatrixD f = motion_to_features(*all[i], raw.layout);  // D x F
-    raw.frames.middleCols(first[i], f.cols()) = f.cast<float>();
+    const MatrixD f = motion_to_features(*all[i], raw.layout);  // 4 J x F
+    raw.frames.block(0, first[i], Q, f.cols()) = f.cast<float>();
+    if (options.grounded)
+      raw.frames.block(Q, first[i], raw.layout.dim() - Q, f.cols()) =
+          grounded_channels(*all[i], grounded).cast<float>();
   });
   return raw;
 }

@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "nmd/core/error.hpp"
+#include "nmd/core/foot_contacts.hpp"
 #include "nmd/io/feature_convention.hpp"
 #include "nmd/io/kinematics.hpp"
 #include "nmd/io/mirror.hpp"
@@ -80,7 +81,7 @@ FeatureLayout make_feature_layout(const std::vector<const Motion*>& motions, dou
 MatrixD motion_to_features(const Motion& motion, const FeatureLayout& layout) {
   check_hierarchy(layout.skeleton, motion.skeleton, "motion_to_features");
   const Index F = motion.num_frames();
-  MatrixD out(layout.dim(), F);
+  MatrixD out(layout.rotation_dim(), F);
   std::vector<Eigen::Quaterniond> seq(static_cast<std::size_t>(F));
   for (std::size_t k = 0; k < layout.rotating.size(); ++k) {
     const Joint& joint = motion.skeleton.joint(layout.rotating[k]);
@@ -197,12 +198,73 @@ void canonicalize_take(Eigen::Ref<MatrixT<float>> take, const FeatureLayout& lay
   }
 }
 
+std::vector<int> contact_joints(const Skeleton& skeleton, const JointMapRows& map) {
+  const JointMap m = joint_map_for(skeleton, map);
+  std::vector<int> out;
+  for (const LegJoints& leg : m.legs) {
+    out.push_back(leg.foot);
+    if (leg.toe >= 0) out.push_back(leg.toe);
+  }
+  return out;
+}
+
+MatrixD grounded_channels(const Motion& motion, const FeatureLayout& layout) {
+  check_hierarchy(layout.skeleton, motion.skeleton, "grounded_channels");
+  const Index F = motion.num_frames(), R = layout.root_channels ? FeatureLayout::kRootChannels : 0;
+  MatrixD out = MatrixD::Zero(layout.dim() - layout.rotation_dim(), F);
+  if (out.rows() == 0 || F == 0) return out;
+  if (layout.root_channels && (layout.heading_joint < 0 || layout.root < 0))
+    throw ValueError(
+        "grounded_channels: root channels need the heading-free root (canonical "
+        "features of a skeleton whose root moves)");
+  const Pose pose = forward_kinematics(motion);
+  const double dt = motion.frame_time;
+  if (layout.root_channels) {
+    std::vector<double> psi(static_cast<std::size_t>(F));
+    for (Index f = 0; f < F; ++f) {
+      const Eigen::Quaterniond& q = pose.rotation(f, layout.root);
+      const double qa[4] = {q.w(), q.x(), q.y(), q.z()};
+      psi[static_cast<std::size_t>(f)] = convention::facing_yaw(qa, layout.side_axis.data());
+    }
+    for (Index f = 0; f + 1 < F; ++f) {
+      const double a = psi[static_cast<std::size_t>(f)];
+      // wrap(d) into (-pi, pi]: the heading crosses +-180 degrees between frames.
+      const double d = std::remainder(psi[static_cast<std::size_t>(f) + 1] - a, 2 * M_PI);
+      const Eigen::Vector3d step =
+          pose.position(f + 1, layout.root) - pose.position(f, layout.root);
+      // R_y(-a) (x, z) = (x cos a - z sin a, x sin a + z cos a): integrate_root's inverse.
+      out(0, f) = d / dt;
+      out(1, f) = (step.x() * std::cos(a) - step.z() * std::sin(a)) / dt;
+      out(2, f) = (step.x() * std::sin(a) + step.z() * std::cos(a)) / dt;
+    }
+    if (F > 1) out.block(0, F - 1, 3, 1) = out.block(0, F - 2, 3, 1);
+    for (Index f = 0; f < F; ++f) out(3, f) = pose.position(f, layout.root).y();
+  }
+  if (!layout.contact_joints.empty()) {
+    const JointMap m = joint_map_for(layout.skeleton, layout.joint_map);
+    contacts::Thresholds th;
+    th.height *= m.unit_scale, th.speed *= m.unit_scale;
+    std::vector<double> p(static_cast<std::size_t>(3 * F));
+    std::vector<unsigned char> planted(static_cast<std::size_t>(F));
+    for (std::size_t c = 0; c < layout.contact_joints.size(); ++c) {
+      for (Index f = 0; f < F; ++f)
+        for (int k = 0; k < 3; ++k)
+          p[static_cast<std::size_t>(3 * f + k)] = pose.position(f, layout.contact_joints[c])[k];
+      contacts::label(p.data(), F, m.up, dt, th, planted.data());
+      for (Index f = 0; f < F; ++f)
+        out(R + static_cast<Index>(c), f) = planted[static_cast<std::size_t>(f)];
+    }
+  }
+  return out;
+}
+
 Motion features_to_motion(const MatrixD& features, const FeatureLayout& layout,
                           const Motion& trajectory) {
   check_hierarchy(layout.skeleton, trajectory.skeleton, "features_to_motion");
-  if (features.rows() != layout.dim())
+  if (features.rows() != layout.rotation_dim() && features.rows() != layout.dim())
     throw ShapeError(cat("features_to_motion: features are ", shape_str(features), ", expected ",
-                         layout.dim(), " rows (4 x ", layout.rotating.size(), " rotating joints)"));
+                         layout.rotation_dim(), " rows (4 x ", layout.rotating.size(),
+                         " rotating joints) or ", layout.dim(), " (with the grounded channels)"));
   const Index F = features.cols();
   if (trajectory.num_frames() < F)
     throw ShapeError(cat("features_to_motion: ", F,

@@ -131,13 +131,17 @@ void write_model_data(SafetensorsWriter& w, const ModelData& data, Index feature
     floor << data.std_floor;
     w.set_metadata(s::kStdFloor, floor.str());
   }
+  const Index Q = l.rotation_dim();
   if (!l.sign_reference.empty()) {
-    if (static_cast<Index>(l.sign_reference.size()) != features)
+    if (static_cast<Index>(l.sign_reference.size()) != Q)
       throw ShapeError(cat("save_checkpoint: ", l.sign_reference.size(),
-                           " sign reference entries for a model of ", features, " features"));
-    w.add_vector(s::kSignReference,
-                 Eigen::Map<const VectorT<double>>(l.sign_reference.data(), features));
+                           " sign reference entries for ", Q, " quaternion features"));
+    w.add_vector(s::kSignReference, Eigen::Map<const VectorT<double>>(l.sign_reference.data(), Q));
   }
+  if (l.root_channels)
+    w.set_metadata(s::kRootChannels, std::to_string(FeatureLayout::kRootChannels));
+  if (!l.contact_joints.empty())
+    w.add_i64(s::kContactJoints, to_i64(l.contact_joints), {l.contact_joints.size()});
   if (l.heading_joint >= 0) {
     w.add_vector(s::kSideAxis, VectorT<double>(l.side_axis));
     w.set_metadata(s::kHeadingJoint, std::to_string(l.heading_joint));
@@ -150,6 +154,7 @@ FeatureOptions read_feature_options(const Checkpoint& c) {
   namespace s = nmd::schema;
   FeatureOptions o;
   o.canonical = c.has(s::kSignReference);
+  o.grounded = c.has_metadata(s::kRootChannels) || c.has(s::kContactJoints);
   if (c.has_metadata(s::kStdFloor)) {
     const std::string& text = c.metadata(s::kStdFloor);
     char* end = nullptr;
@@ -199,19 +204,28 @@ ModelData read_model_data(const Checkpoint& c, Index features) {
   data.data_set = c.has_metadata(s::kDataSet) ? c.metadata(s::kDataSet) : "";
   data.std_floor = read_feature_options(c).std_floor;
 
+  // The grounded channels (absent before them: D = 4 J, as before).
+  if (c.has_metadata(s::kRootChannels)) {
+    if (c.metadata(s::kRootChannels) != std::to_string(FeatureLayout::kRootChannels))
+      throw fail(cat(s::kRootChannels, " is '", c.metadata(s::kRootChannels), "', expected '",
+                     FeatureLayout::kRootChannels, "'"));
+    l.root_channels = true;
+  }
+  if (c.has(s::kContactJoints))
+    l.contact_joints = to_int(c.int64s(s::kContactJoints), s::kContactJoints, path);
+  const Index Q = features - (l.dim() - l.rotation_dim());  // the quaternion rows, 4 J
   if (c.has(s::kSignReference)) {
-    const Vector ref = c.vector(s::kSignReference, features);
+    const Vector ref = c.vector(s::kSignReference, Q);
     if (!ref.allFinite()) throw fail("layout.sign_reference has non-finite entries");
-    l.sign_reference.assign(ref.data(), ref.data() + features);
+    l.sign_reference.assign(ref.data(), ref.data() + Q);
   }
   if (c.has_metadata(s::kHeadingJoint)) {
     const std::string& text = c.metadata(s::kHeadingJoint);
     int k = -1;
     const auto r = std::from_chars(text.data(), text.data() + text.size(), k);
     if (r.ec != std::errc() || r.ptr != text.data() + text.size() || k < 0 ||
-        k >= static_cast<int>(features / 4))
-      throw fail(
-          cat("layout.heading_joint is '", text, "', expected a joint in [0, ", features / 4, ")"));
+        k >= static_cast<int>(Q / 4))
+      throw fail(cat("layout.heading_joint is '", text, "', expected a joint in [0, ", Q / 4, ")"));
     l.heading_joint = k;
     const Vector side = c.vector(s::kSideAxis, 3);
     if (!side.allFinite() || !(side.norm() > 0))
@@ -234,8 +248,13 @@ ModelData read_model_data(const Checkpoint& c, Index features) {
   const int joints = l.skeleton.num_joints();
   const int channels = l.skeleton.num_channels();
   if (l.dim() != features)
-    throw fail(cat("layout.rotating lists ", l.rotating.size(), " joints, the model has ", features,
-                   " features (", features / 4, " joints)"));
+    throw fail(cat("layout.rotating lists ", l.rotating.size(), " joints and ",
+                   l.dim() - l.rotation_dim(), " grounded channels, the model has ", features,
+                   " features"));
+  for (int j : l.contact_joints)
+    if (j < 0 || j >= joints) throw fail(cat("layout.contact_joints: joint ", j, " out of range"));
+  if (l.root_channels && l.heading_joint < 0)
+    throw fail("layout.root_channels without a heading-free root (layout.heading_joint)");
   for (int j : l.rotating) {
     if (j < 0 || j >= joints) throw fail(cat("layout.rotating: joint ", j, " out of range"));
     if (l.skeleton.joint(j).num_rotations != 3)

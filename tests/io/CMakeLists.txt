@@ -18,6 +18,7 @@ nmd_add_test(test_io
     retarget_test.cpp
     dataset_test.cpp
     feature_convention_test.cpp
+    grounded_channels_test.cpp
     $<TARGET_OBJECTS:nmd_io_noexcept_tu>
   LIBS nmd::io
 )

@@ -53,9 +53,15 @@ inline constexpr const char* kStaticJoints = "layout.static_joints";        // I
 inline constexpr const char* kConstantValues = "layout.constant_values";    // F64 [K, 1]
 // The canonical feature conventions (io/feature_convention.hpp), absent in
 // checkpoints of the legacy features (which load and run as before):
-inline constexpr const char* kSignReference = "layout.sign_reference";  // F32 [D]
+inline constexpr const char* kSignReference = "layout.sign_reference";  // F32 [4 J]
 inline constexpr const char* kSideAxis = "layout.side_axis";            // F32 [3], with:
 inline constexpr const char* kHeadingJoint = "layout.heading_joint";    // metadata: k in [0, J)
+// The grounded channels (io/features.hpp, grounded_channels; docs/grounding.md),
+// rows of the D features after the 4 J quaternions, absent in checkpoints
+// before them (D = 4 J: they load and run as before):
+inline constexpr const char* kRootChannels = "layout.root_channels";  // metadata: "4"
+inline constexpr const char* kContactJoints =
+    "layout.contact_joints";  // I64 [K]: skeleton joints, one 0/1 channel each
 // The foot lock's rig of the rotating joints (io/rig.hpp, infer/foot_lock.hpp),
 // absent in checkpoints written before it and for skeletons without
 // recognised legs (which load and run as before, without a foot lock):

@@ -114,6 +114,11 @@ struct DatasetOptions {
   // quaternion sign per joint, the references from the training split. Off:
   // the legacy features the shipped classifiers read.
   bool canonical = false;
+  // The grounded channels (features.hpp, grounded_channels; docs/grounding.md):
+  // root channels in the facing frame and a 0/1 contact channel per foot
+  // joint after the quaternions. Needs canonical. The contact channels are
+  // not z-scored (mean 0, std 1: the model reads and writes 0/1).
+  bool grounded = false;
   // Labels from a file instead of the file names (empty rows: by name).
   LabelTable labels;
   // The joint map of the set's skeleton (joint_map.hpp; empty: by name).

@@ -84,4 +84,29 @@ S reference_sign(const S* q, const S* reference) noexcept {
   return d < 0 ? S(-1) : S(1);
 }
 
+// The root path of F frames from its grounded root channels (features.hpp,
+// grounded_channels): channels of frame f at root + f * stride, as (yaw rate,
+// velocity x, velocity z, height) in the facing frame of frame f. Starting
+// from the heading psi0 and the planar position (x0, z0) of frame 0:
+//   psi_{f+1} = psi_f + r_f dt,
+//   (x, z)_{f+1} = (x, z)_f + R_y(psi_f) (v_x, v_z)_f dt,
+// with R_y(a) (x, z) = (x cos a + z sin a, -x sin a + z cos a) (a rotation
+// about +Y: R_y(a) e_z = (sin a, 0, cos a), facing_yaw's convention). Writes
+// yaw[f] and position[3 f .. 3 f + 2] = (x_f, height_f, z_f); the last
+// frame's rates are not used.
+template <class S>
+void integrate_root(const S* root, long stride, long frames, S dt, S psi0, S x0, S z0, S* yaw,
+                    S* position) noexcept {
+  S psi = psi0, x = x0, z = z0;
+  for (long f = 0; f < frames; ++f) {
+    const S* c = root + f * stride;
+    yaw[f] = psi;
+    position[3 * f] = x, position[3 * f + 1] = c[3], position[3 * f + 2] = z;
+    const S cs = std::cos(psi), sn = std::sin(psi);
+    x += (c[1] * cs + c[2] * sn) * dt;
+    z += (-c[1] * sn + c[2] * cs) * dt;
+    psi += c[0] * dt;
+  }
+}
+
 }  // namespace nmd::io::convention

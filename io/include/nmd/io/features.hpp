@@ -32,9 +32,26 @@ struct FeatureLayout {
   // checkpoints written before the map was stored (joints.map).
   JointMapRows joint_map;
 
+  // The grounded channels (docs/grounding.md, "Root and contact channels"),
+  // rows after the 4 J quaternions: with root_channels, kRootChannels rows of
+  // the root in its facing frame (yaw rate, planar velocity x and z, height),
+  // then one 0/1 row per contact joint (planted: contacts::label). Neither in
+  // the legacy or canonical features before them: dim() is then 4 J.
+  bool root_channels = false;
+  std::vector<int> contact_joints;  // skeleton joints: each leg's foot, then its toe
+
   bool canonical() const { return heading_joint >= 0 || !sign_reference.empty(); }
 
-  Index dim() const { return 4 * static_cast<Index>(rotating.size()); }
+  // The quaternion rows, 4 J.
+  Index rotation_dim() const { return 4 * static_cast<Index>(rotating.size()); }
+  // The first root channel's row and the first contact channel's row.
+  Index root_row() const { return rotation_dim(); }
+  Index contact_row() const { return rotation_dim() + (root_channels ? kRootChannels : 0); }
+  Index contact_dim() const { return static_cast<Index>(contact_joints.size()); }
+  // Every channel the model reads and writes.
+  Index dim() const { return contact_row() + contact_dim(); }
+
+  static constexpr Index kRootChannels = 4;
 };
 
 // Detects constant channels over a whole set of motions on one skeleton
@@ -45,9 +62,28 @@ struct FeatureLayout {
 FeatureLayout make_feature_layout(const std::vector<const Motion*>& motions,
                                   double tolerance = 1e-4);
 
-// D x F features (frame f in column f; quaternion of rotating[k] in rows
-// 4k..4k+3 as w, x, y, z), sign-continuous, first frame w >= 0.
+// 4 J x F features (frame f in column f; quaternion of rotating[k] in rows
+// 4k..4k+3 as w, x, y, z), sign-continuous, first frame w >= 0. The grounded
+// channels are grounded_channels' (a layout with them has dim() > 4 J).
 MatrixD motion_to_features(const Motion& motion, const FeatureLayout& layout);
+
+// The grounded channels of a motion (docs/grounding.md), (dim() - 4 J) x F,
+// frame f in column f, dt = motion.frame_time, Y up:
+//  - with layout.root_channels, from the root joint's world rotation q_f and
+//    position p_f (forward kinematics), psi_f = facing_yaw(q_f, side_axis):
+//      yaw rate   wrap(psi_{f+1} - psi_f) / dt     (radians per second)
+//      velocity   R_y(-psi_f) (p_{f+1} - p_f) / dt, its x and z (facing frame)
+//      height     p_f's y
+//    the last frame repeating the one before (forward differences); so that
+//    integrate_root (feature_convention.hpp) gives the path back exactly;
+//  - one row per layout.contact_joints: contacts::label of the joint's world
+//    position (thresholds times the joint map's unit_scale), 1 planted, 0 not.
+// Throws ValueError for a layout without a heading joint and root channels.
+MatrixD grounded_channels(const Motion& motion, const FeatureLayout& layout);
+
+// The contact joints of a skeleton: each leg's foot and toe (joint_map.hpp,
+// `map` empty: found by name; a leg without a toe gives its foot only).
+std::vector<int> contact_joints(const Skeleton& skeleton, const JointMapRows& map = {});
 
 // The root-local side axis of the skeleton: the joint map's left upper leg
 // minus its right upper leg (joint_map.hpp; `map` empty: found by name), in
@@ -72,7 +108,8 @@ std::vector<double> sign_references(const MatrixT<float>& frames);
 // outside its reference's hemisphere (when layout has references).
 void canonicalize_take(Eigen::Ref<MatrixT<float>> take, const FeatureLayout& layout);
 
-// Features back to a motion on layout.skeleton: quaternions re-normalised and
+// Features back to a motion on layout.skeleton (rows: 4 J, or dim(), whose
+// grounded channels are not read here): quaternions re-normalised and
 // converted to each joint's Euler order (the equivalent angles nearest the
 // previous frame's, the source's on the first frame); constant channels set to
 // their values; every other channel (root trajectory, moving non-root

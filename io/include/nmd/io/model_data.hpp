@@ -25,10 +25,12 @@ struct ModelData {
 };
 
 // What a checkpoint's features were built with, for a run that resumes it:
-// canonical conventions when it has sign references, and its std floor
+// canonical conventions when it has sign references, grounded channels when
+// it has them, and its std floor
 // (1e-4, the old default, when it does not say).
 struct FeatureOptions {
   bool canonical = false;
+  bool grounded = false;  // the grounded channels (layout.root_channels, layout.contact_joints)
   double std_floor = 1e-4;
 };
 FeatureOptions read_feature_options(const Checkpoint& c);
