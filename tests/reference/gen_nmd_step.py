@@ -16,7 +16,8 @@ codes, the supervised contrastive L_cont, the velocity term and the KL per
 window), step_tiny_cross_style.txt (4 codes, that L_cont with its positives in
 other styles only), step_tiny_swap.txt (4 codes, the swapped-code term with the
 supervised contrastive L_cont), step_tiny_style_adv.txt (4 codes, the style
-adversary's phase and confusion term, with the supervised contrastive L_cont).
+adversary's phase and confusion term, with the supervised contrastive L_cont),
+step_tiny_contacts.txt (4 codes, the contact rows' own MSE, --w-contact).
 The ablations, the segments, the levers, the cross-style, the swap and the
 style-adversary cases start from step_tiny.txt's initial weights (the last
 also stores the initial weights of its classifier D).
@@ -41,12 +42,12 @@ BATCH = 8
 STYLES = [0, 0, 1, 1, 0, 0, 1, 1]
 CONTENTS = [0, 1, 0, 1, 1, 0, 1, 0]
 LOSS_KEYS = ["neutral", "rec", "kl", "adv", "sty", "cont", "vel", "swap", "style_clf",
-             "style_adv", "total"]
+             "style_adv", "contact", "total"]
 CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "triplets", "w_kl",
                "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
                "use_neutral_decoder", "use_clustering", "content_segments",
                "content_temperature", "w_vel", "kl_per_window", "content_cross_style", "w_swap",
-               "w_style_adv", "style_classes"]
+               "w_style_adv", "style_classes", "contact_channels", "w_contact"]
 
 
 def make_case(cfg, seed, iterations, full):
@@ -132,6 +133,9 @@ def main():
         # The style adversary D (its phase and the confusion term), K = the 2 styles.
         "step_tiny_style_adv": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
                                           w_style_adv=0.5, style_classes=2), 1, False),
+        # The contact rows' own MSE: the last 3 of the 12 features are contacts.
+        "step_tiny_contacts": (NmdConfig(**TINY, content_segments=4, contact_channels=3,
+                                         w_contact=2.5), 1, False),
     }
     for name, (cfg, iterations, full) in cases.items():
         t = make_case(cfg, seed, iterations, full)

@@ -41,6 +41,8 @@ class NmdConfig:
     w_swap: float = 0.0               # weight of the swapped-code term
     w_style_adv: float = 0.0          # weight of the style adversary's confusion term
     style_classes: int = 0            # K styles of the style classifier D (0: no D)
+    contact_channels: int = 0         # the last rows of the D features are 0/1 contacts
+    w_contact: float = 0.0            # weight of the MSE over the contact rows alone
 
 
 class ContentEncoder(nn.Module):
@@ -292,6 +294,11 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_sty
     if cfg.w_vel > 0:
         vel = velocity_mse(decoded, batch)
         total = total + cfg.w_vel * vel
+    if cfg.w_contact > 0:
+        k = cfg.contact_channels
+        contact = F.mse_loss(decoded[..., -k:], batch[..., -k:])
+        total = total + cfg.w_contact * contact
+        out["contact"] = contact.detach()
     if cfg.w_swap > 0:
         swap = swap_loss(model, batch, mu, zc, zs, swap_partners(trip["styles"].tolist(),
                                                                  trip["contents"].tolist()), n)

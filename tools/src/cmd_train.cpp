@@ -38,6 +38,7 @@ struct TrainConfig {
   std::uint64_t split_seed = 0;
   double std_floor = 0;
   bool canonical = true;
+  bool grounded = false;  // --grounded-channels
   bool progress = true;
   std::vector<std::string> given;  // the options on the command line (for --resume)
   bool given_option(const std::string& name) const {
@@ -132,7 +133,15 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "legacy-features",
       "the features of models before the canonical conventions: the root's world heading "
       "kept, first-frame quaternion signs (docs/grounding.md)")(
-      "no-progress", "plain log lines even on a terminal");
+      "grounded-channels",
+      "features gain the root in its facing frame (yaw rate, planar velocity, height) and a "
+      "0/1 contact channel per foot joint, read by the encoders and predicted by the decoders "
+      "(docs/grounding.md); what `nmd transfer --root model` integrates")(
+      "w-contact",
+      "with --grounded-channels: weight of an extra reconstruction MSE over the contact "
+      "channels alone",
+      cxxopts::value<double>()->default_value("0"))("no-progress",
+                                                    "plain log lines even on a terminal");
   cxxopts::ParseResult a;
   if (!parse_or_help(o, argc, argv, a)) return false;
   apply_log_level(a);
@@ -166,6 +175,8 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.kl_per_window = a.count("kl-per-window") != 0;
   c.model.w_swap = a["w-swap"].as<double>();
   c.model.w_style_adv = a["w-style-adv"].as<double>();
+  c.model.w_contact = a["w-contact"].as<double>();
+  c.grounded = a.count("grounded-channels") != 0;
   c.run.out = c.out;
   c.run.seed = a["seed"].as<std::uint64_t>();
   c.run.threads = thread_count(a);
@@ -186,8 +197,14 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.canonical = a.count("legacy-features") == 0;
   if (!(c.std_floor > 0) || !std::isfinite(c.std_floor))
     throw UsageError("--std-floor must be a positive number");
-  if (!c.resume.empty() && (a.count("std-floor") || a.count("legacy-features")))
-    throw UsageError("--std-floor and --legacy-features are the resumed checkpoint's own");
+  if (!c.resume.empty() &&
+      (a.count("std-floor") || a.count("legacy-features") || a.count("grounded-channels")))
+    throw UsageError(
+        "--std-floor, --legacy-features and --grounded-channels are the resumed checkpoint's own");
+  if (c.grounded && !c.canonical)
+    throw UsageError("--grounded-channels needs the canonical features (drop --legacy-features)");
+  if (c.resume.empty() && c.model.w_contact > 0 && !c.grounded)
+    throw UsageError("--w-contact needs --grounded-channels (the contact channels it weighs)");
   c.progress = a.count("no-progress") == 0 && stderr_is_tty();
   for (const auto& kv : a.arguments()) c.given.push_back(kv.key());
   if (!(c.run.checkpoint_minutes >= 0) || !std::isfinite(c.run.checkpoint_minutes))
@@ -223,6 +240,7 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   same("w-vel", had.w_vel, g.w_vel);
   same("w-swap", had.w_swap, g.w_swap);
   same("w-style-adv", had.w_style_adv, g.w_style_adv);
+  same("w-contact", had.w_contact, g.w_contact);
   if (c.given_option("content-cross-style") && !had.content_cross_style)
     throw UsageError(cat("--content-cross-style: the resumed checkpoint ", c.resume,
                          " takes every same-content window as a positive; start a new run "
@@ -248,8 +266,8 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
 
 // " vel X" when the velocity term is trained (w_vel > 0), " swap X" when the
 // swapped-code term is (w_swap > 0), " sadv X sclf Y" when the style
-// adversary is (w_style_adv > 0: L_conf, then D's own cross-entropy), else
-// nothing.
+// adversary is (w_style_adv > 0: L_conf, then D's own cross-entropy),
+// " contact X" when the contact rows' own MSE is (w_contact > 0), else nothing.
 std::string lever_text(const IterationLosses& l) {
   std::string out;
   char buf[48];
@@ -263,6 +281,10 @@ std::string lever_text(const IterationLosses& l) {
   }
   if (l.style_adv != 0 || l.style_clf != 0) {
     std::snprintf(buf, sizeof buf, " sadv %.4f sclf %.4f", l.style_adv, l.style_clf);
+    out += buf;
+  }
+  if (l.contact != 0) {
+    std::snprintf(buf, sizeof buf, " contact %.4f", l.contact);
     out += buf;
   }
   return out;
@@ -290,7 +312,8 @@ int train(Distributed& dist, int argc, char** argv) {
   c.run.distributed = &dist;
   if (c.resume.empty()) {  // before the data loads (a resumed run checks its own config)
     NmdConfig probe = c.model;
-    probe.features = 4;  // the sizes the data set gives; every option is checked now
+    probe.features = 12;  // the sizes the data set gives; every option is checked now
+    if (probe.w_contact > 0) probe.contact_channels = 4;
     if (probe.w_style_adv > 0) probe.style_classes = 2;
     probe.validate();
     check_batch_parts(c.model, c.run.triplet_groups == 0 ? dist.size() : c.run.triplet_groups);
@@ -308,6 +331,7 @@ int train(Distributed& dist, int argc, char** argv) {
   dopt.splits.seed = c.split_seed;
   dopt.canonical = c.canonical;
   dopt.std_floor = c.std_floor;
+  dopt.grounded = c.grounded;
   if (!c.resume.empty()) {  // the features the checkpoint was trained on
     // The whole checkpoint is validated now, before the data set is read.
     if (!load_checkpoint(c.resume).state)
@@ -318,6 +342,7 @@ int train(Distributed& dist, int argc, char** argv) {
     const io::FeatureOptions f = io::read_feature_options(ckpt);
     dopt.canonical = f.canonical;
     dopt.std_floor = f.std_floor;
+    dopt.grounded = f.grounded;
   }
   // --out must be writable now, not after hours of training (a missing
   // folder, a folder or device at its name, an input); --out = --resume is
@@ -328,9 +353,13 @@ int train(Distributed& dist, int argc, char** argv) {
   spdlog::info(
       "{} takes ({} skipped), {} windows, D = {}, {} features, std floor {:g}, {} in {:.2f} s",
       ds.takes().size(), ds.skipped().size(), ds.windows().size(), ds.dim(),
-      dopt.canonical ? "canonical" : "legacy", dopt.std_floor,
-      ds.loaded_from_cache() ? "loaded from the cache" : "built", ds.build_seconds());
+      dopt.grounded    ? "canonical + grounded"
+      : dopt.canonical ? "canonical"
+                       : "legacy",
+      dopt.std_floor, ds.loaded_from_cache() ? "loaded from the cache" : "built",
+      ds.build_seconds());
   c.model.features = ds.dim();
+  c.model.contact_channels = ds.layout().contact_dim();
   if (c.resume.empty() && c.model.w_style_adv > 0) {
     // The style adversary tells apart the data set's styles.
     c.model.style_classes = static_cast<Index>(ds.styles().size());

@@ -56,6 +56,12 @@ void NmdConfig::validate() const {
           style_classes, "0 (no style classifier) or in [2, 4096]");
   require(w_style_adv == 0 || style_classes >= 2, "w_style_adv", w_style_adv,
           "needs style_classes >= 2 (the styles the classifier tells apart)");
+  require(contact_channels >= 0 && contact_channels <= features, "contact_channels",
+          contact_channels, "in [0, features]");
+  require(std::isfinite(w_contact) && w_contact >= 0, "w_contact", w_contact,
+          "a finite weight >= 0");
+  require(w_contact == 0 || contact_channels > 0, "w_contact", w_contact,
+          "needs contact channels (nmd train --grounded-channels)");
   require(std::isfinite(lr) && lr > 0, "lr", lr, "a finite rate > 0");
   require(std::isfinite(lr_neutral) && lr_neutral > 0, "lr_neutral", lr_neutral,
           "a finite rate > 0");

@@ -168,6 +168,13 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
     total = ag::add(total, ag::scale(vel, static_cast<Scalar>(c.w_vel)));
     out.vel = vel.item();
   }
+  if (c.w_contact > 0) {
+    // The contact rows on their own: mean over K (T B) entries of (y - m)^2.
+    const Index k = c.contact_channels, first = c.features - k;
+    const ag::Var contact = ag::mse(ag::slice_rows(decoded, first, k), ag::slice_rows(x, first, k));
+    total = ag::add(total, ag::scale(contact, static_cast<Scalar>(c.w_contact)));
+    out.contact = contact.item();
+  }
   if (c.w_swap > 0) {
     const ag::Var swap = swap_loss(x, code.mu, z_c, z_s, triplets);
     total = ag::add(total, ag::scale(swap, static_cast<Scalar>(c.w_swap)));

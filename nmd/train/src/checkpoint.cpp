@@ -84,6 +84,8 @@ const std::vector<ConfigField>& config_fields() {
       field("w_swap", &NmdConfig::w_swap),
       field("w_style_adv", &NmdConfig::w_style_adv),
       field("style_classes", &NmdConfig::style_classes),
+      field("contact_channels", &NmdConfig::contact_channels),
+      field("w_contact", &NmdConfig::w_contact),
   };
   return fields;
 }

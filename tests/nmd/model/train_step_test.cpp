@@ -55,6 +55,8 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.w_swap = fl("w_swap");
   c.w_style_adv = fl("w_style_adv");
   c.style_classes = ix("style_classes");
+  c.contact_channels = ix("contact_channels");
+  c.w_contact = fl("w_contact");
   c.grid_styles = 2;
   c.grid_contents = 2;
   return c;
@@ -130,6 +132,11 @@ void check_losses(const nmd::IterationLosses& got, const Fixture& f, const std::
             << f.scalar(it + "loss." + name));
     CHECK(rel(value, f.scalar(it + "loss." + name)) < kTol);
   }
+  // The contact term is in the fixtures that weigh it (step_tiny_contacts).
+  if (c.w_contact > 0)
+    CHECK(rel(got.contact, f.scalar(it + "loss.contact")) < kTol);
+  else
+    CHECK(got.contact == 0);
   INFO(it << "norm_coupled " << got.norm_coupled);
   CHECK(rel(got.norm_coupled, f.scalar(it + "norm_rest")) < kTol);
   if (c.w_style_adv > 0)
@@ -265,6 +272,20 @@ TEST_CASE("the style adversary matches PyTorch: its phase and the confusion term
   const Worst w = run_case("step_tiny_style_adv.txt", 1);
   INFO("worst relative error of losses, norms, gradients " << w.rel);
   CHECK(w.rel < kTol);
+}
+
+TEST_CASE("the contact rows' own MSE (--w-contact) matches PyTorch", "[nmd][train_step][contact]") {
+  const Worst w = run_case("step_tiny_contacts.txt", 1);
+  INFO("worst relative error of losses, norms, gradients " << w.rel);
+  CHECK(w.rel < kTol);
+  // The weight needs contact channels, and they fit in the features.
+  const Fixture f(nmd::test::fixture_path("nmd/step_tiny_contacts.txt"));
+  nmd::NmdConfig c = config_of(f);
+  REQUIRE(c.contact_channels == 3);
+  c.contact_channels = 0;
+  REQUIRE_THROWS_AS(c.validate(), nmd::UsageError);
+  c.contact_channels = c.features + 1;
+  REQUIRE_THROWS_AS(c.validate(), nmd::UsageError);
 }
 
 TEST_CASE("the style adversary needs a style label per clip within its K styles",

@@ -64,6 +64,13 @@ struct NmdConfig {
   // K, the style labels D tells apart (the data set's style vocabulary, set by
   // the training run when w_style_adv > 0); 0: the model has no classifier.
   Index style_classes = 0;
+  // The contact channels (docs/grounding.md): the last contact_channels of
+  // the D features are 0/1 foot contacts, set by the training run from the
+  // data set's layout (0: none). With w_contact > 0 the coupled objective adds
+  // w_contact MSE(G_M(z_c, z_s), M) over those rows alone (they are in the
+  // reconstruction MSE over all D rows too, like every channel); 0: nothing.
+  Index contact_channels = 0;
+  double w_contact = 0;
 
   // ---- optimisation ------------------------------------------------------------------
   double lr = 1e-3;          // Adam, encoders + main decoder

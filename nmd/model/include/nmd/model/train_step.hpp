@@ -3,7 +3,8 @@
 //     clip G_N's gradients, Adam step on G_N alone (lr_neutral);
 //  2. coupled phase, G_N frozen after its update:
 //     L = MSE(G_M(z_c, z_s), M) + w_kl KL - lambda_adv min(L_neutral', tau)
-//         + beta (L_sty + L_cont) [+ w_vel L_vel] [+ w_swap L_swap];
+//         + beta (L_sty + L_cont) [+ w_vel L_vel] [+ w_swap L_swap]
+//         [+ w_contact L_contact];
 //     (config.hpp's levers: L_cont may be the supervised contrastive loss, the
 //     KL weighed per window); L_swap, with b(a) a's partner of another style
 //     (swap_partners) and y = G_M(z_c, z_s[b]) the swapped decode, mean over
@@ -11,6 +12,8 @@
 //       (1 - cos(mu'_a, mu_a)) + (1 - cos(s'_a, z_s[b(a)]))
 //     plus MSE(G_M(mu', z_s), M), where mu' = E_C(y).mu and s' = E_S(y) (the
 //     content codes compared as one vector per window);
+//     L_contact = the MSE of G_M(z_c, z_s) against M over the last
+//     contact_channels rows alone (the foot contacts, config.hpp);
 //     clip the encoders' and G_M's gradients, Adam step on them (lr).
 // With w_style_adv > 0 a style phase runs between the two: the style
 // classifier D (model.hpp, classify_style) reads the flattened content means
@@ -50,6 +53,7 @@ struct IterationLosses {
   double swap = 0;             // the swapped-code term, unweighted (0 when w_swap = 0)
   double style_clf = 0;        // style phase: D's cross-entropy (0 when w_style_adv = 0)
   double style_adv = 0;        // L_conf, unweighted (0 when w_style_adv = 0)
+  double contact = 0;          // the contact rows' MSE, unweighted (0 when w_contact = 0)
   double total = 0;            // the coupled objective L
   double norm_neutral = 0;     // G_N's global gradient norm before clipping
   double norm_coupled = 0;     // E_C + E_S + G_M's, before clipping
