@@ -84,6 +84,15 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "foot-lock-planar",
       "pin the feet horizontally only, keeping their decoded height above the ground (more of "
       "the style's leg posture, feet less exactly on the ground; docs/grounding.md)")(
+      "root",
+      "the output's root path and heading: 'content' (the content clip's) or 'model' (the "
+      "decoded root channels integrated from the content's first frame; a checkpoint trained "
+      "with --grounded-channels)",
+      cxxopts::value<std::string>()->default_value("content"))(
+      "contacts",
+      "the foot lock's contacts: 'content' (the content clip's planted feet) or 'model' (the "
+      "decoded contact channels; a checkpoint trained with --grounded-channels)",
+      cxxopts::value<std::string>()->default_value("content"))(
       "no-viewer",
       "with --pairs: no index page and no viewer pages (each page inlines the viewer and the "
       "three clips, about 1.5 MB a pair)")(
@@ -104,6 +113,18 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   c.options.hop = a["hop"].as<long>();
   c.options.foot_lock = a.count("no-foot-lock") == 0;
   c.options.foot_lock_height = a.count("foot-lock-planar") == 0;
+  {
+    const std::string root = a["root"].as<std::string>();
+    if (root != "content" && root != "model")
+      throw UsageError(cat("--root must be 'content' or 'model', got '", root, "'"));
+    c.options.root_model = root == "model";
+    const std::string contacts = a["contacts"].as<std::string>();
+    if (contacts != "content" && contacts != "model")
+      throw UsageError(cat("--contacts must be 'content' or 'model', got '", contacts, "'"));
+    c.options.contacts_model = contacts == "model";
+    if (c.options.contacts_model && !c.options.foot_lock)
+      throw UsageError("--contacts model is the foot lock's: it excludes --no-foot-lock");
+  }
   c.timings = a.count("timings") > 0;
   c.viewer = a.count("no-viewer") == 0;
   if (a.count("no-foot-lock") && a.count("foot-lock-planar"))
@@ -309,6 +330,14 @@ int cmd_transfer(int argc, char** argv) {
   TransferConfig c;
   if (!parse_args(argc, argv, c)) return 0;
   const std::unique_ptr<ClipModel> model = load_clip_model(c.model);
+  if (c.options.root_model && !model->data.layout.root_channels)
+    throw UsageError(cat("--root model: ", c.model,
+                         " has no root channels (train with nmd train --grounded-channels); "
+                         "use --root content"));
+  if (c.options.contacts_model && model->data.layout.contact_joints.empty())
+    throw UsageError(cat("--contacts model: ", c.model,
+                         " has no contact channels (train with nmd train --grounded-channels); "
+                         "use --contacts content"));
   // The target rig, read once; the results keep the model's joint map.
   io::Motion rig;
   io::JointMapRows rig_map;

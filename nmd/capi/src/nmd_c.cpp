@@ -40,6 +40,12 @@ int invalid(const char* what) noexcept {
   return report(nmd::infer::Status::failure(nmd::infer::Code::kInvalidArgument, what));
 }
 
+// The streams and the foot lock run on frames of 4 J quaternions; a model
+// with grounded channels (root and contacts after them) runs in a session.
+bool grounded(const nmd::infer::Model& m) noexcept {
+  return m.config().rotation_features() != m.config().features;
+}
+
 int finish_model(nmd_model* m, const nmd::infer::Status& s, nmd_model** out) noexcept {
   if (!s) {
     const int code = report(s);
@@ -153,6 +159,10 @@ int nmd_foot_lock(const nmd_model* model, const float* content, const float* roo
   if (frames < 1 || frames > (int64_t(1) << 22))
     return invalid("nmd_foot_lock: frames must be in [1, 2^22]");
   const nmd::infer::Model& m = model->model;
+  if (grounded(m))
+    return invalid(
+        "nmd_foot_lock: this checkpoint has grounded channels (root and contacts); the C ABI's "
+        "foot lock takes models without them");
   if (!m.has_rig())
     return report(Status::failure(
         Code::kNotReady, "nmd_foot_lock: this checkpoint has no rig; re-save it with nmd export"));
@@ -198,6 +208,10 @@ int nmd_foot_lock(const nmd_model* model, const float* content, const float* roo
 int nmd_stream_create(const nmd_model* model, int32_t hop, int32_t delay, nmd_stream** out) {
   if (model == nullptr || out == nullptr) return invalid("nmd_stream_create: null argument");
   *out = nullptr;
+  if (grounded(model->model))
+    return invalid(
+        "nmd_stream_create: this checkpoint has grounded channels (root and contacts); streams "
+        "take models without them (a session runs it)");
   auto* s = new (std::nothrow) nmd_stream;
   if (s == nullptr) return invalid("nmd_stream_create: out of memory");
   nmd::infer::StreamOptions options;
@@ -283,6 +297,10 @@ int nmd_stream_batch_create(const nmd_model* model, int32_t characters, int32_t 
   if (model == nullptr || out == nullptr) return invalid("nmd_stream_batch_create: null argument");
   *out = nullptr;
   if (characters < 1) return invalid("nmd_stream_batch_create: characters must be at least 1");
+  if (grounded(model->model))
+    return invalid(
+        "nmd_stream_batch_create: this checkpoint has grounded channels (root and contacts); "
+        "streams take models without them (a session runs it)");
   auto* b = new (std::nothrow) nmd_stream_batch;
   if (b == nullptr) return invalid("nmd_stream_batch_create: out of memory");
   nmd::infer::StreamOptions options;

@@ -10,7 +10,9 @@
 #include "nmd/infer/foot_lock.hpp"
 #include "nmd/infer/style.hpp"
 #include "nmd/infer/window.hpp"
+#include "nmd/io/feature_convention.hpp"
 #include "nmd/io/features.hpp"
+#include "nmd/io/kinematics.hpp"
 #include "nmd/io/resample.hpp"
 #include "nmd/io/safetensors.hpp"
 #include "nmd/transfer/rig.hpp"
@@ -163,7 +165,14 @@ void Stylizer::check_skeleton(const io::Motion& motion, const std::string& what)
 MatrixT<float> Stylizer::frames_of(const io::Motion& clip30, const std::string& what) const {
   check_skeleton(clip30, what);
   if (clip30.num_frames() < 1) throw ValueError(cat(what, ": the clip has no frames"));
-  return io::motion_to_features(clip30, model_.data.layout).cast<float>();
+  const io::FeatureLayout& layout = model_.data.layout;
+  if (layout.dim() == layout.rotation_dim())
+    return io::motion_to_features(clip30, layout).cast<float>();
+  MatrixT<float> out(layout.dim(), clip30.num_frames());
+  out.topRows(layout.rotation_dim()) = io::motion_to_features(clip30, layout).cast<float>();
+  out.bottomRows(layout.dim() - layout.rotation_dim()) =
+      io::grounded_channels(clip30, layout).cast<float>();
+  return out;
 }
 
 Vector Stylizer::style_code(const io::Motion& clip, Index hop, const std::string& what) {
@@ -223,6 +232,15 @@ Matrix Stylizer::content_codes(const io::Motion& clip, Index hop, std::vector<In
 io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
                               const TransferOptions& options, const std::string& what) {
   const infer::ModelConfig& c = model_.weights.config();
+  const io::FeatureLayout& layout = model_.data.layout;
+  if (options.root_model && !layout.root_channels)
+    throw UsageError(cat(what,
+                         ": --root model needs a checkpoint with root channels (trained with "
+                         "nmd train --grounded-channels); this one has none: use --root content"));
+  if (options.contacts_model && (!options.foot_lock || layout.contact_joints.empty()))
+    throw UsageError(cat(what,
+                         ": --contacts model needs the foot lock and a checkpoint with contact "
+                         "channels (trained with nmd train --grounded-channels)"));
   if (style.size() != c.style_dim)
     throw ShapeError(
         cat("transfer: a style code of ", style.size(), " entries, the model's has ", c.style_dim));
@@ -259,14 +277,30 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
     if (two_decodes) {
       MatrixT<float> y_own(x.rows(), x.cols());
       check(s.transfer(x.data(), x.cols(), own.data(), y_own.data()), what);
-      check(infer::blend_motions(y_own.data(), y.data(), a, y.size() / 4, y.data()), what);
+      // Joint by joint; the grounded channels after the quaternions linearly.
+      const Index Q = layout.rotation_dim(), D = layout.dim();
+      for (Index f = 0; f < y.cols(); ++f) {
+        check(infer::blend_motions(y_own.col(f).data(), y.col(f).data(), a, Q / 4, y.col(f).data()),
+              what);
+        y.col(f).segment(Q, D - Q) =
+            (1.0f - a) * y_own.col(f).segment(Q, D - Q) + a * y.col(f).segment(Q, D - Q);
+      }
     }
   }
+  const Index Q = layout.rotation_dim();
   MatrixD yd = y.cast<double>();
+  MatrixD root = root_translations(layout, content30);  // 3 x F, the root's local translation
+  MatrixD xq = x.topRows(Q).cast<double>();             // the content's quaternions
+  MatrixD shift;  // 3 x F: --root model's world path less the content's
+  if (options.root_model) {
+    const Timed t(in(&TransferTimings::convert));
+    shift = integrate_model_root(layout, content30, xq, yd);
+    root += shift;
+  }
+  MatrixD yq = yd.topRows(Q);
   if (options.foot_lock) {
     // The content clip's contacts and skeleton (its offsets, its constant
     // channels from frame 0), its root trajectory, which the output keeps.
-    const io::FeatureLayout& layout = model_.data.layout;
     infer::FootLockT<double>* lock = nullptr;
     {
       const Timed t(in(&TransferTimings::rig));
@@ -281,15 +315,33 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
       lock = &foot_lock(rig, x.cols(), lock_options, what);
     }
     const Timed t(in(&TransferTimings::foot_lock));
-    const MatrixD root = root_translations(layout, content30);
-    const MatrixD xd = x.cast<double>();
-    check(
-        lock->apply(root.data(), xd.data(), yd.data(), xd.cols(), content30.frame_time, yd.data()),
-        what);
+    std::vector<unsigned char> labels;
+    if (options.contacts_model) {
+      // The decoded contact rows, planted above 1/2, in the lock's track
+      // order (each leg's ankle, then its toe: the contact joints' order).
+      const Index K = layout.contact_dim(), F = yd.cols();
+      if (K != 2 * static_cast<Index>(lock->rig().legs.size()))
+        throw ValueError(cat(what, ": --contacts model: ", K, " contact channels for ",
+                             lock->rig().legs.size(), " legs of ankle and toe"));
+      labels.resize(static_cast<std::size_t>(K * F));
+      for (Index k = 0; k < K; ++k)
+        for (Index f = 0; f < F; ++f)
+          labels[static_cast<std::size_t>(k * F + f)] = yd(layout.contact_row() + k, f) > 0.5;
+    }
+    check(lock->apply(root.data(), xq.data(), yq.data(), xq.cols(), content30.frame_time, yq.data(),
+                      labels.empty() ? nullptr : labels.data()),
+          what);
   }
 
   const Timed t(in(&TransferTimings::convert));
-  const io::Motion out30 = io::features_to_motion(yd, model_.data.layout, content30);
+  io::Motion out30 = io::features_to_motion(yq, model_.data.layout, content30);
+  const io::Joint& root_joint = layout.skeleton.joint(layout.root >= 0 ? layout.root : 0);
+  if (options.root_model)
+    for (Index f = 0; f < out30.num_frames(); ++f)
+      for (int axis = 0; axis < 3; ++axis)
+        if (root_joint.position_column[static_cast<std::size_t>(axis)] >= 0)
+          out30.values(f, root_joint.position_column[static_cast<std::size_t>(axis)]) +=
+              shift(axis, f);
   // Back at the content clip's rate, its rotations go into a copy of the
   // content clip: trajectory, constant channels, length and rate stay its own.
   const io::Motion back = at_rate(content, kModelFps) ? out30 : io::resample(out30, content.fps());
@@ -302,7 +354,48 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
       result.values.col(col).head(frames) = back.values.col(col).head(frames);
     }
   }
+  if (options.root_model)
+    for (int col : root_joint.position_column)
+      if (col >= 0) result.values.col(col).head(frames) = back.values.col(col).head(frames);
   return result;
+}
+
+MatrixD integrate_model_root(const io::FeatureLayout& layout, const io::Motion& content30,
+                             MatrixD& content_q, MatrixD& output) {
+  if (!layout.root_channels || layout.heading_joint < 0 || layout.root < 0)
+    throw ValueError("integrate_model_root: the layout has no root channels");
+  if (output.rows() != layout.dim() || content_q.rows() != layout.rotation_dim() ||
+      content_q.cols() != output.cols() || content30.num_frames() < output.cols())
+    throw ShapeError(cat("integrate_model_root: output ", shape_str(output), ", content ",
+                         shape_str(content_q), " for ", layout.dim(), " features"));
+  const Index F = output.cols(), D = output.rows(), k = 4 * layout.heading_joint;
+  const io::Pose pose = io::forward_kinematics(content30);
+  // The content's heading and world path, frame by frame (the session gave
+  // the output's root the content's heading back).
+  std::vector<double> psi_content(static_cast<std::size_t>(F)), psi(static_cast<std::size_t>(F));
+  MatrixD path(3, F);
+  for (Index f = 0; f < F; ++f)
+    psi_content[static_cast<std::size_t>(f)] =
+        io::convention::facing_yaw(content_q.col(f).data() + k, layout.side_axis.data());
+  const Eigen::Vector3d p0 = pose.position(0, layout.root);
+  io::convention::integrate_root(output.data() + layout.root_row(), static_cast<long>(D),
+                                 static_cast<long>(F), content30.frame_time, psi_content[0], p0.x(),
+                                 p0.z(), psi.data(), path.data());
+  MatrixD shift(3, F);
+  for (Index f = 0; f < F; ++f) {
+    const std::size_t i = static_cast<std::size_t>(f);
+    // The root's heading: R_y(psi_model - psi_content) on both the output and
+    // the content (whose legs the foot lock labels along the model's path).
+    io::convention::yaw_times(psi[i] - psi_content[i], output.col(f).data() + k,
+                              output.col(f).data() + k);
+    io::convention::yaw_times(psi[i] - psi_content[i], content_q.col(f).data() + k,
+                              content_q.col(f).data() + k);
+    const Eigen::Vector3d p = pose.position(f, layout.root);
+    for (int axis = 0; axis < 3; ++axis)
+      shift(axis, f) =
+          path(axis, f) - p[axis];  // (a column assignment trips gcc 12's -Warray-bounds)
+  }
+  return shift;
 }
 
 io::Motion Stylizer::transfer(const io::Motion& content, const io::Motion& style_clip,

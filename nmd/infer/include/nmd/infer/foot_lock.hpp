@@ -427,9 +427,13 @@ class FootLockT {
   // root joint's local translation per frame (its BVH position channels, the
   // same for content and output: the output keeps the content's root);
   // content, output: frames x D quaternions (w, x, y, z); frame_time > 0 in
-  // seconds. out may be `output` itself, not `content`.
+  // seconds. out may be `output` itself, not `content`. labels: null, the
+  // content's contacts (contacts::label of its foot joints); else the
+  // planted flags (0 or 1) of track 2 l + kAnkle / kToe at labels + track *
+  // frames that replace them (a model's predicted contacts, `nmd transfer
+  // --contacts model`).
   Status apply(const S* root_translation, const S* content, const S* output, Index frames,
-               double frame_time, S* out) noexcept {
+               double frame_time, S* out, const unsigned char* labels = nullptr) noexcept {
     if (!ready_) return Status::failure(Code::kNotReady, "the foot lock is not initialised");
     if (root_translation == nullptr || content == nullptr || output == nullptr || out == nullptr)
       return Status::failure(Code::kInvalidArgument, "a clip or output pointer is null");
@@ -453,8 +457,12 @@ class FootLockT {
     for (std::size_t k = 0; k < tracks; ++k) {
       content_floor_[k] =
           static_cast<S>(contacts::floor_height(content_[k].data(), frames, rig_.up));
-      contacts::label(content_[k].data(), frames, rig_.up, frame_time, options_.thresholds,
-                      contact_[k].data());
+      if (labels != nullptr)
+        std::copy(labels + static_cast<Index>(k) * frames,
+                  labels + static_cast<Index>(k + 1) * frames, contact_[k].data());
+      else
+        contacts::label(content_[k].data(), frames, rig_.up, frame_time, options_.thresholds,
+                        contact_[k].data());
       make_pins(k, frames);
     }
 

@@ -29,14 +29,18 @@ using Mat = MatrixT<float>;
 
 // The sizes of the model, from the checkpoint's config.* metadata.
 struct ModelConfig {
-  Index features = 0;          // D = 4 J: a frame is J unit quaternions (w, x, y, z)
+  Index features = 0;          // D = 4 J + R + K: J unit quaternions (w, x, y, z), then:
+  Index root_channels = 0;     // R: 4 root channels (layout.root_channels), or 0
+  Index contact_channels = 0;  // K: 0/1 foot contacts (layout.contact_joints), or 0
   Index frames = 0;            // T, frames per window
   Index hidden = 0;            // H
   Index content_dim = 0;       // C
   Index style_dim = 0;         // S
   Index content_segments = 1;  // n: content codes per window (config.content_segments)
 
-  Index joints() const noexcept { return features / 4; }
+  // The quaternion rows, 4 J, and the grounded channels after them.
+  Index rotation_features() const noexcept { return features - root_channels - contact_channels; }
+  Index joints() const noexcept { return rotation_features() / 4; }
   Index segment_frames() const noexcept { return frames / content_segments; }
 };
 
@@ -262,10 +266,12 @@ class Model {
     if (!(s = config_int(v, kContentDim, 0, kMaxCode, c.content_dim))) return s;
     if (!(s = config_int(v, kStyleDim, 0, kMaxCode, c.style_dim))) return s;
     if (!(s = config_int(v, kContentSegments, 1, kMaxFrames, c.content_segments))) return s;
-    if (c.features % 4 != 0)
+    if (!(s = read_grounded(v))) return s;
+    if (c.rotation_features() < 4 || c.rotation_features() % 4 != 0)
       return fail(Code::kFormatError,
-                  "checkpoint: config.features = " + std::to_string(c.features) +
-                      " is not 4 x joints (quaternion features)");
+                  "checkpoint: config.features = " + std::to_string(c.features) + " less " +
+                      std::to_string(c.root_channels + c.contact_channels) +
+                      " grounded channels is not 4 x joints (quaternion features)");
     if (c.frames % c.content_segments != 0)
       return fail(Code::kFormatError,
                   "checkpoint: config.content_segments = " + std::to_string(c.content_segments) +
@@ -284,6 +290,10 @@ class Model {
     if (!(stddev_.array() > 0.0f).all())
       return fail(Code::kFormatError, "checkpoint: normalization.std has a non-positive entry");
     if (!(s = read_conventions(v))) return s;
+    if (c.root_channels > 0 && heading_joint_ < 0)
+      return fail(Code::kFormatError, std::string("checkpoint: metadata '") +
+                                          schema::kRootChannels + "' without '" +
+                                          schema::kHeadingJoint + "' (a heading-free root)");
     if (!(s = read_rig(v))) return s;
     return read_joint_names(v);
   }
@@ -293,7 +303,7 @@ class Model {
     using namespace schema;
     Status s;
     if (v.find(kSignReference) != nullptr &&
-        !(s = tensor(v, kSignReference, config_.features, 1, &sign_reference_)))
+        !(s = tensor(v, kSignReference, config_.rotation_features(), 1, &sign_reference_)))
       return s;
     const std::string* k = v.find_metadata(kHeadingJoint);
     if (k == nullptr) return Status::success();
@@ -307,6 +317,27 @@ class Model {
     if (!(s = tensor(v, kSideAxis, 3, 1, &side_axis_))) return s;
     if (!(side_axis_.norm() > 0.0f))
       return fail(Code::kFormatError, std::string("checkpoint: ") + kSideAxis + " is zero");
+    return Status::success();
+  }
+
+  // The optional grounded channels (checkpoint_schema.hpp): "4" root
+  // channels, and K contact joints. Checkpoints before them have neither.
+  Status read_grounded(const io::SafetensorsView& v) {
+    using namespace schema;
+    if (const std::string* r = v.find_metadata(kRootChannels)) {
+      if (*r != "4")
+        return fail(Code::kFormatError, std::string("checkpoint: metadata '") + kRootChannels +
+                                            "' is '" + *r + "', expected '4'");
+      config_.root_channels = 4;
+    }
+    if (const io::TensorInfo* t = v.find(kContactJoints)) {
+      if (t->shape.size() != 1 || t->shape[0] < 1 || t->shape[0] > 64)
+        return fail(Code::kFormatError, std::string("checkpoint: tensor '") + kContactJoints +
+                                            "' is not [K] with 1 <= K <= 64");
+      config_.contact_channels = static_cast<Index>(t->shape[0]);
+    }
+    if (config_.root_channels + config_.contact_channels >= config_.features)
+      return fail(Code::kFormatError, "checkpoint: more grounded channels than features");
     return Status::success();
   }
 

@@ -9,7 +9,11 @@
 // Clip layout: F frames of D floats, frame f at clip + f * D; a frame is the J
 // unit quaternions (w, x, y, z) of Model::joint_names() in that order (local
 // rotations, any sign: inputs are made sign-continuous as the training data
-// was). Outputs are unit quaternions in the same layout. A model trained on
+// was). Outputs are unit quaternions in the same layout. A model with
+// grounded channels (ModelConfig::root_channels, contact_channels) reads and
+// writes them after the quaternions, D = 4 J + R + K floats a frame (the
+// input's from io::grounded_channels; the output's blended linearly, the
+// root channels in the facing frame for integrate_root). A model trained on
 // heading-free features (Model::heading_joint) reads each frame's root
 // rotation without its heading, and the output's root takes the content
 // frame's heading back: the path and the facing are the content clip's.
@@ -36,7 +40,8 @@ class Session {
     const ModelConfig& c = model.config();
     if (options.hop < 1 || options.hop > c.frames)
       return Status::failure(Code::kInvalidArgument, "the window hop must be in [1, T]");
-    D_ = c.features, T_ = c.frames, S_ = c.style_dim, hop_ = options.hop;
+    D_ = c.features, Q_ = c.rotation_features(), T_ = c.frames, S_ = c.style_dim;
+    hop_ = options.hop;
     runner_.init(model);
     batch_.init(model, kBatchWindows, hop_);
     span_.resize(D_, batch_.max_span(hop_));
@@ -100,11 +105,11 @@ class Session {
         const Index start = window_start(frames, w0 + b);
         const Index count = std::min(T_, frames - start);  // a padded window is cropped
         for (Index k = 0; k < count; ++k)
-          detail::blend_add(batch_.frame(b, k), triangle(k), out + (start + k) * D_, D_);
+          blend_add(batch_.frame(b, k), triangle(k), out + (start + k) * D_);
       }
     }
     for (Index f = 0; f < frames; ++f) {
-      detail::blend_finish(out + f * D_, coverage(frames, f), D_);
+      blend_finish(out + f * D_, coverage(frames, f));
       if (model_->heading_joint() >= 0) {
         // The path's heading at frame f is the content frame's (validated above).
         float* root = out + f * D_ + 4 * model_->heading_joint();
@@ -162,6 +167,18 @@ class Session {
   }
   Index window_start(Index frames, Index w) const noexcept {
     return w < regular_windows(frames) ? w * hop_ : frames - T_;
+  }
+
+  // The window blend of one frame: the quaternions hemisphere-aligned
+  // (detail::blend_add), the grounded channels after them (Q_ on) summed as
+  // they are; then divided by the weight, the quaternions re-normalised.
+  void blend_add(const float* frame, float w, float* acc) const noexcept {
+    detail::blend_add(frame, w, acc, Q_);
+    for (Index i = Q_; i < D_; ++i) acc[i] += w * frame[i];
+  }
+  void blend_finish(float* acc, float weight) const noexcept {
+    detail::blend_finish(acc, weight, Q_);
+    for (Index i = Q_; i < D_; ++i) acc[i] /= weight;
   }
 
   // Never zero, so a frame covered once keeps its value (transfer.cpp).
@@ -277,7 +294,7 @@ class Session {
   }
 
   const Model* model_ = nullptr;
-  Index D_ = 0, T_ = 0, S_ = 0, hop_ = 8;
+  Index D_ = 0, Q_ = 0, T_ = 0, S_ = 0, hop_ = 8;  // Q_: the quaternion rows, 4 J
   // Windows per pass of whole-clip transfer: a set-2 clip has about 16 at hop
   // 8; 16 columns make the recurrent products GEMMs while the gate buffer
   // (4H x 16 T floats, 1 MiB for the shipped model) stays in cache.

@@ -49,17 +49,20 @@ inline bool sign_continuous(const float* in, const float* prev, const float* ref
 // root quaternion made heading-free when the model's features are, then
 // sign_continuous with `prev` (the previous prepared frame, null on a clip's
 // first). *yaw = the heading removed (0 when none), which restore_heading
-// puts back on the decoded frame. False on a non-finite entry.
+// puts back on the decoded frame. False on a non-finite entry. The grounded
+// channels after the 4 J quaternions (ModelConfig) are copied as they are.
 inline bool prepare_frame(const Model& m, const float* in, const float* prev, float* out,
                           float* yaw) noexcept {
-  const Index D = m.config().features;
+  const Index D = m.config().features, Q = m.config().rotation_features();
   for (Index i = 0; i < D; ++i) out[i] = in[i];
   *yaw = 0.0f;
   if (m.heading_joint() >= 0) {
     *yaw = io::convention::remove_heading(out + 4 * m.heading_joint(), m.side_axis());
     if (!std::isfinite(*yaw)) return false;
   }
-  return sign_continuous(out, prev, m.sign_reference(), out, D);
+  for (Index i = Q; i < D; ++i)
+    if (!std::isfinite(out[i])) return false;
+  return sign_continuous(out, prev, m.sign_reference(), out, Q);
 }
 
 // A decoded frame back in the world: the root's heading `yaw` (from the input

@@ -7,7 +7,8 @@
 //   read (io::read_bvh, the caller)
 //   -> at_model_rate: resample to the model's 30 fps, at the boundary
 //   -> check_skeleton: the model's joints, hierarchy and channels
-//   -> io::motion_to_features: raw unit quaternions, D x F, sign-continuous
+//   -> io::motion_to_features: raw unit quaternions, 4 J x F, sign-continuous
+//      (and io::grounded_channels below them for a model with them: D x F)
 //   -> infer::Session: z-score, encode, decode, de-normalise, blend the
 //      windows in raw units (infer/session.hpp)
 //   -> infer::FootLock (unless options.foot_lock is off): the feet pinned
@@ -62,6 +63,18 @@ struct TransferOptions {
   // decoded height is kept above the ground and only the sliding is removed,
   // which keeps more of the style's leg posture (docs/grounding.md).
   bool foot_lock_height = true;
+  // The output's root path and heading from the model (`nmd transfer --root
+  // model`, a checkpoint with root channels): the decoded yaw rate and planar
+  // velocity integrated from the content's first frame (integrate_root,
+  // io/feature_convention.hpp), the decoded height taken as it is. Off: the
+  // content clip's path and heading, as before. With the foot lock on, the
+  // contacts are labelled on the content's legs moved along that path.
+  bool root_model = false;
+  // The foot lock's contacts from the model (`nmd transfer --contacts
+  // model`, a checkpoint with a contact channel per foot joint): a joint is
+  // planted where its decoded channel is above 1/2. Off: the content clip's
+  // contacts (contacts::label), as before.
+  bool contacts_model = false;
 };
 
 // Seconds spent in each step of Stylizer's calls, summed over calls (the
@@ -109,7 +122,8 @@ class Stylizer {
 
  private:
   // The clip at 30 fps, checked, as raw quaternion frames (D x F floats, frame
-  // f in column f: the Session's layout).
+  // f in column f: the Session's layout), the grounded channels below the
+  // quaternions for a model with them.
   MatrixT<float> frames_of(const io::Motion& clip30, const std::string& what) const;
   infer::Session& session(Index hop);
 
@@ -130,6 +144,18 @@ class Stylizer {
   Index lock_frames_ = 0;                // and its max_frames (0: not initialised)
   TransferTimings* timings_ = nullptr;
 };
+
+// --root model (TransferOptions::root_model) for a layout with root channels:
+// the output's world root path integrated from its decoded root channels
+// (output: D x F raw features, the root quaternion with the content's
+// heading, as Session::transfer gives it back), from the content clip's
+// first frame (its heading and world root position; content30 at the
+// model's rate). The output's and the content's (content_q: 4 J x F) root
+// quaternions are turned onto the integrated heading. Returns 3 x F: the
+// integrated path less the content's world root path, what the root's
+// position channels gain.
+MatrixD integrate_model_root(const io::FeatureLayout& layout, const io::Motion& content30,
+                             MatrixD& content_q, MatrixD& output);
 
 // The clip at the model's 30 fps: itself when it already is, else resampled.
 io::Motion at_model_rate(const io::Motion& clip);
