@@ -47,7 +47,7 @@ typedef struct nmd_stream nmd_stream;
 typedef struct nmd_stream_batch nmd_stream_batch;
 
 typedef struct nmd_model_info {
-  int32_t features;         /* D = 4 J floats per frame */
+  int32_t features;         /* D floats per frame: 4 J, + 4 + K grounded channels */
   int32_t joints;           /* J */
   int32_t window_frames;    /* T, frames per model window */
   int32_t style_dim;        /* S, floats per style code */
