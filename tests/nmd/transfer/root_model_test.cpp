@@ -107,8 +107,9 @@ TEST_CASE("--root model needs root channels: the shipped model is refused, sayin
   const io::Motion walk = io::read_bvh(test::bandai_file(2, "walk_normal_001"));
   TransferOptions o;
   o.root_model = true;
-  REQUIRE_THROWS_WITH(s.transfer(walk, walk, o), Catch::Contains("needs a checkpoint with root channels") &&
-                                                     Catch::Contains("--grounded-channels"));
+  REQUIRE_THROWS_WITH(s.transfer(walk, walk, o),
+                      Catch::Contains("needs a checkpoint with root channels") &&
+                          Catch::Contains("--grounded-channels"));
 }
 
 TEST_CASE("a model with grounded channels transfers with either root", "[transfer][root_model]") {
