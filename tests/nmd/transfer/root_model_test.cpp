@@ -101,7 +101,7 @@ TEST_CASE("a real walk through --root model's integration keeps its own path and
   REQUIRE_THROWS_AS(integrate_model_root(shipped().data.layout, walk, pq, plain), ValueError);
 }
 
-TEST_CASE("--root model needs root channels: the shipped model is refused, saying why",
+TEST_CASE("the root from the model needs root channels: the shipped model is refused, saying why",
           "[transfer][root_model]") {
   Stylizer s(shipped());
   const io::Motion walk = io::read_bvh(test::bandai_file(2, "walk_normal_001"));
