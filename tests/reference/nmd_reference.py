@@ -42,6 +42,8 @@ class NmdConfig:
     w_style_adv: float = 0.0          # weight of the style adversary's confusion term
     style_classes: int = 0            # K styles of the style classifier D (0: no D)
     w_foot: float = 0.0               # weight of the foot-speed term (foot_velocity_loss)
+    contact_channels: int = 0         # the last rows of the D features are 0/1 contacts
+    w_contact: float = 0.0            # weight of the MSE over the contact rows alone
 
 
 class ContentEncoder(nn.Module):
@@ -341,6 +343,11 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_sty
     if cfg.w_foot > 0:  # foot: the skeleton (foot_positions); contacts: (T, B, F)
         foot_term = foot_velocity_loss(decoded, batch, contacts, foot)
         total = total + cfg.w_foot * foot_term
+    if cfg.w_contact > 0:
+        k = cfg.contact_channels
+        contact = F.mse_loss(decoded[..., -k:], batch[..., -k:])
+        total = total + cfg.w_contact * contact
+        out["contact"] = contact.detach()
     if cfg.w_swap > 0:
         swap = swap_loss(model, batch, mu, zc, zs, swap_partners(trip["styles"].tolist(),
                                                                  trip["contents"].tolist()), n)

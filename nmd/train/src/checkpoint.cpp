@@ -86,6 +86,8 @@ const std::vector<ConfigField>& config_fields() {
       field("style_classes", &NmdConfig::style_classes),
       field("w_foot", &NmdConfig::w_foot),
       field("confusable_contents", &NmdConfig::confusable_contents),
+      field("contact_channels", &NmdConfig::contact_channels),
+      field("w_contact", &NmdConfig::w_contact),
   };
   return fields;
 }

@@ -4,7 +4,7 @@
 //  2. coupled phase, G_N frozen after its update:
 //     L = MSE(G_M(z_c, z_s), M) + w_kl KL - lambda_adv min(L_neutral', tau)
 //         + beta (L_sty + L_cont) [+ w_vel L_vel] [+ w_swap L_swap]
-//         [+ w_foot L_foot];
+//         [+ w_foot L_foot] [+ w_contact L_contact];
 //     (config.hpp's levers: L_cont may be the supervised contrastive loss, the
 //     KL weighed per window); L_swap, with b(a) a's partner of another style
 //     (swap_partners) and y = G_M(z_c, z_s[b]) the swapped decode, mean over
@@ -16,6 +16,8 @@
 //     with v(p) the per-frame velocity of a foot joint's root-frame position
 //     p = FK(features), the mean over the pairs of frames on which the TARGET
 //     window's joint is planted of |v(FK(G_M(z_c, z_s))) - v(FK(M))|^2;
+//     L_contact = the MSE of G_M(z_c, z_s) against M over the last
+//     contact_channels rows alone (the foot contacts, config.hpp);
 //     clip the encoders' and G_M's gradients, Adam step on them (lr).
 // With w_style_adv > 0 a style phase runs between the two: the style
 // classifier D (model.hpp, classify_style) reads the flattened content means
@@ -57,6 +59,7 @@ struct IterationLosses {
   double foot = 0;             // the foot-speed term, unweighted (0 when w_foot = 0)
   double style_clf = 0;        // style phase: D's cross-entropy (0 when w_style_adv = 0)
   double style_adv = 0;        // L_conf, unweighted (0 when w_style_adv = 0)
+  double contact = 0;          // the contact rows' MSE, unweighted (0 when w_contact = 0)
   double total = 0;            // the coupled objective L
   double norm_neutral = 0;     // G_N's global gradient norm before clipping
   double norm_coupled = 0;     // E_C + E_S + G_M's, before clipping
