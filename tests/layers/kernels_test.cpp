@@ -10,6 +10,7 @@
 #include "nmd/core/kernels/gru.hpp"
 #include "nmd/core/kernels/linear.hpp"
 #include "nmd/core/kernels/lstm.hpp"
+#include "nmd/core/kernels/simd_product.hpp"
 #include "nmd/core/random.hpp"
 
 namespace k = nmd::kernels;
@@ -240,6 +241,107 @@ TEST_CASE("StackProduct equals Eigen's product, tiled or column by column", "[la
   CHECK((big.block(1, 2, m, n) - want).cwiseAbs().maxCoeff() < 3e-12);
   CHECK(big.row(0).cwiseAbs().maxCoeff() == 0.0);
   CHECK(big.leftCols(2).cwiseAbs().maxCoeff() == 0.0);
+}
+
+// Every product path of SimdProduct this build has (the portable one is
+// StackProduct; AVX2 and AVX-512 when the tests are compiled for them, as with
+// -march=native on the development machine), in float, against the product
+// in double: every block shape (1, 2, 3 to 4 and 5+ columns, row counts
+// around the vector widths 8 and 16 and their multiples), operands that are
+// blocks of larger matrices (strides), written and accumulated.
+TEST_CASE("SimdProduct equals the product in double on every path it is built with",
+          "[layers][product]") {
+  using M = nmd::MatrixT<float>;
+  const Index m = GENERATE(1, 7, 8, 9, 16, 17, 33, 84, 100, 384, 512);
+  const Index kk = GENERATE(1, 84, 128, 256);
+  const Index n = GENERATE(1, 2, 3, 4, 5, 6, 7, 11, 12, 13, 25, 64);
+  nmd::Rng rng(17);
+  // a and b as interior blocks of larger matrices, dst as one too.
+  M abig(m + 5, kk + 1), bbig(kk + 3, n + 2), cbig(m + 4, n + 3);
+  rng.fill_uniform(abig, -0.5, 0.5);
+  rng.fill_uniform(bbig, -0.5, 0.5);
+  rng.fill_uniform(cbig, -0.5, 0.5);
+  const auto a = abig.block(2, 1, m, kk);
+  const auto b = bbig.block(3, 2, kk, n);
+  const MatrixD c0 = cbig.block(1, 3, m, n).cast<double>();
+  const MatrixD want = a.cast<double>() * b.cast<double>();
+  // float rounding of a k-term dot product of terms at most 0.25: a bound of
+  // k eps 0.25 per entry, far above what sums of random signs reach.
+  const double tol = 2e-7 * static_cast<double>(kk) * 0.25 + 1e-6;
+  for (const k::ProductIsa isa :
+       {k::ProductIsa::kPortable, k::ProductIsa::kAvx2, k::ProductIsa::kAvx512}) {
+    if (!k::product_isa_available(isa)) continue;
+    INFO(k::product_isa_name(isa) << ": " << m << " x " << kk << " times " << kk << " x " << n);
+    M c = cbig;
+    k::SimdProduct{isa}(c.block(1, 3, m, n), a, b, true);
+    CHECK((c.block(1, 3, m, n).cast<double>() - (c0 + want)).cwiseAbs().maxCoeff() < tol);
+    k::SimdProduct{isa}(c.block(1, 3, m, n), a, b, false);
+    CHECK((c.block(1, 3, m, n).cast<double>() - want).cwiseAbs().maxCoeff() < tol);
+    // Nothing outside the destination block is touched (the masked tails).
+    c.block(1, 3, m, n) = cbig.block(1, 3, m, n);
+    CHECK(c == cbig);
+  }
+}
+
+// The recurrent kernels and the linear one with SimdProduct as their product
+// policy, as the inference library runs them, against the plain references.
+TEST_CASE("The forward kernels on SimdProduct match the references on every path",
+          "[layers][product]") {
+  using M = nmd::MatrixT<float>;
+  const Index I = 84, H = 128, O = 84, B = GENERATE(1, 4, 13), T = 4;
+  nmd::Rng rng(19);
+  auto rnd = [&](Index r, Index c) {
+    M m(r, c);
+    rng.fill_uniform(m, -0.3, 0.3);
+    return m;
+  };
+  const M lw_ih = rnd(4 * H, I), lw_hh = rnd(4 * H, H), lb_ih = rnd(4 * H, 1),
+          lb_hh = rnd(4 * H, 1);
+  const M gw_ih = rnd(3 * H, H), gw_hh = rnd(3 * H, H), gb_ih = rnd(3 * H, 1),
+          gb_hh = rnd(3 * H, 1);
+  const M w = rnd(O, H), bias = rnd(O, 1), x = rnd(I, T * B), h0 = rnd(H, B);
+  const k::LstmParams<float> lp{lw_ih, lw_hh, lb_ih, lb_hh};
+  const k::GruParams<float> gp{gw_ih, gw_hh, gb_ih, gb_hh};
+  // The references in double, on the same (float) weights: what the float
+  // kernels approximate, whatever order they sum in.
+  const MatrixD dl_ih = lw_ih.cast<double>(), dl_hh = lw_hh.cast<double>(),
+                dlb_ih = lb_ih.cast<double>(), dlb_hh = lb_hh.cast<double>();
+  const MatrixD dg_ih = gw_ih.cast<double>(), dg_hh = gw_hh.cast<double>(),
+                dgb_ih = gb_ih.cast<double>(), dgb_hh = gb_hh.cast<double>();
+  const k::LstmParams<double> dlp{dl_ih, dl_hh, dlb_ih, dlb_hh};
+  const k::GruParams<double> dgp{dg_ih, dg_hh, dgb_ih, dgb_hh};
+  MatrixD ly, lc, gy;
+  k::reference::lstm_forward<double>(dlp, x.cast<double>(), {I, H, B, T, false}, MatrixD(),
+                                     MatrixD(), ly, lc);
+  k::reference::gru_forward<double>(dgp, lc, {H, H, B, T, true}, h0.cast<double>(), gy);
+  const MatrixD lin =
+      k::reference::linear_forward<double>(w.cast<double>(), bias.cast<double>(), gy);
+  auto err = [](const M& got, const MatrixD& want) {
+    return (got.cast<double>() - want).cwiseAbs().maxCoeff();
+  };
+  for (const k::ProductIsa isa :
+       {k::ProductIsa::kPortable, k::ProductIsa::kAvx2, k::ProductIsa::kAvx512}) {
+    if (!k::product_isa_available(isa)) continue;
+    INFO(k::product_isa_name(isa) << ", B = " << B);
+    const k::SimdProduct mul{isa};
+    const k::SeqShape ls{I, H, B, T, false}, gs{H, H, B, T, true};
+    k::LstmWorkspace<float> lws;
+    lws.size(ls);
+    mul(lws.gates, lp.w_ih, x, false);
+    M y(H, T * B), c(H, B);
+    k::lstm_forward_recurrence<float>(lp, ls, nullptr, nullptr, y, c, lws, mul);
+    CHECK(err(y, ly) < 2e-6);
+    k::GruWorkspace<float> gws;
+    gws.size(gs);
+    M z(H, T * B);
+    // The GRU reads the LSTM's final cell state, as the double reference does.
+    const M lc_f = lc.cast<float>();
+    k::gru_forward_sized<float>(gp, lc_f, gs, h0.data(), z, gws, mul);
+    CHECK(err(z, gy) < 2e-6);
+    M out(O, T * B);
+    k::linear_forward<float>(w, bias, z, out, mul);
+    CHECK(err(out, lin) < 1e-5);
+  }
 }
 
 TEST_CASE("The forward kernels built without exceptions or RTTI match the references",

@@ -54,20 +54,15 @@ struct GruWorkspace {
   }
 };
 
-// gru_forward on a workspace already sized for at least s.B columns (sized
-// for a larger batch than this pass runs: the inference stream batch decodes a
-// varying number of segments per frame without re-sizing). mul: the product
-// policy (common.hpp).
+// The recurrence of gru_forward_sized, once ws holds the input projection
+// W_ih x: in ws.act's first T B columns, or with constant_input in ws.gx's
+// first B. For callers that build the projection themselves: the inference
+// decoder adds a style half W_ih[:, C:] z_s it computed once per style to the
+// content half of each segment.
 template <typename S, typename Mul = EigenProduct>
-void gru_forward_sized(const GruParams<S>& p, const ConstMatRef<S>& x, const SeqShape& s,
-                       const S* h0, MatRef<S> y, GruWorkspace<S>& ws,
-                       const Mul& mul = Mul{}) noexcept {
+void gru_forward_recurrence(const GruParams<S>& p, const SeqShape& s, const S* h0, MatRef<S> y,
+                            GruWorkspace<S>& ws, const Mul& mul = Mul{}) noexcept {
   const Index H = s.H, B = s.B, T = s.T;
-  // The input projection of all steps as one GEMM (or once for a constant input).
-  if (s.constant_input)
-    mul(ws.gx.leftCols(B), p.w_ih, x, false);
-  else
-    mul(ws.act.leftCols(T * B), p.w_ih, x, false);
   const S* bi = p.b_ih.data();
   const S* bh = p.b_hh.data();
   for (Index t = 0; t < T; ++t) {
@@ -98,6 +93,22 @@ void gru_forward_sized(const GruParams<S>& p, const ConstMatRef<S>& x, const Seq
         h = n - z * n;
     }
   }
+}
+
+// gru_forward on a workspace already sized for at least s.B columns (sized
+// for a larger batch than this pass runs: the inference stream batch decodes a
+// varying number of segments per frame without re-sizing). mul: the product
+// policy (common.hpp).
+template <typename S, typename Mul = EigenProduct>
+void gru_forward_sized(const GruParams<S>& p, const ConstMatRef<S>& x, const SeqShape& s,
+                       const S* h0, MatRef<S> y, GruWorkspace<S>& ws,
+                       const Mul& mul = Mul{}) noexcept {
+  // The input projection of all steps as one GEMM (or once for a constant input).
+  if (s.constant_input)
+    mul(ws.gx.leftCols(s.B), p.w_ih, x, false);
+  else
+    mul(ws.act.leftCols(s.T * s.B), p.w_ih, x, false);
+  gru_forward_recurrence(p, s, h0, y, ws, mul);
 }
 
 // Forward over the whole sequence; h0: H x B column-major, or null for zeros.

@@ -39,13 +39,15 @@
 // n = 8 = hop) a frame is one round of about N segments. The hop is the
 // batch's (every character has the same slots, so the column blocks are
 // uniform, and the same per-frame budget); the delay is each character's.
-// Products go through kernels::StackProduct, so no push allocates; below 8
-// columns they are one Eigen GEMV per column, so a batch of one runs the
-// matrix-vector products the single stream ran before it became a batch of
-// one (its output layer, 4 columns, was a small GEMM; now 4 GEMVs, the same
-// to rounding). Slots whose window has ended (hop not dividing T)
-// step with the others and are never read: a GEMM over all columns is cheaper
-// than gathering the live ones.
+// Products go through kernels::SimdProduct (the AVX-512 / AVX2 micro-kernel
+// of simd_product.hpp when compiled for one, else Eigen's tiled
+// StackProduct), so no push allocates; the micro-kernel reads a weight
+// matrix once for all the columns of a product, so a single stream's 4
+// windows in flight cost one pass over W_hh, not 4 GEMVs. The style half of
+// the decoder's input projection, W_ih[:, C:] z_s, is computed once per
+// set_style and copied to a window when its style is fixed. Slots whose window has ended (hop not
+// dividing T) step with the others and are never read: a GEMM over all columns is cheaper than
+// gathering the live ones.
 //
 // Frames are laid out as in session.hpp (J unit quaternions, w x y z); N
 // frames are D x N floats, character i's at frames + i D. The first T - 1
@@ -121,6 +123,7 @@ class StreamBatch {
     segment_h_.resize(H_, n_ * W);
     decoder_h_.resize(H_, W);
     slot_style_.resize(S_, W);
+    slot_style_gx_.resize(3 * H_, W);
     budget_ = options.spread ? (n_ + hop_ - 1) / hop_ : 0;
     lstm_ws_.size(step_shape());
     decoder_.init(model, N_);
@@ -130,6 +133,7 @@ class StreamBatch {
     yaw_.resize(T_, N_);
     yaw_.setZero();
     style_.resize(S_, N_);
+    style_gx_.resize(3 * H_, N_);
     model_ = &model;
     for (Index i = 0; i < N_; ++i) reset(i);
     return Status::success();
@@ -144,6 +148,7 @@ class StreamBatch {
     if (!detail::CMap(code, S_, 1).allFinite())
       return Status::failure(Code::kNumericError, "the style code has non-finite entries");
     style_.col(i) = detail::CMap(code, S_, 1);
+    decoder_.project_style(style_.col(i).data(), style_gx_.col(i).data());
     has_style_[static_cast<std::size_t>(i)] = 1;
     return Status::success();
   }
@@ -209,7 +214,8 @@ class StreamBatch {
   std::size_t memory_bytes() const noexcept {
     return decoder_.bytes() + detail::bytes_of(lstm_ws_) +
            detail::bytes_of({&x_, &projection_, &h_, &c_, &h_next_, &c_next_, &segment_h_,
-                             &decoder_h_, &slot_style_, &raw_, &acc_, &weight_, &yaw_, &style_});
+                             &decoder_h_, &slot_style_, &slot_style_gx_, &raw_, &acc_, &weight_,
+                             &yaw_, &style_, &style_gx_});
   }
 
  private:
@@ -245,7 +251,7 @@ class StreamBatch {
     // The windows of a character see the same frame: one input projection per
     // character, W_ih X (4H x N), copied to its slots' gate columns; then the
     // recurrent product W_hh h of all N slots windows and their gate maths.
-    const kernels::StackProduct mul;
+    const kernels::SimdProduct mul;
     const kernels::LstmParams<float> lstm = model_->content_lstm().params();
     mul(projection_, lstm.w_ih, x_, false);
     for (Index q = 0; q < N_ * slots_; ++q) lstm_ws_.gates.col(q) = projection_.col(q / slots_);
@@ -305,9 +311,13 @@ class StreamBatch {
       for (Index b = 0; b < M; ++b) {
         const Index q = order_[static_cast<std::size_t>(b)];
         const Index k = decoded_[static_cast<std::size_t>(q)];
-        if (k == 0) slot_style_.col(q) = style_.col(q / slots_);  // the window's style, fixed here
+        if (k == 0) {  // the window's style, fixed here
+          slot_style_.col(q) = style_.col(q / slots_);
+          slot_style_gx_.col(q) = style_gx_.col(q / slots_);
+        }
         detail::MMap(decoder_.encoder_h(b), H_, 1) = segment_h_.col(q * n_ + k);
         detail::MMap(decoder_.style(b), S_, 1) = slot_style_.col(q);
+        detail::MMap(decoder_.style_projection(b), 3 * H_, 1) = slot_style_gx_.col(q);
         if (k > 0) detail::MMap(decoder_.state(b), H_, 1) = decoder_h_.col(q);
       }
       decoder_.run(M, fresh);
@@ -373,6 +383,7 @@ class StreamBatch {
   Mat segment_h_;   // H x (n N slots): hidden states at segment ends, window q at [q n, (q+1) n)
   Mat decoder_h_;   // H x (N slots): each window's decoder state after its last decoded segment
   Mat slot_style_;  // S x (N slots): each window's style code
+  Mat slot_style_gx_;  // 3H x (N slots): its projection W_ih[:, C:] z_s (SegmentDecoder)
   kernels::LstmWorkspace<float> lstm_ws_;
   detail::SegmentDecoder decoder_;
   Mat raw_;  // D x (T N) rings: each character's last T frames, prepared (frame f at i T + f % T)
@@ -380,6 +391,7 @@ class StreamBatch {
   Mat weight_;  // T x N rings: their weights
   Mat yaw_;     // T x N rings: the heading removed from each input frame (0: none)
   Mat style_;   // S x N
+  Mat style_gx_;  // 3H x N: W_ih[:, C:] of each style code, computed by set_style
 };
 
 }  // namespace nmd::infer

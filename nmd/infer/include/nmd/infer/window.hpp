@@ -15,6 +15,7 @@
 #include "nmd/core/kernels/gru.hpp"
 #include "nmd/core/kernels/linear.hpp"
 #include "nmd/core/kernels/lstm.hpp"
+#include "nmd/core/kernels/simd_product.hpp"
 #include "nmd/infer/model.hpp"
 #include "nmd/io/feature_convention.hpp"
 
@@ -261,7 +262,14 @@ class WindowRunner {
 // encoder's hidden state at the segment's last frame; the window's style code
 // z_s; and the decoder state at the end of the window's segment k - 1, or for
 // k = 0 h0 = tanh(init([z_c; z_s])). Its L steps read [z_c; z_s] (a constant
-// input). Every product goes through kernels::StackProduct: no pass allocates.
+// input), projected as W_ih[:, :C] z_c + W_ih[:, C:] z_s: the style half is
+// constant for a window (a stream's style is fixed when its first segment
+// decodes), so the caller computes it once per style code (project_style) and
+// hands it in with the code, and a segment projects only its content half
+// (384 x 128 multiply-adds instead of 384 x 256 for the shipped model). Every
+// product goes through kernels::SimdProduct (simd_product.hpp: the AVX-512 or
+// AVX2 micro-kernel when the program is compiled for one, else Eigen's tiled
+// product): no pass allocates.
 class SegmentDecoder {
  public:
   // Sizes the buffers for up to `capacity` segments a pass (the only allocation).
@@ -272,6 +280,7 @@ class SegmentDecoder {
     L_ = c.segment_frames(), capacity_ = capacity;
     encoder_h_.resize(H_, capacity_);
     code_in_.resize(C_ + S_, capacity_);
+    style_gx_.resize(3 * H_, capacity_);
     state_.resize(H_, capacity_);
     gru_ws_.size(shape(capacity_));
     gru_y_.resize(H_, L_ * capacity_);
@@ -279,10 +288,19 @@ class SegmentDecoder {
   }
 
   // The inputs of segment b, set before run(): the encoder's state h_k (H),
-  // the style code (S), and for a segment past a window's first its decoder
-  // state in (H; after run(), the state at the segment's end).
+  // the style code (S) and its projection (3H, project_style of the same
+  // code), and for a segment past a window's first its decoder state in (H;
+  // after run(), the state at the segment's end).
   float* encoder_h(Index b) noexcept { return encoder_h_.col(b).data(); }
   float* style(Index b) noexcept { return code_in_.col(b).data() + C_; }
+  float* style_projection(Index b) noexcept { return style_gx_.col(b).data(); }
+
+  // out (3H) = W_ih[:, C:] code: the style half of the GRU's input projection
+  // for the style code `code` (S), without the biases.
+  void project_style(const float* code, float* out) const noexcept {
+    const kernels::GruParams<float> gru = model_->decoder_gru().params();
+    kernels::SimdProduct{}(MMap(out, 3 * H_, 1), gru.w_ih.rightCols(S_), CMap(code, S_, 1), false);
+  }
   float* state(Index b) noexcept { return state_.col(b).data(); }
 
   // Decodes segments [0, M); those in [0, fresh) are their window's first
@@ -291,7 +309,7 @@ class SegmentDecoder {
   void run(Index M, Index fresh) noexcept {
     M_ = M;
     if (M == 0) return;
-    const kernels::StackProduct mul;
+    const kernels::SimdProduct mul;
     const LinearWeights& mu = model_->content_mu();
     kernels::linear_forward<float>(mu.w, mu.b, encoder_h_.leftCols(M),
                                    code_in_.topRows(C_).leftCols(M), mul);
@@ -301,10 +319,13 @@ class SegmentDecoder {
                                      state_.leftCols(fresh), mul);
       state_.leftCols(fresh) = state_.leftCols(fresh).array().tanh().matrix();
     }
+    // The constant input's projection: the content half here, the style half given.
+    const kernels::GruParams<float> gru = model_->decoder_gru().params();
+    mul(gru_ws_.gx.leftCols(M), gru.w_ih.leftCols(C_), code_in_.topRows(C_).leftCols(M), false);
+    gru_ws_.gx.leftCols(M) += style_gx_.leftCols(M);
     // Steps in column blocks of M: step j of segment b in column j M + b.
-    kernels::gru_forward_sized<float>(model_->decoder_gru().params(), code_in_.leftCols(M),
-                                      shape(M), state_.data(), gru_y_.leftCols(L_ * M), gru_ws_,
-                                      mul);
+    kernels::gru_forward_recurrence<float>(gru, shape(M), state_.data(), gru_y_.leftCols(L_ * M),
+                                           gru_ws_, mul);
     state_.leftCols(M) = gru_y_.middleCols((L_ - 1) * M, M);
     decoder_output(*model_, gru_y_.leftCols(L_ * M), decoded_.leftCols(L_ * M), mul);
   }
@@ -312,7 +333,8 @@ class SegmentDecoder {
   const float* frame(Index b, Index j) const noexcept { return decoded_.col(j * M_ + b).data(); }
 
   std::size_t bytes() const noexcept {
-    return bytes_of({&encoder_h_, &code_in_, &state_, &gru_y_, &decoded_}) + bytes_of(gru_ws_);
+    return bytes_of({&encoder_h_, &code_in_, &style_gx_, &state_, &gru_y_, &decoded_}) +
+           bytes_of(gru_ws_);
   }
 
  private:
@@ -322,6 +344,7 @@ class SegmentDecoder {
   Index D_ = 0, H_ = 0, C_ = 0, S_ = 0, L_ = 0, capacity_ = 0, M_ = 0;
   Mat encoder_h_;  // H x capacity: h_k of each segment
   Mat code_in_;    // (C+S) x capacity: [z_c; z_s] of each segment
+  Mat style_gx_;   // 3H x capacity: W_ih[:, C:] z_s of each segment
   Mat state_;      // H x capacity: decoder state in (and out)
   kernels::GruWorkspace<float> gru_ws_;
   Mat gru_y_;    // H x (L capacity): decoder states, step j of segment b in column j M + b
@@ -345,7 +368,7 @@ namespace nmd::infer::detail {
 // the segments in order since segment k starts from segment k - 1's last
 // state. The result differs from WindowRunner's matrix-vector products by
 // float summation order only. Every product goes through
-// kernels::StackProduct: no pass allocates.
+// kernels::SimdProduct: no pass allocates.
 class WindowBatch {
  public:
   // Sizes the buffers for up to `capacity` windows of hop `hop` a pass (the
@@ -374,7 +397,7 @@ class WindowBatch {
   // frame(b, k), k < T, becomes window b's k-th decoded frame (raw features).
   void run(const float* z, Index span, const Index* starts, Index B, const float* style) noexcept {
     if (B == 0) return;
-    const kernels::StackProduct mul;
+    const kernels::SimdProduct mul;
     const LstmWeights& lstm = model_->content_lstm();
     mul(projection_.leftCols(span), lstm.w_ih, CMap(z, D_, span), false);
     for (Index t = 0; t < T_; ++t)
@@ -382,7 +405,13 @@ class WindowBatch {
     kernels::lstm_forward_recurrence<float>(lstm.params(), shape(B), nullptr, nullptr,
                                             lstm_y_.leftCols(T_ * B), lstm_c_.leftCols(B), lstm_ws_,
                                             mul);
-    for (Index b = 0; b < B; ++b) MMap(decoder_.style(b), S_, 1) = CMap(style, S_, 1);
+    decoder_.project_style(style, decoder_.style_projection(0));
+    for (Index b = 0; b < B; ++b) {
+      MMap(decoder_.style(b), S_, 1) = CMap(style, S_, 1);
+      if (b > 0)
+        MMap(decoder_.style_projection(b), 3 * H_, 1) =
+            CMap(decoder_.style_projection(0), 3 * H_, 1);
+    }
     for (Index k = 0; k < n_; ++k) {
       // Segment k's code reads the encoder's state at its last frame (k + 1) L - 1.
       const Index t = (k + 1) * L_ - 1;
