@@ -15,6 +15,21 @@
 
 #include "nmd/infer.hpp"
 
+// The bench also builds against the library of commits before the SIMD
+// products and StreamOptions::gather (to time a reference binary with the
+// same driver): there the "even" stream is the default one.
+#if __has_include("nmd/core/kernels/simd_product.hpp")
+#define NMD_BENCH_HAS_GATHER 1
+const char* product_isa() {
+  return nmd::kernels::product_isa_name(nmd::kernels::best_product_isa());
+}
+#else
+#define NMD_BENCH_HAS_GATHER 0
+const char* product_isa() {
+  return "eigen";
+}
+#endif
+
 namespace {
 
 using nmd::infer::Index;
@@ -73,8 +88,10 @@ int main(int argc, char** argv) {
       "reps", "repetitions", cxxopts::value<int>()->default_value("2000"))(
       "frames", "frames streamed", cxxopts::value<int>()->default_value("4000"))(
       "batch-frames", "frames pushed to each stream batch",
-      cxxopts::value<int>()->default_value("400"))("json", "one JSON object instead of a table")(
-      "h,help", "help");
+      cxxopts::value<int>()->default_value("400"))(
+      "batches", "stream batch sizes timed",
+      cxxopts::value<std::vector<int>>()->default_value("1,8,64,256"))(
+      "json", "one JSON object instead of a table")("h,help", "help");
   const auto args = opts.parse(argc, argv);
   if (args.count("help")) {
     std::printf("%s\n", opts.help().c_str());
@@ -110,28 +127,37 @@ int main(int argc, char** argv) {
   }));
 
   // Every streamed frame timed, of the default stream (a window decoded a
-  // segment at a time, StreamOptions::spread) and, interleaved frame by frame
-  // so both see the same machine, of one decoding each window on its last
-  // frame; frames that end a window are every hop-th.
-  nmd::infer::Stream burst;
-  nmd::infer::StreamOptions burst_options;
+  // segment at a time as segments become ready, the ready ones of all windows
+  // in flight together: StreamOptions::spread and gather) and, interleaved
+  // frame by frame so all see the same machine, of one decoding at most
+  // ceil(n / hop) segments a frame (gather = false, the previous default)
+  // and of one decoding each window on its last frame (spread = false);
+  // frames that end a window are every hop-th.
+  nmd::infer::Stream burst, even;
+  nmd::infer::StreamOptions burst_options, even_options;
   burst_options.spread = false;
-  if (!burst.init(model, burst_options) || !burst.set_style(code.data())) {
+#if NMD_BENCH_HAS_GATHER
+  even_options.gather = false;
+#endif
+  if (!burst.init(model, burst_options) || !burst.set_style(code.data()) ||
+      !even.init(model, even_options) || !even.set_style(code.data())) {
     std::fprintf(stderr, "nmd_bench_infer: init failed\n");
     return 1;
   }
   for (Index t = 0; t < 2 * T; ++t) {
     stream.push_frame(content.data() + t * D, out.data());
     burst.push_frame(content.data() + t * D, out.data());
+    even.push_frame(content.data() + t * D, out.data());
   }
   stream.reset();
   burst.reset();
+  even.reset();
   struct Timed {
     std::vector<double> all, window_frames, plain_frames;
-  } spread_us, burst_us;
+  } spread_us, burst_us, even_us;
   for (Index t = 0; t < stream_frames; ++t) {
-    for (auto [s, timed] :
-         {std::make_pair(&stream, &spread_us), std::make_pair(&burst, &burst_us)}) {
+    for (auto [s, timed] : {std::make_pair(&stream, &spread_us), std::make_pair(&burst, &burst_us),
+                            std::make_pair(&even, &even_us)}) {
       const auto t0 = Clock::now();
       s->push_frame(content.data() + t * D, out.data());
       const double us = micros(t0, Clock::now());
@@ -153,10 +179,25 @@ int main(int argc, char** argv) {
                        static_cast<double>(hop));
     return stats(cycles);
   };
+  // The same mean per frame, estimated more robustly on a loaded machine (a
+  // push descheduled for milliseconds spoils every hop cycle it falls in):
+  // the mean over the hop frame phases (index mod hop) of each phase's median.
+  // The work is periodic with the hop, so each phase's median is the cost of
+  // that frame of the cycle.
+  auto phased = [hop](const std::vector<double>& all) {
+    std::vector<std::vector<double>> by(hop);
+    for (std::size_t i = 0; i < all.size(); ++i) by[i % hop].push_back(all[i]);
+    double sum = 0;
+    for (const std::vector<double>& v : by) sum += stats(v).median;
+    return sum / static_cast<double>(hop);
+  };
   const Stats frame = stats(spread_us.all), win = stats(spread_us.window_frames),
               plain = stats(spread_us.plain_frames), amortised = amortise(spread_us.all);
   const Stats burst_frame = stats(burst_us.all), burst_win = stats(burst_us.window_frames),
               burst_plain = stats(burst_us.plain_frames), burst_amortised = amortise(burst_us.all);
+  const Stats even_frame = stats(even_us.all), even_amortised = amortise(even_us.all);
+  const double phase = phased(spread_us.all), even_phase = phased(even_us.all),
+               burst_phase = phased(burst_us.all);
 
   // The stream's foot lock (infer/foot_lock_stream.hpp), timed per frame
   // behind the same stream. Its content is a standing pose (frame 0 held,
@@ -198,11 +239,13 @@ int main(int argc, char** argv) {
   struct BatchRun {
     Index characters = 0;
     Stats frame, per_character, amortised;
+    double phase = 0;  // per character: phased() over the pushes, / N
     std::size_t bytes = 0;
   };
   std::vector<BatchRun> batches;
   const Index batch_frames = args["batch-frames"].as<int>();
-  for (const Index N : {Index(1), Index(8), Index(64), Index(256)}) {
+  for (const int characters : args["batches"].as<std::vector<int>>()) {
+    const Index N = characters;
     nmd::infer::StreamBatch batch;
     if (!batch.init(model, N)) {
       std::fprintf(stderr, "nmd_bench_infer: batch init failed\n");
@@ -228,6 +271,7 @@ int main(int argc, char** argv) {
     run.frame = stats(us);
     run.amortised = amortise(us);  // over hop-frame cycles, as the stream's (and PyTorch's)
     run.amortised.median /= static_cast<double>(N);
+    run.phase = phased(us) / static_cast<double>(N);
     for (double& u : us) u /= static_cast<double>(N);
     run.per_character = stats(us);
     run.bytes = batch.memory_bytes();
@@ -248,24 +292,31 @@ int main(int argc, char** argv) {
         "\"locked_stream_frame_median_us\": %.3f, \"locked_stream_frame_p99_us\": %.3f, "
         "\"burst_frame_median_us\": %.3f, \"burst_frame_amortised_us\": %.3f, "
         "\"burst_window_frame_us\": %.3f, \"burst_other_frame_us\": %.3f, "
-        "\"burst_frame_p99_us\": %.3f, \"burst_frame_max_us\": %.3f, \"batches\": [",
+        "\"burst_frame_p99_us\": %.3f, \"burst_frame_max_us\": %.3f, "
+        "\"even_frame_median_us\": %.3f, \"even_frame_amortised_us\": %.3f, "
+        "\"even_frame_p99_us\": %.3f, \"even_frame_max_us\": %.3f, \"product_isa\": \"%s\", "
+        "\"stream_frame_phase_us\": %.3f, \"even_frame_phase_us\": %.3f, "
+        "\"burst_frame_phase_us\": %.3f, "
+        "\"batches\": [",
         transfer.median, transfer.min, style.median, style.min, long_clip.median, frame.median,
         frame.mean, amortised.median, win.median, plain.median, frame.p99, frame.max,
         static_cast<long long>(T), static_cast<long long>(stream.hop()),
         static_cast<long long>(stream.delay()), model.weight_bytes(), session.memory_bytes(),
         stream.memory_bytes(), lock_frame.median, lock_frame.p99, lock_frame.max,
         locked_stream.median, locked_stream.p99, burst_frame.median, burst_amortised.median,
-        burst_win.median, burst_plain.median, burst_frame.p99, burst_frame.max);
+        burst_win.median, burst_plain.median, burst_frame.p99, burst_frame.max, even_frame.median,
+        even_amortised.median, even_frame.p99, even_frame.max, product_isa(), phase, even_phase,
+        burst_phase);
     for (std::size_t k = 0; k < batches.size(); ++k) {
       const BatchRun& b = batches[k];
       std::printf(
           "%s{\"characters\": %lld, \"frame_median_us\": %.3f, \"frame_p99_us\": %.3f, "
           "\"frame_max_us\": %.3f, \"character_median_us\": %.3f, \"character_mean_us\": %.3f, "
           "\"character_p99_us\": %.3f, \"character_max_us\": %.3f, \"character_amortised_us\": "
-          "%.3f, \"bytes\": %zu}",
+          "%.3f, \"character_phase_us\": %.3f, \"bytes\": %zu}",
           k ? ", " : "", static_cast<long long>(b.characters), b.frame.median, b.frame.p99,
           b.frame.max, b.per_character.median, b.per_character.mean, b.per_character.p99,
-          b.per_character.max, b.amortised.median, b.bytes);
+          b.per_character.max, b.amortised.median, b.phase, b.bytes);
     }
     std::printf("]}\n");
     return 0;
@@ -278,11 +329,16 @@ int main(int argc, char** argv) {
   std::printf("  style code of one %lld-frame clip median %8.1f us  (min %.1f)\n",
               static_cast<long long>(T), style.median, style.min);
   std::printf("  transfer of a 300-frame clip    median %8.1f us\n", long_clip.median);
+  std::printf("  products: %s\n", product_isa());
   std::printf(
-      "  stream (hop %lld, delay %lld): per frame median %.2f us, mean %.2f us; "
-      "frames running a window %.1f us, the others %.2f us; p99 %.1f us, max %.1f us\n",
+      "  stream (hop %lld, delay %lld): per frame median %.2f us, amortised %.2f us, mean %.2f "
+      "us; frames running a window %.1f us, the others %.2f us; p99 %.1f us, max %.1f us\n",
       static_cast<long long>(stream.hop()), static_cast<long long>(stream.delay()), frame.median,
-      frame.mean, win.median, plain.median, frame.p99, frame.max);
+      amortised.median, frame.mean, win.median, plain.median, frame.p99, frame.max);
+  std::printf(
+      "  the same, at most ceil(n / hop) segments a frame (gather = false): per frame median "
+      "%.2f us, amortised %.2f us; p99 %.1f us, max %.1f us\n",
+      even_frame.median, even_amortised.median, even_frame.p99, even_frame.max);
   std::printf(
       "  the same, each window decoded on its last frame (spread = false): per frame median "
       "%.2f us, amortised %.2f us; frames running a window %.1f us, the others %.2f us; p99 "
@@ -299,9 +355,10 @@ int main(int argc, char** argv) {
   for (const BatchRun& b : batches)
     std::printf(
         "  stream batch of %3lld characters: per push median %9.1f us, p99 %9.1f us, max %9.1f "
-        "us; per character per frame median %6.2f us, p99 %6.2f us, max %6.2f us (%zu bytes)\n",
+        "us; per character per frame median %6.2f us, p99 %6.2f us, max %6.2f us, mean by "
+        "phase %6.2f us (%zu bytes)\n",
         static_cast<long long>(b.characters), b.frame.median, b.frame.p99, b.frame.max,
-        b.per_character.median, b.per_character.p99, b.per_character.max, b.bytes);
+        b.per_character.median, b.per_character.p99, b.per_character.max, b.phase, b.bytes);
   std::printf("  memory: model %zu bytes, a session %zu bytes, a stream %zu bytes\n",
               model.weight_bytes(), session.memory_bytes(), stream.memory_bytes());
   return 0;

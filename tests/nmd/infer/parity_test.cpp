@@ -293,30 +293,47 @@ TEST_CASE("a stream decoded a segment at a time gives what decoding at the windo
   REQUIRE(session.init(model).ok());
   REQUIRE(session.encode_style(train.raw.data() + 200 * D, 64, style.data()).ok());
   for (const Index delay : {Index(-1), hop - 1}) {
-    nmd::infer::Stream spread, burst;
-    REQUIRE(spread.init(model, {hop, delay, true}).ok());
+    // gathered: the default (each segment as it becomes ready, the windows'
+    // together); spread: at most ceil(n / hop) a frame; burst: unspread.
+    nmd::infer::Stream gathered, spread, burst;
+    REQUIRE(gathered.init(model, {hop, delay, true, true}).ok());
+    REQUIRE(spread.init(model, {hop, delay, true, false}).ok());
     REQUIRE(burst.init(model, {hop, delay, false}).ok());
+    REQUIRE(gathered.set_style(style.data()).ok());
     REQUIRE(spread.set_style(style.data()).ok());
     REQUIRE(burst.set_style(style.data()).ok());
-    Vector a(D), b(D);
-    float worst = 0;
-    Index most_spread = 0, most_burst = 0;  // segments decoded on one frame
+    Vector a(D), b(D), g(D);
+    float worst = 0, worst_gathered = 0;
+    // Segments decoded on one frame.
+    Index most_spread = 0, most_burst = 0, most_gathered = 0, total_gathered = 0, total_spread = 0;
     for (Index t = 0; t < F; ++t) {
-      bool sa = false, sb = false;
+      bool sa = false, sb = false, sg = false;
       REQUIRE(spread.push_frame(train.raw.col(t).data(), a.data(), &sa).ok());
       REQUIRE(burst.push_frame(train.raw.col(t).data(), b.data(), &sb).ok());
+      REQUIRE(gathered.push_frame(train.raw.col(t).data(), g.data(), &sg).ok());
       REQUIRE(sa == sb);
+      REQUIRE(sg == sb);
       worst = std::max(worst, (a - b).cwiseAbs().maxCoeff());
+      worst_gathered = std::max(worst_gathered, (g - b).cwiseAbs().maxCoeff());
       most_spread = std::max(most_spread, spread.segments_decoded());
       most_burst = std::max(most_burst, burst.segments_decoded());
+      most_gathered = std::max(most_gathered, gathered.segments_decoded());
+      total_gathered += gathered.segments_decoded();
+      total_spread += spread.segments_decoded();
     }
-    const Index n = model.config().content_segments;
+    const Index n = model.config().content_segments, T = model.config().frames;
     INFO("hop " << hop << ", delay " << spread.delay() << ", " << n << " segments");
     CHECK(worst < 1e-5f);
+    CHECK(worst_gathered < 1e-5f);
     // On its last frame a window decodes all n segments unspread; spread, at
-    // most the ceil(n / hop) a frame plus the one its last frame makes ready.
+    // most the ceil(n / hop) a frame plus the one its last frame makes ready;
+    // gathered, at most one per window in flight (a window's segments become
+    // ready at least L >= 1 frames apart), and the same work in all.
     CHECK(most_burst == n);
     CHECK(most_spread <= (n == 1 ? 1 : (n + hop - 1) / hop + 1));
+    CHECK(most_gathered <= (T + hop - 1) / hop);
+    CHECK(total_gathered >= total_spread);
+    CHECK(total_gathered <= total_spread + (T + hop - 1) / hop * n);
   }
 }
 
@@ -370,10 +387,14 @@ TEST_CASE("a stream warms up by passing frames through, then stylises - reset st
 TEST_CASE("a stream batch equals one stream per character", "[infer][stream][batch]") {
   // hop 5 does not divide T (slots outlast their windows); unspread decodes
   // n segments of one window on its last frame: n rounds.
-  const auto [path, hop, spread] = GENERATE(std::make_tuple(shipped_model(), Index(8), true),
-                                            std::make_tuple(shipped_model(), Index(8), false),
-                                            std::make_tuple(segments4_model(), Index(5), true),
-                                            std::make_tuple(canonical_model(), Index(8), true));
+  // (gather: the default; without it, at most ceil(n / hop) segments a frame.)
+  const auto [path, hop, spread, gather] =
+      GENERATE(std::make_tuple(shipped_model(), Index(8), true, true),
+               std::make_tuple(shipped_model(), Index(8), true, false),
+               std::make_tuple(shipped_model(), Index(8), false, true),
+               std::make_tuple(segments4_model(), Index(5), true, true),
+               std::make_tuple(segments4_model(), Index(5), true, false),
+               std::make_tuple(canonical_model(), Index(8), true, true));
   const nmd::infer::Model model = load(path);
   TrainingSide train(path, walk());
   const Index D = model.config().features, T = model.config().frames;
@@ -390,18 +411,18 @@ TEST_CASE("a stream batch equals one stream per character", "[infer][stream][bat
   std::vector<Index> delays(static_cast<std::size_t>(N));
   for (Index i = 0; i < N; ++i) delays[static_cast<std::size_t>(i)] = choices[i % 5];
   nmd::infer::StreamBatch batch;
-  REQUIRE(batch.init(model, N, {hop, -1, spread}, delays.data()).ok());
+  REQUIRE(batch.init(model, N, {hop, -1, spread, gather}, delays.data()).ok());
   std::vector<nmd::infer::Stream> singles(static_cast<std::size_t>(N));
   for (Index i = 0; i < N; ++i) {
     nmd::infer::Stream& one = singles[static_cast<std::size_t>(i)];
-    REQUIRE(one.init(model, {hop, delays[static_cast<std::size_t>(i)], spread}).ok());
+    REQUIRE(one.init(model, {hop, delays[static_cast<std::size_t>(i)], spread, gather}).ok());
     REQUIRE(batch.set_style(i, styles.col(i).data()).ok());
     REQUIRE(one.set_style(styles.col(i).data()).ok());
     REQUIRE(batch.delay(i) == one.delay());
   }
   // A push before character N - 1 has a style is refused.
   nmd::infer::StreamBatch unstyled;
-  REQUIRE(unstyled.init(model, 2, {hop, -1, spread}).ok());
+  REQUIRE(unstyled.init(model, 2, {hop, -1, spread, gather}).ok());
   REQUIRE(unstyled.set_style(0, styles.col(0).data()).ok());
   Matrix in(D, N), got(D, N), want(D, N);
   CHECK(unstyled.push(in.data(), got.data()).code == nmd::infer::Code::kNotReady);
@@ -436,7 +457,8 @@ TEST_CASE("a stream batch equals one stream per character", "[infer][stream][bat
     }
     worst = std::max(worst, (got - want).cwiseAbs().maxCoeff());
   }
-  INFO("hop " << hop << (spread ? ", spread" : ", unspread") << ": worst " << worst);
+  INFO("hop " << hop << (spread ? ", spread" : ", unspread") << (gather ? ", gathered" : "")
+                << ": worst " << worst);
   CHECK(worst < kTol);
   CHECK(resets == 4);
   CHECK(stylised_frames > N * (F - 2 * T));  // most frames were stylised, so compared

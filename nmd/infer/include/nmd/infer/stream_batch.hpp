@@ -75,6 +75,15 @@ struct StreamOptions {
   // mean per frame, but every hop-th frame carries a window's decoder). The
   // output is the same.
   bool spread = true;
+  // With spread: decode every segment as soon as it is ready, the ready
+  // segments of all the windows in flight as one decoder pass (each product
+  // then reads a weight matrix once for all of them: at one character, a
+  // 4-column product instead of 4 matrix-vector products, each of which
+  // reads the whole matrix from L2). When L divides hop (the shipped model)
+  // one frame in L then carries a segment of each window in flight. false:
+  // at most ceil(n / hop) segments a frame, one window at a time (every frame
+  // costs about the same, a higher mean). The output is the same.
+  bool gather = true;
 };
 
 class StreamBatch {
@@ -111,8 +120,9 @@ class StreamBatch {
     decoded_.assign(windows, 0);
     frames_.assign(chars, 0);
     done_.assign(chars, 0);
-    picks_.assign(chars, 0);
-    order_.assign(chars, 0);
+    picks_.assign(windows, 0);
+    order_.assign(windows, 0);
+    picked_.assign(windows, 0);
     has_style_.assign(chars, 0);
     x_.resize(D_, N_);
     projection_.resize(4 * H_, N_);
@@ -124,9 +134,9 @@ class StreamBatch {
     decoder_h_.resize(H_, W);
     slot_style_.resize(S_, W);
     slot_style_gx_.resize(3 * H_, W);
-    budget_ = options.spread ? (n_ + hop_ - 1) / hop_ : 0;
-    lstm_ws_.size(step_shape());
-    decoder_.init(model, N_);
+    budget_ = !options.spread ? 0 : options.gather ? n_ * slots_ : (n_ + hop_ - 1) / hop_;
+    lstm_ws_.size(step_shape(std::min(W, kPass)));
+    decoder_.init(model, std::min(W, kPass));
     raw_.resize(D_, T_ * N_);
     acc_.resize(D_, T_ * N_);
     weight_.resize(T_, N_);
@@ -229,7 +239,7 @@ class StreamBatch {
     return p < first ? 0.0f : static_cast<float>(std::min(p - first + 1, T_ - p));
   }
 
-  kernels::SeqShape step_shape() const noexcept { return {D_, H_, N_ * slots_, 1, false}; }
+  kernels::SeqShape step_shape(Index B) const noexcept { return {D_, H_, B, 1, false}; }
 
   // Each character's frame into every window in flight: a window starts in
   // its slot every hop frames from a zero state; a segment's last frame keeps
@@ -253,10 +263,17 @@ class StreamBatch {
     // recurrent product W_hh h of all N slots windows and their gate maths.
     const kernels::SimdProduct mul;
     const kernels::LstmParams<float> lstm = model_->content_lstm().params();
+    // The step runs in blocks of at most kPass windows, so a block's gates
+    // (4H x kPass) stay in cache between the product and the gate maths.
     mul(projection_, lstm.w_ih, x_, false);
-    for (Index q = 0; q < N_ * slots_; ++q) lstm_ws_.gates.col(q) = projection_.col(q / slots_);
-    kernels::lstm_forward_recurrence<float>(lstm, step_shape(), h_.data(), c_.data(), h_next_,
-                                            c_next_, lstm_ws_, mul);
+    const Index W = N_ * slots_;
+    for (Index q0 = 0; q0 < W; q0 += kPass) {
+      const Index B = std::min(kPass, W - q0);
+      for (Index b = 0; b < B; ++b) lstm_ws_.gates.col(b) = projection_.col((q0 + b) / slots_);
+      kernels::lstm_forward_recurrence<float>(lstm, step_shape(B), h_.col(q0).data(),
+                                              c_.col(q0).data(), h_next_.middleCols(q0, B),
+                                              c_next_.middleCols(q0, B), lstm_ws_, mul);
+    }
     h_.swap(h_next_);  // swaps the buffers, no copy or allocation
     c_.swap(c_next_);
     for (Index q = 0; q < N_ * slots_; ++q) {
@@ -269,17 +286,18 @@ class StreamBatch {
   }
 
   // Character i's next segment to decode on its frame t (a window column q),
-  // or -1: ready segments, earliest-ending window first (a window's segments
-  // in order), up to budget_ of them a frame; beyond the budget only what a
-  // window ending at t still lacks, which it needs now. Work arrives at n / hop
-  // segments a frame and the budget is its ceiling, so the backlog stays
-  // bounded and a window's last segment is mostly all that is left when it ends.
+  // or -1: ready segments of windows not yet picked in this round,
+  // earliest-ending window first (a window's segments in order), up to
+  // budget_ of them a frame; beyond the budget only what a window ending at t
+  // still lacks, which it needs now. Work arrives at n / hop segments a frame
+  // and the budget is at least its ceiling, so the backlog stays bounded and a
+  // window's last segment is mostly all that is left when it ends.
   Index next_segment(Index i) const noexcept {
     const Index t = frames_[static_cast<std::size_t>(i)];
     Index best = -1, best_end = 0;
     for (Index q = i * slots_; q < (i + 1) * slots_; ++q) {
       const std::size_t k = static_cast<std::size_t>(q);
-      if (starts_[k] < 0 || decoded_[k] >= ready_[k]) continue;
+      if (starts_[k] < 0 || decoded_[k] >= ready_[k] || picked_[k]) continue;
       const Index end = starts_[k] + T_ - 1;
       if (best < 0 || end < best_end) best = q, best_end = end;
     }
@@ -287,18 +305,21 @@ class StreamBatch {
     return best;
   }
 
-  // The decoding of this frame, in rounds of one segment per character that
-  // has one due (next_segment): each character gets the segments, in the
-  // order, its own stream would decode.
+  // The decoding of this frame, in rounds: a round takes every character's
+  // due segments (next_segment), at most one per window since a window's
+  // segments follow each other, and decodes them as one pass. Each character
+  // gets the segments its own stream would decode, each window's in order.
   void decode_due() noexcept {
     last_segments_ = 0;
     std::fill(done_.begin(), done_.end(), Index(0));
     for (;;) {
       Index M = 0;
-      for (Index i = 0; i < N_; ++i) {
-        const Index q = next_segment(i);
-        if (q >= 0) picks_[static_cast<std::size_t>(M++)] = q;
-      }
+      for (Index i = 0; i < N_; ++i)
+        for (Index q = next_segment(i); q >= 0; q = next_segment(i)) {
+          picks_[static_cast<std::size_t>(M++)] = q;
+          picked_[static_cast<std::size_t>(q)] = 1;
+          ++done_[static_cast<std::size_t>(i)];
+        }
       if (M == 0) return;
       // Windows' first segments first: their decoder state starts from the code.
       Index fresh = 0;
@@ -308,20 +329,26 @@ class StreamBatch {
       for (Index b = 0, m = fresh; b < M; ++b)
         if (decoded_[static_cast<std::size_t>(picks_[static_cast<std::size_t>(b)])] != 0)
           order_[static_cast<std::size_t>(m++)] = picks_[static_cast<std::size_t>(b)];
-      for (Index b = 0; b < M; ++b) {
-        const Index q = order_[static_cast<std::size_t>(b)];
-        const Index k = decoded_[static_cast<std::size_t>(q)];
-        if (k == 0) {  // the window's style, fixed here
-          slot_style_.col(q) = style_.col(q / slots_);
-          slot_style_gx_.col(q) = style_gx_.col(q / slots_);
+      // Passes of at most kPass segments: the decoder's buffers of a pass
+      // (about 14.5 kB a segment) then stay in L2 with the weights.
+      for (Index first = 0; first < M; first += kPass) {
+        const Index P = std::min(kPass, M - first);
+        const Index pass_fresh = std::clamp<Index>(fresh - first, 0, P);
+        for (Index b = 0; b < P; ++b) {
+          const Index q = order_[static_cast<std::size_t>(first + b)];
+          const Index k = decoded_[static_cast<std::size_t>(q)];
+          if (k == 0) {  // the window's style, fixed here
+            slot_style_.col(q) = style_.col(q / slots_);
+            slot_style_gx_.col(q) = style_gx_.col(q / slots_);
+          }
+          detail::MMap(decoder_.encoder_h(b), H_, 1) = segment_h_.col(q * n_ + k);
+          detail::MMap(decoder_.style(b), S_, 1) = slot_style_.col(q);
+          detail::MMap(decoder_.style_projection(b), 3 * H_, 1) = slot_style_gx_.col(q);
+          if (k > 0) detail::MMap(decoder_.state(b), H_, 1) = decoder_h_.col(q);
         }
-        detail::MMap(decoder_.encoder_h(b), H_, 1) = segment_h_.col(q * n_ + k);
-        detail::MMap(decoder_.style(b), S_, 1) = slot_style_.col(q);
-        detail::MMap(decoder_.style_projection(b), 3 * H_, 1) = slot_style_gx_.col(q);
-        if (k > 0) detail::MMap(decoder_.state(b), H_, 1) = decoder_h_.col(q);
+        decoder_.run(P, pass_fresh);
+        for (Index b = 0; b < P; ++b) blend_segment(order_[static_cast<std::size_t>(first + b)], b);
       }
-      decoder_.run(M, fresh);
-      for (Index b = 0; b < M; ++b) blend_segment(order_[static_cast<std::size_t>(b)], b);
       last_segments_ += M;
     }
   }
@@ -339,7 +366,7 @@ class StreamBatch {
     }
     decoder_h_.col(q) = detail::CMap(decoder_.state(b), H_, 1);
     ++decoded_[s];
-    ++done_[static_cast<std::size_t>(i)];
+    picked_[s] = 0;
   }
 
   // Character i's frame due now (t - delay) into out, and its ring column cleared.
@@ -362,6 +389,9 @@ class StreamBatch {
 
   using MMap = detail::MMap;
 
+  // Segments a decoder pass takes at most (a round of more runs as several).
+  static constexpr Index kPass = 32;
+
   const Model* model_ = nullptr;
   Index D_ = 0, T_ = 0, S_ = 0, H_ = 0, n_ = 1, L_ = 0, hop_ = 8, N_ = 0;
   Index slots_ = 0;              // windows in flight per character, ceil(T / hop)
@@ -372,25 +402,26 @@ class StreamBatch {
   std::vector<Index> ready_;     // N slots: segments whose encoder state is in
   std::vector<Index> decoded_;   // N slots: segments decoded into acc_
   std::vector<Index> done_;      // N: segments decoded on this frame
-  std::vector<Index> picks_;     // N: a round's windows, one per character at most
-  std::vector<Index> order_;     // N: the same, windows' first segments first
+  std::vector<Index> picks_;     // N slots: a round's windows
+  std::vector<Index> order_;     // N slots: the same, windows' first segments first
+  std::vector<char> picked_;     // N slots: picked in the current round
   Index last_segments_ = 0;      // segments the last push decoded
   Index budget_ = 1;  // segments decoded a frame beyond those due: ceil(n / hop), 0 unspread
   Mat x_;             // D x N: the z-scored frames
   Mat projection_;    // 4H x N: W_ih x of each frame
   Mat h_, c_;         // H x (N slots): the encoder state of each window in flight, q = i slots + w
   Mat h_next_, c_next_;  // H x (N slots): the step's output, swapped in
-  Mat segment_h_;   // H x (n N slots): hidden states at segment ends, window q at [q n, (q+1) n)
-  Mat decoder_h_;   // H x (N slots): each window's decoder state after its last decoded segment
-  Mat slot_style_;  // S x (N slots): each window's style code
+  Mat segment_h_;      // H x (n N slots): hidden states at segment ends, window q at [q n, (q+1) n)
+  Mat decoder_h_;      // H x (N slots): each window's decoder state after its last decoded segment
+  Mat slot_style_;     // S x (N slots): each window's style code
   Mat slot_style_gx_;  // 3H x (N slots): its projection W_ih[:, C:] z_s (SegmentDecoder)
   kernels::LstmWorkspace<float> lstm_ws_;
   detail::SegmentDecoder decoder_;
   Mat raw_;  // D x (T N) rings: each character's last T frames, prepared (frame f at i T + f % T)
   Mat acc_;  // D x (T N) rings: weighted sums of the frames not yet emitted
-  Mat weight_;  // T x N rings: their weights
-  Mat yaw_;     // T x N rings: the heading removed from each input frame (0: none)
-  Mat style_;   // S x N
+  Mat weight_;    // T x N rings: their weights
+  Mat yaw_;       // T x N rings: the heading removed from each input frame (0: none)
+  Mat style_;     // S x N
   Mat style_gx_;  // 3H x N: W_ih[:, C:] of each style code, computed by set_style
 };
 

@@ -282,7 +282,12 @@ class SegmentDecoder {
     code_in_.resize(C_ + S_, capacity_);
     style_gx_.resize(3 * H_, capacity_);
     state_.resize(H_, capacity_);
-    gru_ws_.size(shape(capacity_));
+    // The forward buffers of the GRU's workspace only (gru_forward_recurrence
+    // touches no other): a stream batch sizes a decoder for every window in flight.
+    gru_ws_.act.resize(3 * H_, L_ * capacity_);
+    gru_ws_.hn.resize(H_, L_ * capacity_);
+    gru_ws_.gh.resize(3 * H_, capacity_);
+    gru_ws_.gx.resize(3 * H_, capacity_);
     gru_y_.resize(H_, L_ * capacity_);
     decoded_.resize(D_, L_ * capacity_);
   }
