@@ -241,6 +241,16 @@ def main():
               f"amortised {ours['burst_frame_amortised_us']:.2f} us, "
               f"frames that decode a window {ours['burst_window_frame_us']:.1f} us, "
               f"p99 {ours['burst_frame_p99_us']:.1f} us, max {ours['burst_frame_max_us']:.1f} us")
+    if "stream_frame_phase_us" in ours:
+        # The mean per frame estimated by phase (the mean over frame phases mod hop of each phase's
+        # median): robust to pushes the loaded machine deschedules; and the ungathered stream.
+        phases = ", ".join(f"N = {b['characters']} {b['character_phase_us']:.2f}" for b in ours["batches"])
+        print(f"NMD mean per frame by phase: stream {ours['stream_frame_phase_us']:.2f} us; "
+              f"batches, per character: {phases} us; products {ours.get('product_isa', '?')}")
+        print(f"NMD stream, at most ceil(n / hop) segments a frame (gather = false): median "
+              f"{ours['even_frame_median_us']:.2f} us, amortised {ours['even_frame_amortised_us']:.2f} us, "
+              f"by phase {ours['even_frame_phase_us']:.2f} us, p99 {ours['even_frame_p99_us']:.1f} us, "
+              f"max {ours['even_frame_max_us']:.1f} us")
     if ours.get("lock_frame_median_us", 0) > 0:
         # The stream's foot lock, both legs locked on every frame (its worst case).
         print(f"NMD stream foot lock: per frame median {ours['lock_frame_median_us']:.2f} us, "

@@ -458,7 +458,7 @@ TEST_CASE("a stream batch equals one stream per character", "[infer][stream][bat
     worst = std::max(worst, (got - want).cwiseAbs().maxCoeff());
   }
   INFO("hop " << hop << (spread ? ", spread" : ", unspread") << (gather ? ", gathered" : "")
-                << ": worst " << worst);
+              << ": worst " << worst);
   CHECK(worst < kTol);
   CHECK(resets == 4);
   CHECK(stylised_frames > N * (F - 2 * T));  // most frames were stylised, so compared
