@@ -16,7 +16,7 @@
 #include "nmd/infer.hpp"
 
 // The bench also builds against the library of commits before the SIMD
-// products and StreamOptions::gather (to time a reference binary with the
+// products and StreamOptions::gather_below (to time a reference binary with the
 // same driver): there the "even" stream is the default one.
 #if __has_include("nmd/core/kernels/simd_product.hpp")
 #define NMD_BENCH_HAS_GATHER 1
@@ -91,7 +91,10 @@ int main(int argc, char** argv) {
       cxxopts::value<int>()->default_value("400"))(
       "batches", "stream batch sizes timed",
       cxxopts::value<std::vector<int>>()->default_value("1,8,64,256"))(
-      "json", "one JSON object instead of a table")("h,help", "help");
+      "batch-gather-below",
+      "StreamOptions::gather_below of the stream batches (-1: the library's default)",
+      cxxopts::value<int>()->default_value("-1"))("json", "one JSON object instead of a table")(
+      "h,help", "help");
   const auto args = opts.parse(argc, argv);
   if (args.count("help")) {
     std::printf("%s\n", opts.help().c_str());
@@ -128,16 +131,16 @@ int main(int argc, char** argv) {
 
   // Every streamed frame timed, of the default stream (a window decoded a
   // segment at a time as segments become ready, the ready ones of all windows
-  // in flight together: StreamOptions::spread and gather) and, interleaved
+  // in flight together: StreamOptions::spread and gather_below) and, interleaved
   // frame by frame so all see the same machine, of one decoding at most
-  // ceil(n / hop) segments a frame (gather = false, the previous default)
+  // ceil(n / hop) segments a frame (gather_below = 0, the previous default)
   // and of one decoding each window on its last frame (spread = false);
   // frames that end a window are every hop-th.
   nmd::infer::Stream burst, even;
   nmd::infer::StreamOptions burst_options, even_options;
   burst_options.spread = false;
 #if NMD_BENCH_HAS_GATHER
-  even_options.gather = false;
+  even_options.gather_below = 0;
 #endif
   if (!burst.init(model, burst_options) || !burst.set_style(code.data()) ||
       !even.init(model, even_options) || !even.set_style(code.data())) {
@@ -247,7 +250,12 @@ int main(int argc, char** argv) {
   for (const int characters : args["batches"].as<std::vector<int>>()) {
     const Index N = characters;
     nmd::infer::StreamBatch batch;
-    if (!batch.init(model, N)) {
+    nmd::infer::StreamOptions batch_options;
+#if NMD_BENCH_HAS_GATHER
+    const int gather_below = args["batch-gather-below"].as<int>();
+    if (gather_below >= 0) batch_options.gather_below = gather_below;
+#endif
+    if (!batch.init(model, N, batch_options)) {
       std::fprintf(stderr, "nmd_bench_infer: batch init failed\n");
       return 1;
     }
@@ -336,7 +344,7 @@ int main(int argc, char** argv) {
       static_cast<long long>(stream.hop()), static_cast<long long>(stream.delay()), frame.median,
       amortised.median, frame.mean, win.median, plain.median, frame.p99, frame.max);
   std::printf(
-      "  the same, at most ceil(n / hop) segments a frame (gather = false): per frame median "
+      "  the same, at most ceil(n / hop) segments a frame (gather_below = 0): per frame median "
       "%.2f us, amortised %.2f us; p99 %.1f us, max %.1f us\n",
       even_frame.median, even_amortised.median, even_frame.p99, even_frame.max);
   std::printf(

@@ -247,7 +247,7 @@ def main():
         phases = ", ".join(f"N = {b['characters']} {b['character_phase_us']:.2f}" for b in ours["batches"])
         print(f"NMD mean per frame by phase: stream {ours['stream_frame_phase_us']:.2f} us; "
               f"batches, per character: {phases} us; products {ours.get('product_isa', '?')}")
-        print(f"NMD stream, at most ceil(n / hop) segments a frame (gather = false): median "
+        print(f"NMD stream, at most ceil(n / hop) segments a frame (gather_below = 0): median "
               f"{ours['even_frame_median_us']:.2f} us, amortised {ours['even_frame_amortised_us']:.2f} us, "
               f"by phase {ours['even_frame_phase_us']:.2f} us, p99 {ours['even_frame_p99_us']:.1f} us, "
               f"max {ours['even_frame_max_us']:.1f} us")

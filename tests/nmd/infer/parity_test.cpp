@@ -293,11 +293,11 @@ TEST_CASE("a stream decoded a segment at a time gives what decoding at the windo
   REQUIRE(session.init(model).ok());
   REQUIRE(session.encode_style(train.raw.data() + 200 * D, 64, style.data()).ok());
   for (const Index delay : {Index(-1), hop - 1}) {
-    // gathered: the default (each segment as it becomes ready, the windows'
+    // gathered: a single stream's default (each segment as it becomes ready, the windows'
     // together); spread: at most ceil(n / hop) a frame; burst: unspread.
     nmd::infer::Stream gathered, spread, burst;
-    REQUIRE(gathered.init(model, {hop, delay, true, true}).ok());
-    REQUIRE(spread.init(model, {hop, delay, true, false}).ok());
+    REQUIRE(gathered.init(model, {hop, delay, true, 2}).ok());
+    REQUIRE(spread.init(model, {hop, delay, true, 0}).ok());
     REQUIRE(burst.init(model, {hop, delay, false}).ok());
     REQUIRE(gathered.set_style(style.data()).ok());
     REQUIRE(spread.set_style(style.data()).ok());
@@ -332,6 +332,9 @@ TEST_CASE("a stream decoded a segment at a time gives what decoding at the windo
     CHECK(most_burst == n);
     CHECK(most_spread <= (n == 1 ? 1 : (n + hop - 1) / hop + 1));
     CHECK(most_gathered <= (T + hop - 1) / hop);
+    // When L divides hop every window in flight finishes a segment on the
+    // same frames: gathered, they decode together (one pass, 4 columns).
+    if (n > 1 && hop % (T / n) == 0) CHECK(most_gathered == (T + hop - 1) / hop);
     CHECK(total_gathered >= total_spread);
     CHECK(total_gathered <= total_spread + (T + hop - 1) / hop * n);
   }
@@ -387,7 +390,9 @@ TEST_CASE("a stream warms up by passing frames through, then stylises - reset st
 TEST_CASE("a stream batch equals one stream per character", "[infer][stream][batch]") {
   // hop 5 does not divide T (slots outlast their windows); unspread decodes
   // n segments of one window on its last frame: n rounds.
-  // (gather: the default; without it, at most ceil(n / hop) segments a frame.)
+  // (gather: the ready segments of all windows together, as a single stream
+  // does by default; without, at most ceil(n / hop) segments a frame, as a
+  // batch of 8 or more does by default.)
   const auto [path, hop, spread, gather] =
       GENERATE(std::make_tuple(shipped_model(), Index(8), true, true),
                std::make_tuple(shipped_model(), Index(8), true, false),
@@ -411,18 +416,19 @@ TEST_CASE("a stream batch equals one stream per character", "[infer][stream][bat
   std::vector<Index> delays(static_cast<std::size_t>(N));
   for (Index i = 0; i < N; ++i) delays[static_cast<std::size_t>(i)] = choices[i % 5];
   nmd::infer::StreamBatch batch;
-  REQUIRE(batch.init(model, N, {hop, -1, spread, gather}, delays.data()).ok());
+  const Index gather_below = gather ? N + 1 : 0;  // the batch's and each single stream's
+  REQUIRE(batch.init(model, N, {hop, -1, spread, gather_below}, delays.data()).ok());
   std::vector<nmd::infer::Stream> singles(static_cast<std::size_t>(N));
   for (Index i = 0; i < N; ++i) {
     nmd::infer::Stream& one = singles[static_cast<std::size_t>(i)];
-    REQUIRE(one.init(model, {hop, delays[static_cast<std::size_t>(i)], spread, gather}).ok());
+    REQUIRE(one.init(model, {hop, delays[static_cast<std::size_t>(i)], spread, gather_below}).ok());
     REQUIRE(batch.set_style(i, styles.col(i).data()).ok());
     REQUIRE(one.set_style(styles.col(i).data()).ok());
     REQUIRE(batch.delay(i) == one.delay());
   }
   // A push before character N - 1 has a style is refused.
   nmd::infer::StreamBatch unstyled;
-  REQUIRE(unstyled.init(model, 2, {hop, -1, spread, gather}).ok());
+  REQUIRE(unstyled.init(model, 2, {hop, -1, spread, gather_below}).ok());
   REQUIRE(unstyled.set_style(0, styles.col(0).data()).ok());
   Matrix in(D, N), got(D, N), want(D, N);
   CHECK(unstyled.push(in.data(), got.data()).code == nmd::infer::Code::kNotReady);

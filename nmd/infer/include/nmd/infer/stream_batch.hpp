@@ -75,15 +75,19 @@ struct StreamOptions {
   // mean per frame, but every hop-th frame carries a window's decoder). The
   // output is the same.
   bool spread = true;
-  // With spread: decode every segment as soon as it is ready, the ready
+  // With spread, in a batch of fewer than gather_below characters (a single
+  // stream: 1): decode every segment as soon as it is ready, the ready
   // segments of all the windows in flight as one decoder pass (each product
   // then reads a weight matrix once for all of them: at one character, a
   // 4-column product instead of 4 matrix-vector products, each of which
   // reads the whole matrix from L2). When L divides hop (the shipped model)
-  // one frame in L then carries a segment of each window in flight. false:
-  // at most ceil(n / hop) segments a frame, one window at a time (every frame
-  // costs about the same, a higher mean). The output is the same.
-  bool gather = true;
+  // one frame in L then carries a segment of each window in flight.
+  // Otherwise at most ceil(n / hop) segments a frame per character, one
+  // window at a time: every frame costs about the same. From 8 characters on
+  // the products are wide already and gathering gains little (measured: the
+  // same mean at 64 characters, 2x the p99 per push when the characters are
+  // in step), hence the default. 0: never gather. The output is the same.
+  Index gather_below = 8;
 };
 
 class StreamBatch {
@@ -134,7 +138,9 @@ class StreamBatch {
     decoder_h_.resize(H_, W);
     slot_style_.resize(S_, W);
     slot_style_gx_.resize(3 * H_, W);
-    budget_ = !options.spread ? 0 : options.gather ? n_ * slots_ : (n_ + hop_ - 1) / hop_;
+    budget_ = !options.spread             ? 0
+              : N_ < options.gather_below ? n_ * slots_
+                                          : (n_ + hop_ - 1) / hop_;
     lstm_ws_.size(step_shape(std::min(W, kPass)));
     decoder_.init(model, std::min(W, kPass));
     raw_.resize(D_, T_ * N_);
