@@ -3,6 +3,7 @@
 #include "nmd/train/run.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -16,31 +17,31 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-void accumulate(IterationLosses& sum, const IterationLosses& x) {
-  sum.neutral += x.neutral;
-  sum.rec += x.rec;
-  sum.kl += x.kl;
-  sum.neutral_coupled += x.neutral_coupled;
-  sum.adv += x.adv;
-  sum.sty += x.sty;
-  sum.cont += x.cont;
-  sum.vel += x.vel;
-  sum.swap += x.swap;
-  sum.foot += x.foot;
-  sum.style_clf += x.style_clf;
-  sum.style_adv += x.style_adv;
-  sum.total += x.total;
-  sum.norm_neutral += x.norm_neutral;
-  sum.norm_coupled += x.norm_coupled;
-  sum.norm_style += x.norm_style;
+// The loss terms of an iteration (the norms apart): the one list that the
+// epoch's sums, its means and a data-parallel run's averaging all read, so a
+// new term cannot be summed in one place and forgotten in another.
+constexpr std::size_t kLossTerms = 14;
+std::array<double*, kLossTerms> loss_terms(IterationLosses& l) {
+  return {&l.neutral, &l.rec,  &l.kl,   &l.neutral_coupled, &l.adv,       &l.sty,       &l.cont,
+          &l.vel,     &l.swap, &l.foot, &l.contact,         &l.style_clf, &l.style_adv, &l.total};
+}
+
+// The gradient norms, summed and averaged over an epoch like the terms.
+std::array<double*, 3> norms(IterationLosses& l) {
+  return {&l.norm_neutral, &l.norm_coupled, &l.norm_style};
+}
+
+void accumulate(IterationLosses& sum, IterationLosses x) {
+  const auto to = loss_terms(sum), from = loss_terms(x);
+  for (std::size_t i = 0; i < to.size(); ++i) *to[i] += *from[i];
+  const auto to_n = norms(sum), from_n = norms(x);
+  for (std::size_t i = 0; i < to_n.size(); ++i) *to_n[i] += *from_n[i];
 }
 
 IterationLosses divided(IterationLosses s, double n) {
   if (n <= 0) return s;
-  for (double* v : {&s.neutral, &s.rec, &s.kl, &s.neutral_coupled, &s.adv, &s.sty, &s.cont, &s.vel,
-                    &s.swap, &s.foot, &s.style_clf, &s.style_adv, &s.total, &s.norm_neutral,
-                    &s.norm_coupled, &s.norm_style})
-    *v /= n;
+  for (double* v : loss_terms(s)) *v /= n;
+  for (double* v : norms(s)) *v /= n;
   return s;
 }
 
@@ -216,16 +217,13 @@ IterationLosses TrainingRun::distributed_iteration(const Batch& batch,
   if (c.w_foot > 0) contacts = data_.train_contacts(windows);
   IterationLosses l = trainer_->train_iteration(x, eps, slice_triplets(batch.triplets, start, part),
                                                 c.w_foot > 0 ? &contacts : nullptr);
-  double* fields[] = {
-      &l.neutral, &l.rec,  &l.kl,   &l.neutral_coupled, &l.adv,       &l.sty,  &l.cont,
-      &l.vel,     &l.swap, &l.foot, &l.style_clf,       &l.style_adv, &l.total};
-  constexpr std::size_t kTerms = sizeof fields / sizeof fields[0];
+  const auto fields = loss_terms(l);
   std::vector<double> v;  // the loss terms, then the stop request
   for (const double* f : fields) v.push_back(*f);
   v.push_back(stop != nullptr && stop->load() ? 1.0 : 0.0);
   options_.distributed->sum(v);
-  for (std::size_t i = 0; i < kTerms; ++i) *fields[i] = v[i] / processes();
-  stop_agreed_ = v[kTerms] > 0;
+  for (std::size_t i = 0; i < kLossTerms; ++i) *fields[i] = v[i] / processes();
+  stop_agreed_ = v[kLossTerms] > 0;
   return l;  // the norms were taken after the averaging: the same everywhere
 }
 
