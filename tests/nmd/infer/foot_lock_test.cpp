@@ -401,3 +401,106 @@ TEST_CASE("the stream's lock plants the feet of a walk whose legs are perturbed"
     CHECK(after.height < 0.5);
   }
 }
+
+namespace {
+
+// A knee's hinge in its own frame, read off the walk: the axis of the
+// local rotation from the frame its leg is longest (hip to ankle) to the
+// frame it is shortest, so that turning the knee about it bends the leg
+// further.
+Vec3 knee_hinge(const Walk& w, const infer::RigT<double>::Leg& leg) {
+  const MatrixD hip = joint_track(w, w.features, leg.upper);
+  const MatrixD ankle = joint_track(w, w.features, leg.foot);
+  const Eigen::RowVectorXd length = (ankle - hip).colwise().norm();
+  Index longest = 0, shortest = 0;
+  length.maxCoeff(&longest);
+  length.minCoeff(&shortest);
+  const Index j = leg.lower;
+  const MatrixD& x = w.features;
+  const Quat a(x(4 * j, longest), x(4 * j + 1, longest), x(4 * j + 2, longest),
+               x(4 * j + 3, longest));
+  const Quat b(x(4 * j, shortest), x(4 * j + 1, shortest), x(4 * j + 2, shortest),
+               x(4 * j + 3, shortest));
+  return Eigen::AngleAxisd(a.normalized().inverse() * b.normalized()).axis();
+}
+
+// The walk with both knees bent further by `radians` about their hinges on
+// every frame: the feet rise toward the hips, as under a style that bends
+// the legs (an elderly shuffle) at the content's root height.
+MatrixD bend_knees(const Walk& w, double radians) {
+  MatrixD out = w.features;
+  for (const auto& leg : w.rig.legs) {
+    const Quat turn(Eigen::AngleAxisd(radians, knee_hinge(w, leg)));
+    const Index j = leg.lower;
+    for (Index f = 0; f < out.cols(); ++f) {
+      Quat q(out(4 * j, f), out(4 * j + 1, f), out(4 * j + 2, f), out(4 * j + 3, f));
+      q = q * turn;
+      out(4 * j, f) = q.w();
+      out(4 * j + 1, f) = q.x();
+      out(4 * j + 2, f) = q.y();
+      out(4 * j + 3, f) = q.z();
+    }
+  }
+  return out;
+}
+
+// The largest change of a leg joint's local rotation (angle, radians) from a to b.
+double largest_leg_turn(const Walk& w, const MatrixD& a, const MatrixD& b) {
+  double worst = 0;
+  for (Index f = 0; f < a.cols(); ++f)
+    for (const auto& leg : w.rig.legs)
+      for (int j : {leg.upper, leg.lower, leg.foot}) {
+        const Quat qa(a(4 * j, f), a(4 * j + 1, f), a(4 * j + 2, f), a(4 * j + 3, f));
+        const Quat qb(b(4 * j, f), b(4 * j + 1, f), b(4 * j + 2, f), b(4 * j + 3, f));
+        worst = std::max(worst, qa.normalized().angularDistance(qb.normalized()));
+      }
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("grounding the root keeps a real walk's root, and lowers it under bent knees",
+          "[infer][foot_lock][ground_root]") {
+  const Walk w = walk("walk_elderly_001");
+  const Index F = w.features.cols();
+  infer::FootLockT<double> fl;
+  REQUIRE(fl.init(w.rig, F));
+  // Against itself: the planted feet are already at the content's height.
+  MatrixD root(3, F);
+  REQUIRE(fl.ground_root(w.root.data(), w.features.data(), w.features.data(), F,
+                         w.motion.frame_time, root.data()));
+  CHECK((root - w.root).cwiseAbs().maxCoeff() < 1e-9);
+
+  // Knees bent by 0.25 rad: the feet float above the content's planted height.
+  const MatrixD bent = bend_knees(w, 0.25);
+  REQUIRE(fl.ground_root(w.root.data(), w.features.data(), bent.data(), F, w.motion.frame_time,
+                         root.data()));
+  const Eigen::RowVectorXd drop = w.root.row(1) - root.row(1);  // Y is up
+  INFO("root lowered by " << drop.minCoeff() << " to " << drop.maxCoeff() << " cm");
+  CHECK(drop.minCoeff() > 0.5);  // lowered on every frame
+  CHECK(drop.maxCoeff() < 10);
+  // Only the height moves.
+  CHECK((root.row(0) - w.root.row(0)).cwiseAbs().maxCoeff() == 0);
+  CHECK((root.row(2) - w.root.row(2)).cwiseAbs().maxCoeff() == 0);
+
+  // The lock on the lowered root changes the bent legs less than on the content's root.
+  MatrixD on_content(bent.rows(), F), on_ground(bent.rows(), F);
+  REQUIRE(fl.apply(w.root.data(), w.features.data(), bent.data(), F, w.motion.frame_time,
+                   on_content.data()));
+  REQUIRE(fl.apply(w.root.data(), w.features.data(), bent.data(), F, w.motion.frame_time,
+                   on_ground.data(), nullptr, root.data()));
+  const double turn_content = largest_leg_turn(w, bent, on_content);
+  const double turn_ground = largest_leg_turn(w, bent, on_ground);
+  std::printf(
+      "foot lock of a walk with bent knees: legs turned up to %.1f deg on the content's "
+      "root, %.1f deg on the grounded root (lowered %.2f to %.2f cm)\n",
+      turn_content * 180 / kPi, turn_ground * 180 / kPi, drop.minCoeff(), drop.maxCoeff());
+  CHECK(turn_ground < 0.5 * turn_content);
+
+  // Bad arguments are refused.
+  CHECK_FALSE(
+      fl.ground_root(nullptr, w.features.data(), bent.data(), F, w.motion.frame_time, root.data()));
+  CHECK_FALSE(fl.ground_root(w.root.data(), w.features.data(), bent.data(), F + 1,
+                             w.motion.frame_time, root.data()));
+  CHECK_FALSE(fl.ground_root(w.root.data(), w.features.data(), bent.data(), F, 0.0, root.data()));
+}

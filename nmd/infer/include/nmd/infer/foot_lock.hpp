@@ -433,8 +433,10 @@ class FootLockT {
   // frames that replace them (a model's predicted contacts, `nmd transfer
   // --contacts model`).
   Status apply(const S* root_translation, const S* content, const S* output, Index frames,
-               double frame_time, S* out, const unsigned char* labels = nullptr) noexcept {
+               double frame_time, S* out, const unsigned char* labels = nullptr,
+               const S* output_root = nullptr) noexcept {
     if (!ready_) return Status::failure(Code::kNotReady, "the foot lock is not initialised");
+    if (output_root == nullptr) output_root = root_translation;
     if (root_translation == nullptr || content == nullptr || output == nullptr || out == nullptr)
       return Status::failure(Code::kInvalidArgument, "a clip or output pointer is null");
     if (frames < 1 || frames > max_frames_)
@@ -452,7 +454,7 @@ class FootLockT {
 
     // 1. The foot joints of both clips, and the content's contacts.
     record(root_translation, content, frames, content_);
-    record(root_translation, output, frames, output_);
+    record(output_root, output, frames, output_);
     const std::size_t tracks = content_.size();
     for (std::size_t k = 0; k < tracks; ++k) {
       content_floor_[k] =
@@ -472,9 +474,105 @@ class FootLockT {
     if (out != output) std::copy(output, output + frames * D, out);
     for (Index f = 0; f < frames; ++f) {
       S* q = out + f * D;
-      detail::forward_kinematics(rig_, root_translation + 3 * f, q, G_.data(), P_.data());
+      detail::forward_kinematics(rig_, output_root + 3 * f, q, G_.data(), P_.data());
       for (std::size_t l = 0; l < rig_.legs.size(); ++l) lock_leg(l, f, q);
     }
+    return Status::success();
+  }
+
+  // root_out (frames x 3) = root_translation with its up coordinate moved so
+  // that the output's planted feet stand at the content's planted height
+  // before any leg is changed (`nmd transfer --foot-lock-root`). With the
+  // content's root height a decoded leg that the style bends, or that floats,
+  // leaves its foot above the content's; pinning that foot with the IK of
+  // apply() then straightens the leg, and the rotation judge of `nmd eval`
+  // reads the straightened legs (docs/grounding.md, "What the foot lock
+  // costs the content"). Lowering the root first keeps the decoded legs:
+  //   d(f) = mean over the tracks planted at f of (y_up(f) - c_up(f)),
+  // y the output's and c the content's foot joint positions on the same
+  // root, contacts from `labels` or the content (as apply()); frames with no
+  // planted track take d linearly interpolated between the nearest planted
+  // frames (held at the ends; 0 on a clip that never plants a foot); then d
+  // is averaged over a window of 2 blend + 1 frames (truncated at the ends),
+  // so the root moves smoothly; the root goes down by d(f) in the world.
+  // root_out may be root_translation. Call apply() with root_out after it.
+  Status ground_root(const S* root_translation, const S* content, const S* output, Index frames,
+                     double frame_time, S* root_out,
+                     const unsigned char* labels = nullptr) noexcept {
+    if (!ready_) return Status::failure(Code::kNotReady, "the foot lock is not initialised");
+    if (root_translation == nullptr || content == nullptr || output == nullptr ||
+        root_out == nullptr)
+      return Status::failure(Code::kInvalidArgument, "a clip or output pointer is null");
+    if (frames < 1 || frames > max_frames_)
+      return Status::failure(Code::kInvalidArgument,
+                             "the clip's frame count is not in [1, max_frames]");
+    if (!(frame_time > 0) || !std::isfinite(frame_time))
+      return Status::failure(Code::kInvalidArgument, "the frame time must be positive");
+    const Index D = 4 * rig_.joints();
+    for (Index i = 0; i < frames * D; ++i)
+      if (!std::isfinite(content[i]) || !std::isfinite(output[i]))
+        return Status::failure(Code::kNumericError, "the clip has non-finite entries");
+    for (Index i = 0; i < frames * 3; ++i)
+      if (!std::isfinite(root_translation[i]))
+        return Status::failure(Code::kNumericError, "the root translation has non-finite entries");
+    record(root_translation, content, frames, content_);
+    record(root_translation, output, frames, output_);
+    const std::size_t tracks = content_.size();
+    const int up = rig_.up;
+    if (tracks < 2) return Status::failure(Code::kInvalidArgument, "the rig has no legs");
+    // d(f) and its average in two rows of weight_ (scratch until apply()).
+    std::vector<S>& d = weight_[0];
+    std::vector<S>& smooth = weight_[1];
+    for (std::size_t k = 0; k < tracks; ++k) {
+      if (labels != nullptr)
+        std::copy(labels + static_cast<Index>(k) * frames,
+                  labels + static_cast<Index>(k + 1) * frames, contact_[k].data());
+      else
+        contacts::label(content_[k].data(), frames, rig_.up, frame_time, options_.thresholds,
+                        contact_[k].data());
+    }
+    Index last = -1;  // the last planted frame seen
+    for (Index f = 0; f < frames; ++f) {
+      S sum = 0;
+      int n = 0;
+      for (std::size_t k = 0; k < tracks; ++k)
+        if (contact_[k][static_cast<std::size_t>(f)]) {
+          sum += output_[k][static_cast<std::size_t>(3 * f + up)] -
+                 content_[k][static_cast<std::size_t>(3 * f + up)];
+          ++n;
+        }
+      if (n == 0) continue;
+      d[static_cast<std::size_t>(f)] = sum / static_cast<S>(n);
+      // The frames since the last planted one: interpolated (held before the first).
+      for (Index g = last + 1; g < f; ++g)
+        d[static_cast<std::size_t>(g)] =
+            last < 0 ? d[static_cast<std::size_t>(f)]
+                     : d[static_cast<std::size_t>(last)] +
+                           (d[static_cast<std::size_t>(f)] - d[static_cast<std::size_t>(last)]) *
+                               static_cast<S>(g - last) / static_cast<S>(f - last);
+      last = f;
+    }
+    for (Index g = last + 1; g < frames; ++g)
+      d[static_cast<std::size_t>(g)] = last < 0 ? S(0) : d[static_cast<std::size_t>(last)];
+    const Index n = options_.blend;
+    for (Index f = 0; f < frames; ++f) {
+      S sum = 0;
+      const Index lo = std::max<Index>(0, f - n), hi = std::min(frames - 1, f + n);
+      for (Index g = lo; g <= hi; ++g) sum += d[static_cast<std::size_t>(g)];
+      smooth[static_cast<std::size_t>(f)] = sum / static_cast<S>(hi - lo + 1);
+    }
+    if (root_out != root_translation)
+      std::copy(root_translation, root_translation + 3 * frames, root_out);
+    // d is along the world's up axis; the root's channels are turned by the
+    // static transform above it (world = above_rotation x + ...), so the
+    // channels move by above_rotation^-1 (-d e_up): the up channel alone
+    // when nothing above the root turns it (Bandai-Namco's joint_Root).
+    Vec3 e_up = Vec3::Zero();
+    e_up[up] = 1;
+    const Vec3 down = rig_.above_rotation.conjugate() * e_up;
+    for (Index f = 0; f < frames; ++f)
+      for (int a = 0; a < 3; ++a)
+        root_out[3 * f + a] -= smooth[static_cast<std::size_t>(f)] * down[a];
     return Status::success();
   }
 
