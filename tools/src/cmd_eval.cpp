@@ -102,6 +102,8 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
       "hop", "window hop of the transfers in frames", cxxopts::value<long>()->default_value("8"))(
       "no-foot-lock", "transfer without the foot lock (docs/grounding.md), for comparison")(
       "foot-lock-planar", "lock the feet horizontally only (docs/grounding.md)")(
+      "foot-lock-root",
+      "lower the root by the decoded feet's float before the foot lock (docs/grounding.md)")(
       "strengths",
       "style strengths, a row per strength per model (comma-separated in [0, 1]; 1 the style "
       "clip's code, 0 each content clip's own: the self-reconstruction row, always added)",
@@ -155,8 +157,11 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   c.transfer.hop = a["hop"].as<long>();
   c.transfer.foot_lock = a.count("no-foot-lock") == 0;
   c.transfer.foot_lock_height = a.count("foot-lock-planar") == 0;
+  c.transfer.foot_lock_root = a.count("foot-lock-root") != 0;
   if (a.count("no-foot-lock") && a.count("foot-lock-planar"))
     throw UsageError("--no-foot-lock and --foot-lock-planar exclude each other");
+  if (a.count("no-foot-lock") && a.count("foot-lock-root"))
+    throw UsageError("--no-foot-lock and --foot-lock-root exclude each other");
   if (a.count("strength") && a.count("strengths"))
     throw UsageError("--strength and --strengths exclude each other");
   if (a.count("strength")) {

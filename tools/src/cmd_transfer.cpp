@@ -84,6 +84,10 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "foot-lock-planar",
       "pin the feet horizontally only, keeping their decoded height above the ground (more of "
       "the style's leg posture, feet less exactly on the ground; docs/grounding.md)")(
+      "foot-lock-root",
+      "before the foot lock, move the root down (or up) by the decoded feet's float over the "
+      "content's planted height, so that the lock grounds the feet without straightening the "
+      "decoded legs (docs/grounding.md)")(
       "root",
       "the output's root path and heading: 'content' (the content clip's) or 'model' (the "
       "decoded root channels integrated from the content's first frame; a checkpoint trained "
@@ -113,6 +117,7 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   c.options.hop = a["hop"].as<long>();
   c.options.foot_lock = a.count("no-foot-lock") == 0;
   c.options.foot_lock_height = a.count("foot-lock-planar") == 0;
+  c.options.foot_lock_root = a.count("foot-lock-root") != 0;
   {
     const std::string root = a["root"].as<std::string>();
     if (root != "content" && root != "model")
@@ -129,6 +134,8 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   c.viewer = a.count("no-viewer") == 0;
   if (a.count("no-foot-lock") && a.count("foot-lock-planar"))
     throw UsageError("--no-foot-lock and --foot-lock-planar exclude each other");
+  if (a.count("no-foot-lock") && a.count("foot-lock-root"))
+    throw UsageError("--no-foot-lock and --foot-lock-root exclude each other");
   if (!(c.options.strength >= 0 && c.options.strength <= 1))
     throw UsageError(cat("--strength must be in [0, 1], got ", c.options.strength));
   if (c.options.hop < 1) throw UsageError("--hop must be at least 1");

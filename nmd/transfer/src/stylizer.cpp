@@ -328,15 +328,25 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
         for (Index f = 0; f < F; ++f)
           labels[static_cast<std::size_t>(k * F + f)] = yd(layout.contact_row() + k, f) > 0.5;
     }
+    const unsigned char* planted = labels.empty() ? nullptr : labels.data();
+    MatrixD lowered = root;
+    if (options.foot_lock_root) {
+      // The lowered root goes into the output through `shift`, as --root model's path does.
+      check(lock->ground_root(root.data(), xq.data(), yq.data(), xq.cols(), content30.frame_time,
+                              lowered.data(), planted),
+            what);
+      if (shift.size() == 0) shift = MatrixD::Zero(3, root.cols());
+      shift += lowered - root;
+    }
     check(lock->apply(root.data(), xq.data(), yq.data(), xq.cols(), content30.frame_time, yq.data(),
-                      labels.empty() ? nullptr : labels.data()),
+                      planted, lowered.data()),
           what);
   }
 
   const Timed t(in(&TransferTimings::convert));
   io::Motion out30 = io::features_to_motion(yq, model_.data.layout, content30);
   const io::Joint& root_joint = layout.skeleton.joint(layout.root >= 0 ? layout.root : 0);
-  if (options.root_model)
+  if (shift.size() > 0)
     for (Index f = 0; f < out30.num_frames(); ++f)
       for (int axis = 0; axis < 3; ++axis)
         if (root_joint.position_column[static_cast<std::size_t>(axis)] >= 0)
@@ -354,9 +364,14 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
       result.values.col(col).head(frames) = back.values.col(col).head(frames);
     }
   }
-  if (options.root_model)
-    for (int col : root_joint.position_column)
-      if (col >= 0) result.values.col(col).head(frames) = back.values.col(col).head(frames);
+  // --root model's path, --foot-lock-root's height: only the axes that moved
+  // (the others keep the content's own values, not their resampled round trip).
+  if (shift.size() > 0)
+    for (int axis = 0; axis < 3; ++axis) {
+      const int col = root_joint.position_column[static_cast<std::size_t>(axis)];
+      if (col >= 0 && shift.row(axis).cwiseAbs().maxCoeff() > 0)
+        result.values.col(col).head(frames) = back.values.col(col).head(frames);
+    }
   return result;
 }
 

@@ -237,5 +237,22 @@ TEST_CASE("the foot lock plants the shipped model's outputs on the content clip'
     CHECK(p.height >= std::max(0.0, std::min(a.height, 0.0)) - 1e-6);
     // The root and every channel but the legs' rotations are the unlocked output's.
     REQUIRE(locked.values.rows() == free.values.rows());
+    // --foot-lock-root: the root moves up or down only, by at most a few
+    // centimetres, and the feet are as planted as under the full lock.
+    TransferOptions grounded;
+    grounded.foot_lock_root = true;
+    const io::Motion lowered = s.transfer(content, style, grounded);
+    const PlantedFigures g = planted_figures(content, lowered);
+    CHECK(g.speed < 0.25 * a.speed);
+    CHECK(std::abs(g.height - m.height) < 1.0);
+    const io::Joint& hips = content.skeleton.joint(model->data.layout.root);
+    const int x = hips.position_column[0], y = hips.position_column[1], z = hips.position_column[2];
+    CHECK(lowered.values.col(x) == content.values.col(x));
+    CHECK(lowered.values.col(z) == content.values.col(z));
+    const double moved = (lowered.values.col(y) - content.values.col(y)).cwiseAbs().maxCoeff();
+    std::printf("  --foot-lock-root: speed %.2f cm/s, height %.2f cm, root moved up to %.2f cm\n",
+                g.speed, g.height, moved);
+    CHECK(moved > 0);
+    CHECK(moved < 10);
   }
 }

@@ -63,6 +63,11 @@ struct TransferOptions {
   // decoded height is kept above the ground and only the sliding is removed,
   // which keeps more of the style's leg posture (docs/grounding.md).
   bool foot_lock_height = true;
+  // Before the lock, move the root down (or up) by the decoded feet's float
+  // over the content's planted height (FootLockT::ground_root, `--foot-lock-
+  // root`), so that the lock does not straighten the decoded legs to reach
+  // the ground. Off: the content clip's root height, as before.
+  bool foot_lock_root = false;
   // The output's root path and heading from the model (`nmd transfer --root
   // model`, a checkpoint with root channels): the decoded yaw rate and planar
   // velocity integrated from the content's first frame (integrate_root,
