@@ -97,6 +97,15 @@ NMD_C_API int nmd_blend_motions(const float* p, const float* q, float a, int64_t
  * out is unchanged on error. */
 NMD_C_API int nmd_foot_lock(const nmd_model* model, const float* content,
                             const float* root_positions, int64_t frames, float* out);
+/* nmd_foot_lock with the root lowered first (`nmd transfer --foot-lock-root`,
+ * nmd/infer/foot_lock.hpp FootLockT::ground_root): by the decoded feet's
+ * float over the content's planted height, smoothed over 11 frames, so the
+ * lock grounds the feet without straightening the decoded legs. root_out
+ * (frames * 3 floats, world positions; may be root_positions) receives the
+ * root to play the locked clip on. out and root_out are unchanged on error. */
+NMD_C_API int nmd_foot_lock_root(const nmd_model* model, const float* content,
+                                 const float* root_positions, int64_t frames, float* out,
+                                 float* root_out);
 /* 1 when the model carries a rig (nmd_foot_lock can run), else 0. */
 NMD_C_API int nmd_model_has_rig(const nmd_model* model);
 

@@ -40,6 +40,12 @@ int invalid(const char* what) noexcept {
   return report(nmd::infer::Status::failure(nmd::infer::Code::kInvalidArgument, what));
 }
 
+// An error whose message is "name: what" (name the C function).
+int failed(nmd::infer::Code code, const char* name, const char* what) noexcept {
+  std::snprintf(g_error, sizeof g_error, "%s: %s", name, what);
+  return static_cast<int>(code);
+}
+
 // The streams and the foot lock run on frames of 4 J quaternions; a model
 // with grounded channels (root and contacts after them) runs in a session.
 bool grounded(const nmd::infer::Model& m) noexcept {
@@ -149,23 +155,29 @@ int nmd_model_has_rig(const nmd_model* model) {
   return model != nullptr && model->model.has_rig() ? 1 : 0;
 }
 
-int nmd_foot_lock(const nmd_model* model, const float* content, const float* root_positions,
-                  int64_t frames, float* out) {
+namespace {
+
+// nmd_foot_lock and nmd_foot_lock_root: `name` heads the error messages;
+// root_out (frames * 3, world positions) is null for the lock alone, else it
+// receives the root lowered by FootLockT::ground_root before the lock.
+int foot_lock_clip(const char* name, const nmd_model* model, const float* content,
+                   const float* root_positions, int64_t frames, float* out, float* root_out,
+                   bool want_root) {
   using nmd::infer::Code;
   using nmd::infer::Status;
-  if (model == nullptr || content == nullptr || root_positions == nullptr || out == nullptr)
-    return invalid("nmd_foot_lock: null argument");
+  if (model == nullptr || content == nullptr || root_positions == nullptr || out == nullptr ||
+      (want_root && root_out == nullptr))
+    return failed(Code::kInvalidArgument, name, "null argument");
   // 2^22 frames (39 hours at 30 fps): the buffers below are sized by it.
   if (frames < 1 || frames > (int64_t(1) << 22))
-    return invalid("nmd_foot_lock: frames must be in [1, 2^22]");
+    return failed(Code::kInvalidArgument, name, "frames must be in [1, 2^22]");
   const nmd::infer::Model& m = model->model;
   if (grounded(m))
-    return invalid(
-        "nmd_foot_lock: this checkpoint has grounded channels (root and contacts); the C ABI's "
-        "foot lock takes models without them");
+    return failed(Code::kInvalidArgument, name,
+                  "this checkpoint has grounded channels (root and contacts); the C ABI's foot "
+                  "lock takes models without them");
   if (!m.has_rig())
-    return report(Status::failure(
-        Code::kNotReady, "nmd_foot_lock: this checkpoint has no rig; re-save it with nmd export"));
+    return failed(Code::kNotReady, name, "this checkpoint has no rig; re-save it with nmd export");
   // In double, as nmd transfer locks (nmd::Stylizer): the contact labels
   // threshold speeds and heights, and the same arithmetic gives the same
   // labels, so the two agree to float rounding of the inputs.
@@ -199,10 +211,39 @@ int nmd_foot_lock(const nmd_model* model, const float* content, const float* roo
     for (int a = 0; a < 3; ++a) root[3 * f + static_cast<std::size_t>(a)] = t[a];
   }
   if (!(s = lock.init(rig, frames))) return report(s);
-  if (!(s = lock.apply(root.data(), x.data(), y.data(), frames, 1.0 / 30.0, y.data())))
+  std::vector<double> lowered;
+  if (want_root) {
+    lowered.resize(3 * F);
+    if (!(s = lock.ground_root(root.data(), x.data(), y.data(), frames, 1.0 / 30.0,
+                               lowered.data())))
+      return report(s);
+  }
+  if (!(s = lock.apply(root.data(), x.data(), y.data(), frames, 1.0 / 30.0, y.data(), nullptr,
+                       want_root ? lowered.data() : nullptr)))
     return report(s);
   for (std::size_t i = 0; i < F * D; ++i) out[i] = static_cast<float>(y[i]);
+  if (want_root)  // back to world positions: p = R_above t + t_above
+    for (std::size_t f = 0; f < F; ++f) {
+      const Eigen::Vector3d t(lowered[3 * f], lowered[3 * f + 1], lowered[3 * f + 2]);
+      const Eigen::Vector3d p = rig.above_rotation * t + rig.above_translation;
+      for (int a = 0; a < 3; ++a)
+        root_out[3 * f + static_cast<std::size_t>(a)] = static_cast<float>(p[a]);
+    }
   return NMD_OK;
+}
+
+}  // namespace
+
+int nmd_foot_lock(const nmd_model* model, const float* content, const float* root_positions,
+                  int64_t frames, float* out) {
+  return foot_lock_clip("nmd_foot_lock", model, content, root_positions, frames, out, nullptr,
+                        false);
+}
+
+int nmd_foot_lock_root(const nmd_model* model, const float* content, const float* root_positions,
+                       int64_t frames, float* out, float* root_out) {
+  return foot_lock_clip("nmd_foot_lock_root", model, content, root_positions, frames, out, root_out,
+                        true);
 }
 
 int nmd_stream_create(const nmd_model* model, int32_t hop, int32_t delay, nmd_stream** out) {

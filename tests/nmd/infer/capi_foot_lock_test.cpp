@@ -1,4 +1,4 @@
-// nmd_foot_lock (the C ABI, nmd_c.h) on the shipped model and a real set-2
+// nmd_foot_lock and nmd_foot_lock_root (the C ABI, nmd_c.h) on the shipped model and a real set-2
 // walk pair: through the C calls alone (transfer, then the lock on the rig the
 // checkpoint carries) the planted feet stop skating, and the result is what
 // nmd transfer (nmd::Stylizer, the rig from the clip's own BVH skeleton) gives
@@ -136,6 +136,33 @@ TEST_CASE("nmd_foot_lock plants the feet and agrees with nmd transfer",
   CHECK(to_unlocked < 1e-4);
   CHECK(to_locked < 1e-4);
   CHECK(after < 0.25 * before);
+
+  // nmd_foot_lock_root against nmd transfer --foot-lock-root: the same
+  // rotations, and the lowered root is the root of nmd transfer's output.
+  TransferOptions grounded;
+  grounded.foot_lock_root = true;
+  const io::Motion lowered_motion = stylizer.transfer(content, style, grounded);
+  const MatrixD lowered = io::motion_to_features(lowered_motion, layout);
+  const io::Pose lowered_pose = io::forward_kinematics(lowered_motion);
+  MatrixT<float> out_root = y, root_out(3, F);
+  const int rc_root =
+      nmd_foot_lock_root(c.m, x.data(), root.data(), F, out_root.data(), root_out.data());
+  INFO(nmd_last_error());
+  REQUIRE(rc_root == NMD_OK);
+  double root_diff = 0, drop = 0;
+  for (Index f = 0; f < F; ++f) {
+    const Eigen::Vector3d want = lowered_pose.position(f, layout.rotating[0]);
+    root_diff = std::max(root_diff, (root_out.col(f).cast<double>() - want).cwiseAbs().maxCoeff());
+    drop = std::max(drop, static_cast<double>(root(rig.up, f) - root_out(rig.up, f)));
+  }
+  const double to_lowered = max_quat_diff(out_root.cast<double>(), lowered);
+  std::printf(
+      "nmd_foot_lock_root: root lowered up to %.2f cm; to nmd transfer --foot-lock-root: "
+      "quaternions %.2e, root %.2e cm\n",
+      drop, to_lowered, root_diff);
+  CHECK(to_lowered < 1e-4);
+  CHECK(root_diff < 1e-3);
+  CHECK(drop > 0.5);
 }
 
 TEST_CASE("nmd_foot_lock's errors", "[infer][capi][foot_lock]") {
@@ -162,6 +189,12 @@ TEST_CASE("nmd_foot_lock's errors", "[infer][capi][foot_lock]") {
   bad[3] = NAN;
   CHECK(nmd_foot_lock(c.m, bad.data(), root.data(), 4, out.data()) == NMD_ERROR_NUMERIC);
   CHECK(nmd_foot_lock(c.m, clip.data(), root.data(), 4, out.data()) == NMD_OK);
+  CHECK(nmd_foot_lock_root(c.m, clip.data(), root.data(), 4, out.data(), nullptr) ==
+        NMD_ERROR_INVALID_ARGUMENT);
+  CHECK(std::string(nmd_last_error()) == "nmd_foot_lock_root: null argument");
+  std::vector<float> root_out = root;  // root_out may be root_positions
+  CHECK(nmd_foot_lock_root(c.m, clip.data(), root_out.data(), 4, out.data(), root_out.data()) ==
+        NMD_OK);
 
   // A checkpoint written before the rig (its rig entries hidden): it loads
   // and transfers as before, and the lock says what to do.
