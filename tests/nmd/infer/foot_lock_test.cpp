@@ -504,3 +504,52 @@ TEST_CASE("grounding the root keeps a real walk's root, and lowers it under bent
                              w.motion.frame_time, root.data()));
   CHECK_FALSE(fl.ground_root(w.root.data(), w.features.data(), bent.data(), F, 0.0, root.data()));
 }
+
+namespace {
+
+// The root mean square over frames and leg joints of the local rotation's
+// change (angle, radians) from a to b.
+double rms_leg_turn(const Walk& w, const MatrixD& a, const MatrixD& b) {
+  double sum = 0;
+  int n = 0;
+  for (Index f = 0; f < a.cols(); ++f)
+    for (const auto& leg : w.rig.legs)
+      for (int j : {leg.upper, leg.lower, leg.foot}) {
+        const Quat qa(a(4 * j, f), a(4 * j + 1, f), a(4 * j + 2, f), a(4 * j + 3, f));
+        const Quat qb(b(4 * j, f), b(4 * j + 1, f), b(4 * j + 2, f), b(4 * j + 3, f));
+        const double t = qa.normalized().angularDistance(qb.normalized());
+        sum += t * t;
+        ++n;
+      }
+  return std::sqrt(sum / n);
+}
+
+}  // namespace
+
+TEST_CASE("the mean anchor turns a drifting standing take's legs less than the landing anchor",
+          "[infer][foot_lock][anchor]") {
+  // A standing take: each foot is one contact run over the whole clip. The
+  // perturbed hips make the decoded feet drift over it, as a decoder's do.
+  const Walk w = walk("raise-up-left-hand_normal_002");
+  const MatrixD drifting = perturb_legs(w);
+  const Index F = w.features.cols();
+  MatrixD out_mean(drifting.rows(), F), out_landing(drifting.rows(), F);
+  for (const bool mean : {true, false}) {
+    infer::FootLockOptions o;
+    o.anchor_mean = mean;
+    infer::FootLockT<double> fl;
+    REQUIRE(fl.init(w.rig, F, o));
+    REQUIRE(fl.apply(w.root.data(), w.features.data(), drifting.data(), F, w.motion.frame_time,
+                     (mean ? out_mean : out_landing).data()));
+  }
+  const double turn_mean = rms_leg_turn(w, drifting, out_mean);
+  const double turn_landing = rms_leg_turn(w, drifting, out_landing);
+  const Planted pm = planted(w, w.features, out_mean), pl = planted(w, w.features, out_landing);
+  std::printf(
+      "foot lock of a drifting standing take: legs turned %.2f deg rms with the mean "
+      "anchor, %.2f with the landing anchor; planted %.2f / %.2f cm/s\n",
+      turn_mean * 180 / kPi, turn_landing * 180 / kPi, pm.speed, pl.speed);
+  CHECK(turn_mean < 0.8 * turn_landing);
+  CHECK(pm.speed < 2);
+  CHECK(pl.speed < 2);
+}

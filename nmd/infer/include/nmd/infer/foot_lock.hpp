@@ -2,7 +2,9 @@
 // rotations only, and the output keeps the content clip's root trajectory, so
 // a foot the content clip plants skates and floats in the output. FootLock
 // pins each foot joint (ankle and toe) where the content clip plants it and
-// moves the legs there by analytic two-bone IK; the root is never moved.
+// moves the legs there by analytic two-bone IK; apply() never moves the root,
+// and ground_root() (before it, the default of nmd transfer) lowers its
+// height so that the decoded legs reach the ground without being straightened.
 //
 // The data path, one way (each step once per clip):
 //   FK of the content clip and of the decoded output (root translation + local
@@ -345,6 +347,12 @@ struct FootLockOptions {
   // pinned height makes the legs take the content's geometry (on set 2's
   // validation pairs SRA 94.9 pinned against 99.4 planar, docs/grounding.md).
   bool pin_height = true;
+  // Anchor each contact run where it moves the decoded foot least over the
+  // whole stance (the least-squares anchor, make_pins); off, where the
+  // output's contact began (its landing spot). On the shipped model's
+  // validation pairs, with the root lowered, CRA 95.3 against 91.9 at the
+  // same planted speed (docs/grounding.md).
+  bool anchor_mean = true;
 };
 
 namespace detail {
@@ -424,8 +432,10 @@ class FootLockT {
 
   // out (frames x D) = `output` with the legs' local rotations changed so the
   // feet stand where `content` plants them. root_translation: frames x 3, the
-  // root joint's local translation per frame (its BVH position channels, the
-  // same for content and output: the output keeps the content's root);
+  // root joint's local translation per frame (its BVH position channels: the
+  // content's, and the output's too unless output_root is given, the root
+  // ground_root lowered: the output's FK and IK run on it, the content's
+  // contacts and pins on root_translation);
   // content, output: frames x D quaternions (w, x, y, z); frame_time > 0 in
   // seconds. out may be `output` itself, not `content`. labels: null, the
   // content's contacts (contacts::label of its foot joints); else the
@@ -482,7 +492,8 @@ class FootLockT {
 
   // root_out (frames x 3) = root_translation with its up coordinate moved so
   // that the output's planted feet stand at the content's planted height
-  // before any leg is changed (`nmd transfer --foot-lock-root`). With the
+  // before any leg is changed (`nmd transfer`, `--foot-lock-root lowered`,
+  // the default). With the
   // content's root height a decoded leg that the style bends, or that floats,
   // leaves its foot above the content's; pinning that foot with the IK of
   // apply() then straightens the leg, and the rotation judge of `nmd eval`
@@ -617,9 +628,12 @@ class FootLockT {
   // weight_[k][f] in [0, 1] and pin_[k][f], the pin of track k: its target
   // is (1 - w) y(f) + w pin(f), y the output's unlocked position.
   //
-  // A contact run [s, e] anchors the pin at A, the output's position where
-  // the contact began (the locked one, if the previous run's ramp still
-  // pulls there): A = (1 - w(s)) y(s) + w(s) pin_prev(s). Horizontally
+  // A contact run [s, e] anchors the pin at A: by default (anchor_mean) the
+  // mean over the run of the output's position less the slide L below;
+  // else the output's position where the contact began (the locked one, if
+  // the previous run's ramp still pulls there): A = (1 - w(s)) y(s) +
+  // w(s) pin_prev(s). Either is then moved toward the content's spot as far
+  // as reach needs (below). Horizontally
   //   pin(f) = A + L(f)                      on the run, weight 1,
   //   pin(f) = A + c(f) - c(s)               on the n = blend frames before,
   //   pin(f) = A + L(e) + c(f) - c(e)        on the n frames after,
@@ -658,7 +672,7 @@ class FootLockT {
       Index e = s;
       while (e + 1 < frames && contact[e + 1]) ++e;
       const std::size_t ss = static_cast<std::size_t>(s);
-      const Vec3 A0 =
+      const Vec3 A0_landing =
           horizontal(w[ss] > 0 ? Vec3((S(1) - w[ss]) * at(y, s) + w[ss] * pin[ss]) : at(y, s));
       Vec3 L = Vec3::Zero();
       for (Index f = s; f <= e; ++f) {
@@ -669,13 +683,32 @@ class FootLockT {
         pin[static_cast<std::size_t>(f)][up] = height(k, f);
         w[static_cast<std::size_t>(f)] = S(1);
       }
-      // The anchor moves from the output's landing spot A0 toward the
-      // content's, A1 = c(s), as little as lets the output's hip reach the
+      // The anchor moves from A0 toward the content's spot, A1 = c(s), as
+      // little as lets the output's hip reach the
       // pin on every frame of the stance: A = A0 + lambda (A1 - A0), lambda
       // the smallest in [0, 1] (bisection) with |hip(f) - pin(f)| <= reach.
       // The content's own spot is reachable by construction (same bones, a
-      // hip near the content's); a landing spot the decoder put a stride
-      // away is not, and pinning it would leave the ankle short and sliding.
+      // hip near the content's); an anchor the decoder put a stride away is
+      // not, and pinning it would leave the ankle short and sliding.
+      // The least-squares anchor: A0 = argmin_A sum_f |y(f) - (A + L(f))|^2
+      // = mean over the run of y(f) - L(f) (horizontally), the pin that turns
+      // the decoded leg least over the stance. The landing spot instead pins
+      // a foot the decoder lets drift at its first frame, and the IK then
+      // turns hip and ankle more the longer the stance (a standing take is one
+      // run: the judges read the turned legs, docs/grounding.md).
+      // On the same leash r as the slide: the anchor leaves the landing spot
+      // only by what the mean is beyond r from it, so a clip locked against
+      // itself (whose residual is its own jitter, under r) keeps the landing
+      // spot and moves by at most r, as with the landing anchor.
+      Vec3 A0 = A0_landing;
+      if (options_.anchor_mean) {
+        Vec3 m = Vec3::Zero();
+        for (Index f = s; f <= e; ++f)
+          m += horizontal(at(y, f)) - horizontal(pin[static_cast<std::size_t>(f)]);
+        const Vec3 g = m / static_cast<S>(e - s + 1) - A0_landing;
+        const S gn = g.norm();
+        if (gn > r) A0 += g * (S(1) - r / gn);
+      }
       const Vec3 A1 = horizontal(at(c, s));
       auto reachable = [&](const Vec3& A) {
         for (Index f = s; f <= e; ++f)
