@@ -4,6 +4,7 @@ add_executable(nmd
   src/cmd_convert.cpp
   src/cmd_data.cpp
   src/cli.cpp
+  src/foot_lock_options.cpp
   src/interrupt.cpp
   src/cmd_train.cpp
   src/cmd_transfer.cpp

@@ -16,6 +16,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "foot_lock_options.hpp"
 #include "interrupt.hpp"
 #include "nmd/core/checkpoint_schema.hpp"
 #include "nmd/core/error.hpp"
@@ -81,6 +82,7 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
       "pairs of whole takes of one split, with calibration rows on the same pairs.\n"
       "  nmd eval --model M [--model NAME=M2 ...] --classifiers C --out report/");
   add_common_options(o);
+  add_foot_lock_options(o);
   o.add_options()("model", "model to evaluate, PATH or NAME=PATH (repeatable)",
                   cxxopts::value<std::vector<std::string>>())(
       "classifiers",
@@ -100,10 +102,6 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
       "trials", "trials", cxxopts::value<int>()->default_value("5"))(
       "seed", "seed of the pair sampler", cxxopts::value<std::uint64_t>()->default_value("0"))(
       "hop", "window hop of the transfers in frames", cxxopts::value<long>()->default_value("8"))(
-      "no-foot-lock", "transfer without the foot lock (docs/grounding.md), for comparison")(
-      "foot-lock-planar", "lock the feet horizontally only (docs/grounding.md)")(
-      "foot-lock-root",
-      "lower the root by the decoded feet's float before the foot lock (docs/grounding.md)")(
       "strengths",
       "style strengths, a row per strength per model (comma-separated in [0, 1]; 1 the style "
       "clip's code, 0 each content clip's own: the self-reconstruction row, always added)",
@@ -155,13 +153,7 @@ bool parse_args(int argc, char** argv, EvalConfig& c) {
   c.seed = a["seed"].as<std::uint64_t>();
   c.threads = thread_count(a);
   c.transfer.hop = a["hop"].as<long>();
-  c.transfer.foot_lock = a.count("no-foot-lock") == 0;
-  c.transfer.foot_lock_height = a.count("foot-lock-planar") == 0;
-  c.transfer.foot_lock_root = a.count("foot-lock-root") != 0;
-  if (a.count("no-foot-lock") && a.count("foot-lock-planar"))
-    throw UsageError("--no-foot-lock and --foot-lock-planar exclude each other");
-  if (a.count("no-foot-lock") && a.count("foot-lock-root"))
-    throw UsageError("--no-foot-lock and --foot-lock-root exclude each other");
+  read_foot_lock_options(a, c.transfer);
   if (a.count("strength") && a.count("strengths"))
     throw UsageError("--strength and --strengths exclude each other");
   if (a.count("strength")) {

@@ -21,6 +21,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "foot_lock_options.hpp"
 #include "interrupt.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/core/write_file.hpp"
@@ -59,6 +60,7 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "The feet are pinned where the content clip plants them (--no-foot-lock: not).\n"
       "With --pairs each distinct style file is encoded once and the pairs run on --threads.");
   add_common_options(o);
+  add_foot_lock_options(o);
   o.add_options()("model", "trained model (.safetensors)", cxxopts::value<std::string>())(
       "content", "clip whose action is kept", cxxopts::value<std::string>())(
       "style", "clip whose style is taken", cxxopts::value<std::string>())(
@@ -72,22 +74,12 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
       "at a strength between 0 and 1, decode one blended style code (the outputs of the two "
       "codes are blended by default)")("hop", "window hop in frames",
                                        cxxopts::value<long>()->default_value("8"))(
-      "no-foot-lock",
-      "keep the decoded legs as they are (the feet are pinned where the content "
-      "clip plants them by default)")(
       "rig",
       "write the results on this BVH file's rig (hierarchy, names, offsets, channel order, frame "
       "time; the same topology as the content clip)",
       cxxopts::value<std::string>()->default_value(""))(
       "rig-joints", "joint map file (columns role,joint) of the --rig file",
       cxxopts::value<std::string>()->default_value(""))(
-      "foot-lock-planar",
-      "pin the feet horizontally only, keeping their decoded height above the ground (more of "
-      "the style's leg posture, feet less exactly on the ground; docs/grounding.md)")(
-      "foot-lock-root",
-      "before the foot lock, move the root down (or up) by the decoded feet's float over the "
-      "content's planted height, so that the lock grounds the feet without straightening the "
-      "decoded legs (docs/grounding.md)")(
       "root",
       "the output's root path and heading: 'content' (the content clip's) or 'model' (the "
       "decoded root channels integrated from the content's first frame; a checkpoint trained "
@@ -115,9 +107,7 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   c.options.strength = a["strength"].as<double>();
   c.options.blend_outputs = a.count("blend-codes") == 0;
   c.options.hop = a["hop"].as<long>();
-  c.options.foot_lock = a.count("no-foot-lock") == 0;
-  c.options.foot_lock_height = a.count("foot-lock-planar") == 0;
-  c.options.foot_lock_root = a.count("foot-lock-root") != 0;
+  read_foot_lock_options(a, c.options);
   {
     const std::string root = a["root"].as<std::string>();
     if (root != "content" && root != "model")
@@ -132,10 +122,6 @@ bool parse_args(int argc, char** argv, TransferConfig& c) {
   }
   c.timings = a.count("timings") > 0;
   c.viewer = a.count("no-viewer") == 0;
-  if (a.count("no-foot-lock") && a.count("foot-lock-planar"))
-    throw UsageError("--no-foot-lock and --foot-lock-planar exclude each other");
-  if (a.count("no-foot-lock") && a.count("foot-lock-root"))
-    throw UsageError("--no-foot-lock and --foot-lock-root exclude each other");
   if (!(c.options.strength >= 0 && c.options.strength <= 1))
     throw UsageError(cat("--strength must be in [0, 1], got ", c.options.strength));
   if (c.options.hop < 1) throw UsageError("--hop must be at least 1");

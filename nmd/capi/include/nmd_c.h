@@ -91,13 +91,14 @@ NMD_C_API int nmd_blend_motions(const float* p, const float* q, float a, int64_t
  * stand where `content` (the clip it was transferred from, frames * D) plants
  * them. root_positions (frames * 3 floats, x y z per frame) is the root
  * joint's world position per frame: the path both clips walk (the output
- * keeps the content's root). 30 fps, the model's rate. Needs a checkpoint
+ * keeps the content's root: `nmd transfer --foot-lock-root content`; for nmd
+ * transfer's default see nmd_foot_lock_root). 30 fps, the model's rate. Needs a checkpoint
  * with a rig (re-save an older one with `nmd export IN OUT`; else
  * NMD_ERROR_NOT_READY). Allocates its buffers per call (unlike sessions);
  * out is unchanged on error. */
 NMD_C_API int nmd_foot_lock(const nmd_model* model, const float* content,
                             const float* root_positions, int64_t frames, float* out);
-/* nmd_foot_lock with the root lowered first (`nmd transfer --foot-lock-root`,
+/* nmd_foot_lock with the root lowered first (nmd transfer's default lock,
  * nmd/infer/foot_lock.hpp FootLockT::ground_root): by the decoded feet's
  * float over the content's planted height, smoothed over 11 frames, so the
  * lock grounds the feet without straightening the decoded legs. root_out

@@ -75,7 +75,7 @@ bool same_rig(const RigD& a, const RigD& b) {
 bool same_options(const infer::FootLockOptions& a, const infer::FootLockOptions& b) {
   return a.thresholds.height == b.thresholds.height && a.thresholds.speed == b.thresholds.speed &&
          a.blend == b.blend && a.reach_epsilon == b.reach_epsilon && a.slack == b.slack &&
-         a.pin_height == b.pin_height;
+         a.pin_height == b.pin_height && a.anchor_mean == b.anchor_mean;
 }
 
 }  // namespace
@@ -312,6 +312,7 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
       }
       infer::FootLockOptions lock_options;
       lock_options.pin_height = options.foot_lock_height;
+      lock_options.anchor_mean = options.foot_lock_anchor_mean;
       lock = &foot_lock(rig, x.cols(), lock_options, what);
     }
     const Timed t(in(&TransferTimings::foot_lock));

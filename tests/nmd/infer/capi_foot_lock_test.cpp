@@ -97,8 +97,11 @@ TEST_CASE("nmd_foot_lock plants the feet and agrees with nmd transfer",
   TransferOptions off;
   off.foot_lock = false;
   const MatrixD unlocked = io::motion_to_features(stylizer.transfer(content, style, off), layout);
+  // nmd_foot_lock keeps the root: nmd transfer --foot-lock-root content.
+  TransferOptions content_root;
+  content_root.foot_lock_root = false;
   const MatrixD locked =
-      io::motion_to_features(stylizer.transfer(content, style, TransferOptions{}), layout);
+      io::motion_to_features(stylizer.transfer(content, style, content_root), layout);
 
   // The C calls alone.
   CModel c;
@@ -137,11 +140,10 @@ TEST_CASE("nmd_foot_lock plants the feet and agrees with nmd transfer",
   CHECK(to_locked < 1e-4);
   CHECK(after < 0.25 * before);
 
-  // nmd_foot_lock_root against nmd transfer --foot-lock-root: the same
-  // rotations, and the lowered root is the root of nmd transfer's output.
-  TransferOptions grounded;
-  grounded.foot_lock_root = true;
-  const io::Motion lowered_motion = stylizer.transfer(content, style, grounded);
+  // nmd_foot_lock_root against nmd transfer's default (--foot-lock-root
+  // lowered): the same rotations, and the lowered root is the root of nmd
+  // transfer's output.
+  const io::Motion lowered_motion = stylizer.transfer(content, style, TransferOptions{});
   const MatrixD lowered = io::motion_to_features(lowered_motion, layout);
   const io::Pose lowered_pose = io::forward_kinematics(lowered_motion);
   MatrixT<float> out_root = y, root_out(3, F);
@@ -157,7 +159,7 @@ TEST_CASE("nmd_foot_lock plants the feet and agrees with nmd transfer",
   }
   const double to_lowered = max_quat_diff(out_root.cast<double>(), lowered);
   std::printf(
-      "nmd_foot_lock_root: root lowered up to %.2f cm; to nmd transfer --foot-lock-root: "
+      "nmd_foot_lock_root: root lowered up to %.2f cm; to nmd transfer (root lowered): "
       "quaternions %.2e, root %.2e cm\n",
       drop, to_lowered, root_diff);
   CHECK(to_lowered < 1e-4);

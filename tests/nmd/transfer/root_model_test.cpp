@@ -144,7 +144,11 @@ TEST_CASE("a model with grounded channels transfers with either root", "[transfe
     REQUIRE(moved.values.allFinite());
     REQUIRE(moved.num_frames() == walk.num_frames());
     double kept_change = 0, moved_change = 0;
-    for (int col : root.position_column) {
+    for (int axis = 0; axis < 3; ++axis) {
+      const int col = root.position_column[static_cast<std::size_t>(axis)];
+      // The lock lowers the root's height by default (--foot-lock-root
+      // lowered): the content's path is its horizontal part then.
+      if (lock && axis == 1) continue;
       kept_change = std::max(kept_change,
                              (kept.values.col(col) - walk.values.col(col)).cwiseAbs().maxCoeff());
       moved_change = std::max(moved_change,

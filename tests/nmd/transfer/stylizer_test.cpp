@@ -62,10 +62,13 @@ io::Motion first_frames(const io::Motion& m, Index frames) {
 
 }  // namespace
 
-TEST_CASE("transfer keeps the content clip's length, rate, skeleton and root", "[transfer]") {
+TEST_CASE("transfer keeps the content clip's length, rate, skeleton and root path", "[transfer]") {
   const Xia& x = xia();
   Stylizer s(*x.model);
   const io::Motion out = s.transfer(x.walk, x.kick, TransferOptions{});  // 120 fps: resampled
+  TransferOptions content_root;
+  content_root.foot_lock_root = false;
+  const io::Motion kept = s.transfer(x.walk, x.kick, content_root);
   REQUIRE(out.num_frames() == x.walk.num_frames());
   REQUIRE(out.frame_time == x.walk.frame_time);
   REQUIRE(out.skeleton == x.walk.skeleton);
@@ -73,7 +76,10 @@ TEST_CASE("transfer keeps the content clip's length, rate, skeleton and root", "
   REQUIRE(root >= 0);
   for (int axis = 0; axis < 3; ++axis) {
     const int col = x.walk.skeleton.joint(root).position_column[static_cast<std::size_t>(axis)];
-    REQUIRE(out.values.col(col) == x.walk.values.col(col));
+    // --foot-lock-root content: the content's root exactly; by default the
+    // lock moves its height (Y, up) only.
+    REQUIRE(kept.values.col(col) == x.walk.values.col(col));
+    if (axis != 1) REQUIRE(out.values.col(col) == x.walk.values.col(col));
   }
   REQUIRE(out.values.allFinite());
   REQUIRE((out.values - x.walk.values).cwiseAbs().maxCoeff() > 1e-3);  // the model did something
@@ -235,24 +241,28 @@ TEST_CASE("the foot lock plants the shipped model's outputs on the content clip'
     const PlantedFigures p = planted_figures(content, s.transfer(content, style, planar));
     CHECK(p.speed < 0.25 * a.speed);
     CHECK(p.height >= std::max(0.0, std::min(a.height, 0.0)) - 1e-6);
-    // The root and every channel but the legs' rotations are the unlocked output's.
+    // The default lock moves the root up or down only (--foot-lock-root
+    // lowered), by at most a few centimetres; with the content's root
+    // (--foot-lock-root content) the feet are as planted and the root is the
+    // content's.
     REQUIRE(locked.values.rows() == free.values.rows());
-    // --foot-lock-root: the root moves up or down only, by at most a few
-    // centimetres, and the feet are as planted as under the full lock.
-    TransferOptions grounded;
-    grounded.foot_lock_root = true;
-    const io::Motion lowered = s.transfer(content, style, grounded);
-    const PlantedFigures g = planted_figures(content, lowered);
-    CHECK(g.speed < 0.25 * a.speed);
-    CHECK(std::abs(g.height - m.height) < 1.0);
     const io::Joint& hips = content.skeleton.joint(model->data.layout.root);
     const int x = hips.position_column[0], y = hips.position_column[1], z = hips.position_column[2];
-    CHECK(lowered.values.col(x) == content.values.col(x));
-    CHECK(lowered.values.col(z) == content.values.col(z));
-    const double moved = (lowered.values.col(y) - content.values.col(y)).cwiseAbs().maxCoeff();
-    std::printf("  --foot-lock-root: speed %.2f cm/s, height %.2f cm, root moved up to %.2f cm\n",
-                g.speed, g.height, moved);
+    CHECK(locked.values.col(x) == content.values.col(x));
+    CHECK(locked.values.col(z) == content.values.col(z));
+    const double moved = (locked.values.col(y) - content.values.col(y)).cwiseAbs().maxCoeff();
+    TransferOptions content_root;
+    content_root.foot_lock_root = false;
+    const io::Motion kept = s.transfer(content, style, content_root);
+    const PlantedFigures k = planted_figures(content, kept);
+    std::printf(
+        "  root lowered up to %.2f cm; with the content's root: speed %.2f cm/s, height "
+        "%.2f cm\n",
+        moved, k.speed, k.height);
     CHECK(moved > 0);
     CHECK(moved < 10);
+    CHECK(k.speed < 0.25 * a.speed);
+    CHECK(std::abs(k.height - m.height) < 1.0);
+    CHECK(kept.values.col(y) == content.values.col(y));
   }
 }

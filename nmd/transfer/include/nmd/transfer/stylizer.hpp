@@ -64,10 +64,16 @@ struct TransferOptions {
   // which keeps more of the style's leg posture (docs/grounding.md).
   bool foot_lock_height = true;
   // Before the lock, move the root down (or up) by the decoded feet's float
-  // over the content's planted height (FootLockT::ground_root, `--foot-lock-
-  // root`), so that the lock does not straighten the decoded legs to reach
-  // the ground. Off: the content clip's root height, as before.
-  bool foot_lock_root = false;
+  // over the content's planted height (FootLockT::ground_root), so that the
+  // lock does not straighten the decoded legs to reach the ground; the
+  // output's root height is then the lowered one (`--foot-lock-root
+  // lowered`, the default). Off (`--foot-lock-root content`): the content
+  // clip's root height, the lock's legs reaching down to the content's feet.
+  bool foot_lock_root = true;
+  // Anchor each stance where it moves the decoded foot least
+  // (FootLockOptions::anchor_mean, `--foot-lock-anchor mean`, the default);
+  // off, at the output's landing spot (`--foot-lock-anchor landing`).
+  bool foot_lock_anchor_mean = true;
   // The output's root path and heading from the model (`nmd transfer --root
   // model`, a checkpoint with root channels): the decoded yaw rate and planar
   // velocity integrated from the content's first frame (integrate_root,
