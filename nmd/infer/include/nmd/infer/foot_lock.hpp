@@ -447,34 +447,18 @@ class FootLockT {
                const S* output_root = nullptr) noexcept {
     if (!ready_) return Status::failure(Code::kNotReady, "the foot lock is not initialised");
     if (output_root == nullptr) output_root = root_translation;
-    if (root_translation == nullptr || content == nullptr || output == nullptr || out == nullptr)
+    if (out == nullptr)
       return Status::failure(Code::kInvalidArgument, "a clip or output pointer is null");
-    if (frames < 1 || frames > max_frames_)
-      return Status::failure(Code::kInvalidArgument,
-                             "the clip's frame count is not in [1, max_frames]");
-    if (!(frame_time > 0) || !std::isfinite(frame_time))
-      return Status::failure(Code::kInvalidArgument, "the frame time must be positive");
+    // 1. The foot joints of both clips, the content's contacts, the pins.
+    if (const Status s = record_clips(root_translation, output_root, content, output, frames,
+                                      frame_time, labels);
+        !s)
+      return s;
     const Index D = 4 * rig_.joints();
-    for (Index i = 0; i < frames * D; ++i)
-      if (!std::isfinite(content[i]) || !std::isfinite(output[i]))
-        return Status::failure(Code::kNumericError, "the clip has non-finite entries");
-    for (Index i = 0; i < frames * 3; ++i)
-      if (!std::isfinite(root_translation[i]))
-        return Status::failure(Code::kNumericError, "the root translation has non-finite entries");
-
-    // 1. The foot joints of both clips, and the content's contacts.
-    record(root_translation, content, frames, content_);
-    record(output_root, output, frames, output_);
     const std::size_t tracks = content_.size();
     for (std::size_t k = 0; k < tracks; ++k) {
       content_floor_[k] =
           static_cast<S>(contacts::floor_height(content_[k].data(), frames, rig_.up));
-      if (labels != nullptr)
-        std::copy(labels + static_cast<Index>(k) * frames,
-                  labels + static_cast<Index>(k + 1) * frames, contact_[k].data());
-      else
-        contacts::label(content_[k].data(), frames, rig_.up, frame_time, options_.thresholds,
-                        contact_[k].data());
       make_pins(k, frames);
     }
 
@@ -511,37 +495,18 @@ class FootLockT {
                      double frame_time, S* root_out,
                      const unsigned char* labels = nullptr) noexcept {
     if (!ready_) return Status::failure(Code::kNotReady, "the foot lock is not initialised");
-    if (root_translation == nullptr || content == nullptr || output == nullptr ||
-        root_out == nullptr)
+    if (root_out == nullptr)
       return Status::failure(Code::kInvalidArgument, "a clip or output pointer is null");
-    if (frames < 1 || frames > max_frames_)
-      return Status::failure(Code::kInvalidArgument,
-                             "the clip's frame count is not in [1, max_frames]");
-    if (!(frame_time > 0) || !std::isfinite(frame_time))
-      return Status::failure(Code::kInvalidArgument, "the frame time must be positive");
-    const Index D = 4 * rig_.joints();
-    for (Index i = 0; i < frames * D; ++i)
-      if (!std::isfinite(content[i]) || !std::isfinite(output[i]))
-        return Status::failure(Code::kNumericError, "the clip has non-finite entries");
-    for (Index i = 0; i < frames * 3; ++i)
-      if (!std::isfinite(root_translation[i]))
-        return Status::failure(Code::kNumericError, "the root translation has non-finite entries");
-    record(root_translation, content, frames, content_);
-    record(root_translation, output, frames, output_);
+    if (const Status s = record_clips(root_translation, root_translation, content, output, frames,
+                                      frame_time, labels);
+        !s)
+      return s;
     const std::size_t tracks = content_.size();
     const int up = rig_.up;
     if (tracks < 2) return Status::failure(Code::kInvalidArgument, "the rig has no legs");
     // d(f) and its average in two rows of weight_ (scratch until apply()).
     std::vector<S>& d = weight_[0];
     std::vector<S>& smooth = weight_[1];
-    for (std::size_t k = 0; k < tracks; ++k) {
-      if (labels != nullptr)
-        std::copy(labels + static_cast<Index>(k) * frames,
-                  labels + static_cast<Index>(k + 1) * frames, contact_[k].data());
-      else
-        contacts::label(content_[k].data(), frames, rig_.up, frame_time, options_.thresholds,
-                        contact_[k].data());
-    }
     Index last = -1;  // the last planted frame seen
     for (Index f = 0; f < frames; ++f) {
       S sum = 0;
@@ -618,6 +583,41 @@ class FootLockT {
           }
       }
     }
+  }
+
+  // The checks of apply() and ground_root(), then the foot joints of both
+  // clips (content on root_translation, output on output_root) and the
+  // content's contacts (or `labels`) into content_, output_ and contact_.
+  Status record_clips(const S* root_translation, const S* output_root, const S* content,
+                      const S* output, Index frames, double frame_time,
+                      const unsigned char* labels) noexcept {
+    if (!ready_) return Status::failure(Code::kNotReady, "the foot lock is not initialised");
+    if (root_translation == nullptr || output_root == nullptr || content == nullptr ||
+        output == nullptr)
+      return Status::failure(Code::kInvalidArgument, "a clip or output pointer is null");
+    if (frames < 1 || frames > max_frames_)
+      return Status::failure(Code::kInvalidArgument,
+                             "the clip's frame count is not in [1, max_frames]");
+    if (!(frame_time > 0) || !std::isfinite(frame_time))
+      return Status::failure(Code::kInvalidArgument, "the frame time must be positive");
+    const Index D = 4 * rig_.joints();
+    for (Index i = 0; i < frames * D; ++i)
+      if (!std::isfinite(content[i]) || !std::isfinite(output[i]))
+        return Status::failure(Code::kNumericError, "the clip has non-finite entries");
+    for (Index i = 0; i < frames * 3; ++i)
+      if (!std::isfinite(root_translation[i]) || !std::isfinite(output_root[i]))
+        return Status::failure(Code::kNumericError, "the root translation has non-finite entries");
+    record(root_translation, content, frames, content_);
+    record(output_root, output, frames, output_);
+    for (std::size_t k = 0; k < content_.size(); ++k) {
+      if (labels != nullptr)
+        std::copy(labels + static_cast<Index>(k) * frames,
+                  labels + static_cast<Index>(k + 1) * frames, contact_[k].data());
+      else
+        contacts::label(content_[k].data(), frames, rig_.up, frame_time, options_.thresholds,
+                        contact_[k].data());
+    }
+    return Status::success();
   }
 
   Vec3 at(const std::vector<S>& track, Index f) const noexcept {
