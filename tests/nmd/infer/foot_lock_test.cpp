@@ -444,17 +444,27 @@ MatrixD bend_knees(const Walk& w, double radians) {
   return out;
 }
 
-// The largest change of a leg joint's local rotation (angle, radians) from a to b.
-double largest_leg_turn(const Walk& w, const MatrixD& a, const MatrixD& b) {
-  double worst = 0;
+// The change of the legs' local rotations (angles, radians) from a to b,
+// over every frame and leg joint: the largest, and the root mean square.
+struct LegTurn {
+  double largest = 0, rms = 0;
+};
+
+LegTurn leg_turn(const Walk& w, const MatrixD& a, const MatrixD& b) {
+  LegTurn t;
+  int n = 0;
   for (Index f = 0; f < a.cols(); ++f)
     for (const auto& leg : w.rig.legs)
       for (int j : {leg.upper, leg.lower, leg.foot}) {
         const Quat qa(a(4 * j, f), a(4 * j + 1, f), a(4 * j + 2, f), a(4 * j + 3, f));
         const Quat qb(b(4 * j, f), b(4 * j + 1, f), b(4 * j + 2, f), b(4 * j + 3, f));
-        worst = std::max(worst, qa.normalized().angularDistance(qb.normalized()));
+        const double angle = qa.normalized().angularDistance(qb.normalized());
+        t.largest = std::max(t.largest, angle);
+        t.rms += angle * angle;
+        ++n;
       }
-  return worst;
+  t.rms = std::sqrt(t.rms / std::max(n, 1));
+  return t;
 }
 
 }  // namespace
@@ -489,8 +499,8 @@ TEST_CASE("grounding the root keeps a real walk's root, and lowers it under bent
                    on_content.data()));
   REQUIRE(fl.apply(w.root.data(), w.features.data(), bent.data(), F, w.motion.frame_time,
                    on_ground.data(), nullptr, root.data()));
-  const double turn_content = largest_leg_turn(w, bent, on_content);
-  const double turn_ground = largest_leg_turn(w, bent, on_ground);
+  const double turn_content = leg_turn(w, bent, on_content).largest;
+  const double turn_ground = leg_turn(w, bent, on_ground).largest;
   std::printf(
       "foot lock of a walk with bent knees: legs turned up to %.1f deg on the content's "
       "root, %.1f deg on the grounded root (lowered %.2f to %.2f cm)\n",
@@ -504,27 +514,6 @@ TEST_CASE("grounding the root keeps a real walk's root, and lowers it under bent
                              w.motion.frame_time, root.data()));
   CHECK_FALSE(fl.ground_root(w.root.data(), w.features.data(), bent.data(), F, 0.0, root.data()));
 }
-
-namespace {
-
-// The root mean square over frames and leg joints of the local rotation's
-// change (angle, radians) from a to b.
-double rms_leg_turn(const Walk& w, const MatrixD& a, const MatrixD& b) {
-  double sum = 0;
-  int n = 0;
-  for (Index f = 0; f < a.cols(); ++f)
-    for (const auto& leg : w.rig.legs)
-      for (int j : {leg.upper, leg.lower, leg.foot}) {
-        const Quat qa(a(4 * j, f), a(4 * j + 1, f), a(4 * j + 2, f), a(4 * j + 3, f));
-        const Quat qb(b(4 * j, f), b(4 * j + 1, f), b(4 * j + 2, f), b(4 * j + 3, f));
-        const double t = qa.normalized().angularDistance(qb.normalized());
-        sum += t * t;
-        ++n;
-      }
-  return std::sqrt(sum / n);
-}
-
-}  // namespace
 
 TEST_CASE("the mean anchor turns a drifting standing take's legs less than the landing anchor",
           "[infer][foot_lock][anchor]") {
@@ -542,8 +531,8 @@ TEST_CASE("the mean anchor turns a drifting standing take's legs less than the l
     REQUIRE(fl.apply(w.root.data(), w.features.data(), drifting.data(), F, w.motion.frame_time,
                      (mean ? out_mean : out_landing).data()));
   }
-  const double turn_mean = rms_leg_turn(w, drifting, out_mean);
-  const double turn_landing = rms_leg_turn(w, drifting, out_landing);
+  const double turn_mean = leg_turn(w, drifting, out_mean).rms;
+  const double turn_landing = leg_turn(w, drifting, out_landing).rms;
   const Planted pm = planted(w, w.features, out_mean), pl = planted(w, w.features, out_landing);
   std::printf(
       "foot lock of a drifting standing take: legs turned %.2f deg rms with the mean "
