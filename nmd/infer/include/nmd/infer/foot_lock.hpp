@@ -350,7 +350,7 @@ struct FootLockOptions {
   // Anchor each contact run where it moves the decoded foot least over the
   // whole stance (the least-squares anchor, make_pins); off, where the
   // output's contact began (its landing spot). On the shipped model's
-  // validation pairs, with the root lowered, CRA 95.3 against 91.9 at the
+  // validation pairs, with the root lowered, CRA 95.5 against 91.9 at the
   // same planted speed (docs/grounding.md).
   bool anchor_mean = true;
 };
@@ -664,6 +664,12 @@ class FootLockT {
       v[up] = 0;
       return v;
     };
+    // The step a point on a leash of length r takes toward a target g away:
+    // none while |g| <= r, else to r short of it (the slide and the anchor).
+    auto leash = [r](const Vec3& g) {
+      const S gn = g.norm();
+      return gn > r ? Vec3(g * (S(1) - r / gn)) : Vec3(Vec3::Zero());
+    };
     for (Index s = 0; s < frames;) {
       if (!contact[s]) {
         ++s;
@@ -676,20 +682,11 @@ class FootLockT {
           horizontal(w[ss] > 0 ? Vec3((S(1) - w[ss]) * at(y, s) + w[ss] * pin[ss]) : at(y, s));
       Vec3 L = Vec3::Zero();
       for (Index f = s; f <= e; ++f) {
-        const Vec3 g = horizontal(at(c, f) - at(c, s)) - L;
-        const S gn = g.norm();
-        if (gn > r) L += g * (S(1) - r / gn);
+        L += leash(horizontal(at(c, f) - at(c, s)) - L);
         pin[static_cast<std::size_t>(f)] = L;  // the slide; the anchor is added below
         pin[static_cast<std::size_t>(f)][up] = height(k, f);
         w[static_cast<std::size_t>(f)] = S(1);
       }
-      // The anchor moves from A0 toward the content's spot, A1 = c(s), as
-      // little as lets the output's hip reach the
-      // pin on every frame of the stance: A = A0 + lambda (A1 - A0), lambda
-      // the smallest in [0, 1] (bisection) with |hip(f) - pin(f)| <= reach.
-      // The content's own spot is reachable by construction (same bones, a
-      // hip near the content's); an anchor the decoder put a stride away is
-      // not, and pinning it would leave the ankle short and sliding.
       // The least-squares anchor: A0 = argmin_A sum_f |y(f) - (A + L(f))|^2
       // = mean over the run of y(f) - L(f) (horizontally), the pin that turns
       // the decoded leg least over the stance. The landing spot instead pins
@@ -705,10 +702,15 @@ class FootLockT {
         Vec3 m = Vec3::Zero();
         for (Index f = s; f <= e; ++f)
           m += horizontal(at(y, f)) - horizontal(pin[static_cast<std::size_t>(f)]);
-        const Vec3 g = m / static_cast<S>(e - s + 1) - A0_landing;
-        const S gn = g.norm();
-        if (gn > r) A0 += g * (S(1) - r / gn);
+        A0 += leash(m / static_cast<S>(e - s + 1) - A0_landing);
       }
+      // The anchor moves from A0 toward the content's spot, A1 = c(s), as
+      // little as lets the output's hip reach the pin on every frame of the
+      // stance: A = A0 + lambda (A1 - A0), lambda the smallest in [0, 1]
+      // (bisection) with |hip(f) - pin(f)| <= reach. The content's own spot
+      // is reachable by construction (same bones, a hip near the content's);
+      // an anchor the decoder put a stride away is not, and pinning it would
+      // leave the ankle short and sliding.
       const Vec3 A1 = horizontal(at(c, s));
       auto reachable = [&](const Vec3& A) {
         for (Index f = s; f <= e; ++f)
