@@ -6,9 +6,15 @@ include(Catch)
 add_library(nmd_catch_main OBJECT catch_main.cpp)
 target_link_libraries(nmd_catch_main PUBLIC Catch2::Catch2)
 
-# Where tests find committed fixtures and the real data.
+# Where tests find committed fixtures and the real data: $NMD_DATA at
+# configure time, as tools/extract-data.sh and nmd read it, else
+# ../shared/data beside the checkout.
 set(NMD_FIXTURE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/fixtures)
-get_filename_component(NMD_DEFAULT_DATA_DIR ${PROJECT_SOURCE_DIR}/../shared/data ABSOLUTE)
+if(DEFINED ENV{NMD_DATA} AND NOT "$ENV{NMD_DATA}" STREQUAL "")
+  get_filename_component(NMD_DEFAULT_DATA_DIR "$ENV{NMD_DATA}" ABSOLUTE)
+else()
+  get_filename_component(NMD_DEFAULT_DATA_DIR ${PROJECT_SOURCE_DIR}/../shared/data ABSOLUTE)
+endif()
 
 function(nmd_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
