@@ -13,6 +13,7 @@ add_library(nmd_train
   src/foot_contacts.cpp
   ${nmd_distributed_source}
   src/run.cpp
+  src/weight_average.cpp
 )
 add_library(nmd::train ALIAS nmd_train)
 target_include_directories(nmd_train PUBLIC

@@ -226,7 +226,8 @@ std::string config_summary(const std::string& path) {
                                "w_swap",
                                "w_foot",
                                "w_style_adv",
-                               "confusable_contents"};
+                               "confusable_contents",
+                               "ema_decay"};
   const std::map<std::string, std::string> meta = io::Checkpoint::load(path).all_metadata();
   std::string s;
   for (const char* want : keys) {

@@ -1,12 +1,17 @@
 // `nmd export`: copies a checkpoint without its training state (Adam moments,
-// generators, counters), the small file to ship or embed.
+// generators, counters), the small file to ship or embed. A run with a
+// weight average (nmd train --ema-decay) exports the average unless told to
+// keep the trained weights.
 #include <spdlog/spdlog.h>
+
+#include <optional>
 
 #include "cli.hpp"
 #include "commands.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/core/write_file.hpp"
 #include "nmd/train/checkpoint.hpp"
+#include "nmd/train/weight_average.hpp"
 
 namespace nmd::tools {
 
@@ -15,6 +20,9 @@ int cmd_export(int argc, char** argv) {
                      "Write a model-only copy of a checkpoint (no training state).\n"
                      "  nmd export IN.safetensors OUT.safetensors");
   o.add_options()("h,help", "print this help")(
+      "trained-weights",
+      "write the trained weights even when the checkpoint has a weight average "
+      "(nmd train --ema-decay), which is written by default")(
       "log-level", "trace, debug, info, warn, error or off",
       cxxopts::value<std::string>()->default_value("info"))(
       "files", "input and output", cxxopts::value<std::vector<std::string>>());
@@ -30,10 +38,17 @@ int cmd_export(int argc, char** argv) {
                          "): export writes a model-only copy, which would drop the training "
                          "state; give another output"));
   LoadedModel m = load_checkpoint(files[0]);
-  save_checkpoint(files[1], *m.model, m.data, nullptr);
-  spdlog::info(
-      "{} -> {} (model only{})", files[0], files[1],
-      m.state ? cat(", dropped the training state of ", m.state->iterations, " iterations") : "");
+  const bool average = m.state && !m.state->average.empty() && a.count("trained-weights") == 0;
+  {
+    std::optional<AveragedWeights> averaged;
+    if (average) averaged.emplace(m.model->params(), m.state->average);
+    save_checkpoint(files[1], *m.model, m.data, nullptr);
+  }
+  spdlog::info("{} -> {} (model only, {}{})", files[0], files[1],
+               average ? cat("the weight average of decay ", m.model->config().ema_decay)
+                       : std::string("the trained weights"),
+               m.state ? cat("; dropped the training state of ", m.state->iterations, " iterations")
+                       : "");
   return 0;
 }
 

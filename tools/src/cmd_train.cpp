@@ -128,6 +128,11 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "kinematics on the tape, in m/s) against the window's (reads every take's BVH file "
       "once, to label its contacts)",
       cxxopts::value<double>()->default_value("0"))(
+      "ema-decay",
+      "keep an exponential moving average of the weights with this decay per iteration "
+      "(0.999: about the last 1,000 iterations), in the checkpoint beside the trained "
+      "weights; `nmd export` ships the average (0: none)",
+      cxxopts::value<double>()->default_value("0"))(
       "confusable-contents",
       "draw every batch's contents in confusable pairs: each content brings its nearest other "
       "content (by the distance of their mean training windows), so that the contents the codes "
@@ -190,6 +195,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.w_foot = a["w-foot"].as<double>();
   c.model.confusable_contents = a.count("confusable-contents") != 0;
   c.model.w_contact = a["w-contact"].as<double>();
+  c.model.ema_decay = a["ema-decay"].as<double>();
   c.grounded = a.count("grounded-channels") != 0;
   c.run.out = c.out;
   c.run.seed = a["seed"].as<std::uint64_t>();
@@ -257,6 +263,7 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   same("w-foot", had.w_foot, g.w_foot);
   c.model.w_foot = had.w_foot;  // the resumed run's term decides whether contacts load
   same("w-contact", had.w_contact, g.w_contact);
+  same("ema-decay", had.ema_decay, g.ema_decay);
   if (c.given_option("content-cross-style") && !had.content_cross_style)
     throw UsageError(cat("--content-cross-style: the resumed checkpoint ", c.resume,
                          " takes every same-content window as a positive; start a new run "
@@ -448,8 +455,11 @@ int train(Distributed& dist, int argc, char** argv) {
   };
   run.on_epoch = [tty](const EpochSummary& e) {
     if (tty) std::fprintf(stderr, "\r\033[K");
-    spdlog::info("epoch {} done in {:.1f} s: mean {} | validation rec {:.4f}", e.epoch + 1,
-                 e.seconds, losses_text(e.mean), e.validation_rec);
+    spdlog::info("epoch {} done in {:.1f} s: mean {} | validation rec {:.4f}{}", e.epoch + 1,
+                 e.seconds, losses_text(e.mean), e.validation_rec,
+                 e.validation_rec_average >= 0
+                     ? fmt::format(", weight average {:.4f}", e.validation_rec_average)
+                     : "");
   };
   run.on_checkpoint = [tty](const std::string& path) {
     if (tty) std::fprintf(stderr, "\r\033[K");

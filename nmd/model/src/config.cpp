@@ -63,6 +63,8 @@ void NmdConfig::validate() const {
           "a finite weight >= 0");
   require(w_contact == 0 || contact_channels > 0, "w_contact", w_contact,
           "needs contact channels (nmd train --grounded-channels)");
+  require(ema_decay >= 0 && ema_decay < 1, "ema_decay", ema_decay,
+          "0 (no weight average) or in (0, 1)");
   require(std::isfinite(lr) && lr > 0, "lr", lr, "a finite rate > 0");
   require(std::isfinite(lr_neutral) && lr_neutral > 0, "lr_neutral", lr_neutral,
           "a finite rate > 0");

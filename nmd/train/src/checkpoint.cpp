@@ -88,6 +88,7 @@ const std::vector<ConfigField>& config_fields() {
       field("confusable_contents", &NmdConfig::confusable_contents),
       field("contact_channels", &NmdConfig::contact_channels),
       field("w_contact", &NmdConfig::w_contact),
+      field("ema_decay", &NmdConfig::ema_decay),
   };
   return fields;
 }
@@ -161,6 +162,11 @@ void save_checkpoint(const std::string& path, Nmd& model, const ModelData& data,
               {state->epoch, state->step, state->iterations, state->scheduler.last_epoch,
                static_cast<std::int64_t>(state->seed)},
               {5});
+    const std::vector<ag::Param*> params = model.params();
+    if (!state->average.empty() && state->average.size() != params.size())
+      throw ValueError("save_checkpoint: the weight average does not match the parameters");
+    for (std::size_t i = 0; i < state->average.size(); ++i)
+      w.add(cat("train.average.", i), state->average[i]);  // F32, as the weights
     add_rng(w, "train.sampler_rng", state->sampler_rng);
     add_rng(w, "train.noise_rng", state->noise_rng);
     MatrixD elapsed(1, 1);
@@ -251,6 +257,15 @@ LoadedModel load_checkpoint(const std::string& path) {
     for (Index g = 0; g < groups; ++g) {
       s.adam.lrs.push_back(lrs(g, 0));
       s.scheduler.base_lrs.push_back(base(g, 0));
+    }
+    if (c.has("train.average.0")) {  // shaped like the parameters, in their order
+      const std::vector<ag::Param*> params = out.model->params();
+      for (std::size_t i = 0; i < params.size(); ++i) {
+        s.average.push_back(
+            c.matrix(cat("train.average.", i), params[i]->rows(), params[i]->cols()));
+        if (!s.average.back().allFinite())
+          throw fail(cat("tensor 'train.average.", i, "' has non-finite entries"));
+      }
     }
     s.sampler_rng = read_rng(c, "train.sampler_rng");
     s.noise_rng = read_rng(c, "train.noise_rng");

@@ -11,6 +11,7 @@
 #include "nmd/autograd/ops.hpp"
 #include "nmd/core/error.hpp"
 #include "nmd/io/dataset.hpp"
+#include "nmd/train/weight_average.hpp"
 
 namespace nmd {
 namespace {
@@ -186,6 +187,12 @@ double TrainingRun::validation_loss() {
   return sum / static_cast<double>(count);
 }
 
+double TrainingRun::validation_loss_average() {
+  if (state_.average.empty() || data_.validation.empty()) return -1;
+  const AveragedWeights averaged(model_->params(), state_.average);
+  return validation_loss();
+}
+
 void TrainingRun::save(const std::string& path) {
   if (!root()) return;  // process 0 alone writes
   state_.adam = trainer_->optimizer().state();
@@ -285,6 +292,8 @@ RunEnd TrainingRun::run(const std::atomic<bool>* stop) {
       ++done_in_epoch;
       ++state_.step;
       ++state_.iterations;
+      if (cfg.ema_decay > 0)  // every process alike: their parameters agree
+        update_average(state_.average, model_->params(), cfg.ema_decay, state_.iterations);
       ++rate_iterations;
       if (options_.check_every > 0 && state_.iterations % options_.check_every == 0)
         check_parameters_agree();
@@ -330,6 +339,7 @@ RunEnd TrainingRun::run(const std::atomic<bool>* stop) {
     summary.epoch = state_.epoch;
     summary.mean = divided(sum, static_cast<double>(done_in_epoch));
     summary.validation_rec = root() ? validation_loss() : -1;
+    summary.validation_rec_average = root() ? validation_loss_average() : -1;
     summary.seconds = std::chrono::duration<double>(Clock::now() - epoch_start).count();
     ++state_.epoch;
     state_.step = 0;

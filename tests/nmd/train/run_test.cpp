@@ -17,6 +17,7 @@
 #include "nmd/train/checkpoint.hpp"
 #include "nmd/train/foot_contacts.hpp"
 #include "nmd/train/run.hpp"
+#include "nmd/train/weight_average.hpp"
 
 namespace {
 
@@ -174,6 +175,8 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
   c.w_foot = GENERATE(0.0, 0.5);
   // And with confusable content pairs, whose partners a resumed run recomputes from the data.
   c.confusable_contents = GENERATE(false, true);
+  // And with a weight average, which the checkpoint carries beside the weights.
+  c.ema_decay = GENERATE(0.0, 0.9);
   TrainOptions o;
   o.seed = 3;
   o.threads = 1;
@@ -208,6 +211,11 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
 
   const std::vector<Matrix> a = values_of(whole.model()), b = values_of(second.model());
   for (std::size_t i = 0; i < a.size(); ++i) REQUIRE(a[i] == b[i]);  // bit for bit
+  REQUIRE(second.model().config().ema_decay == c.ema_decay);
+  REQUIRE(whole.state().average.size() == (c.ema_decay > 0 ? a.size() : 0u));
+  REQUIRE(second.state().average.size() == whole.state().average.size());
+  for (std::size_t i = 0; i < whole.state().average.size(); ++i)
+    REQUIRE(second.state().average[i] == whole.state().average[i]);  // bit for bit too
   // And the run really trained: the weights moved from the initialisation.
   Nmd init(second.model().config(), 3);
   REQUIRE(values_of(init)[0] != a[0]);
@@ -219,6 +227,76 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
     REQUIRE(!m.state);
     REQUIRE(m.model->config().style_classes == k);
   }
+}
+
+TEST_CASE("the weight average follows its recurrence, and validation and export read it",
+          "[nmd][pipeline][average]") {
+  NmdConfig c = tiny_config(xia().data.layout.dim());
+  c.ema_decay = 0.5;  // below the warm-up's (1 + t) / (10 + t) from t = 8 on
+  TrainOptions o;
+  o.seed = 5;
+  o.threads = 1;
+  o.checkpoint_minutes = 0;
+  o.out = temp_path("average.safetensors");
+  TrainingRun run(synthetic_data(c), c, o);
+  // The recurrence in double, from the weights after every iteration:
+  // avg_1 = w_1, avg_t = d_t avg_{t-1} + (1 - d_t) w_t, d_t = min(d, (1 + t) / (10 + t)).
+  std::vector<MatrixD> expected;
+  double worst = 0;
+  run.on_progress = [&](const Progress& p) {
+    const std::vector<ag::Param*> params = run.model().params();
+    const double d = std::min(0.5, (1.0 + static_cast<double>(p.iterations)) /
+                                       (10.0 + static_cast<double>(p.iterations)));
+    for (std::size_t i = 0; i < params.size(); ++i) {
+      const MatrixD w = params[i]->value.cast<double>();
+      if (expected.size() <= i)
+        expected.push_back(w);
+      else
+        expected[i] = d * expected[i] + (1 - d) * w;
+      const Matrix& got = run.state().average.at(i);
+      worst = std::max(worst, (got.cast<double>() - expected[i]).cwiseAbs().maxCoeff());
+    }
+  };
+  REQUIRE(run.run() == RunEnd::Finished);  // 9 iterations
+  REQUIRE(expected.size() == run.model().params().size());
+  CHECK(worst < 1e-6);
+  // The average is not the weights: they moved over the iterations.
+  const std::vector<Matrix> trained = values_of(run.model());
+  REQUIRE(run.state().average[0] != trained[0]);
+
+  // Validating the average leaves the trained weights in place, and scores other weights.
+  const double rec = run.validation_loss(), rec_average = run.validation_loss_average();
+  REQUIRE(rec_average > 0);
+  REQUIRE(rec_average != rec);
+  for (std::size_t i = 0; i < trained.size(); ++i) REQUIRE(values_of(run.model())[i] == trained[i]);
+
+  // The checkpoint carries the average; an export with AveragedWeights writes it as the weights.
+  const LoadedModel loaded = load_checkpoint(o.out);
+  REQUIRE(loaded.state);
+  REQUIRE(loaded.state->average.size() == trained.size());
+  for (std::size_t i = 0; i < trained.size(); ++i)
+    REQUIRE(loaded.state->average[i] == run.state().average[i]);
+  const std::string exported = temp_path("average-export.safetensors");
+  {
+    const AveragedWeights averaged(loaded.model->params(), loaded.state->average);
+    save_checkpoint(exported, *loaded.model, loaded.data);
+  }
+  for (std::size_t i = 0; i < trained.size(); ++i)
+    REQUIRE(values_of(*loaded.model)[i] == trained[i]);  // restored after the export
+  const LoadedModel shipped = load_checkpoint(exported);
+  REQUIRE(!shipped.state);
+  for (std::size_t i = 0; i < trained.size(); ++i)
+    REQUIRE(values_of(*shipped.model)[i] == run.state().average[i]);
+
+  // A mismatched average is refused, naming the parameter.
+  std::vector<Matrix> wrong = run.state().average;
+  wrong.back().resize(1, 1);
+  REQUIRE_THROWS_WITH(AveragedWeights(run.model().params(), wrong), Catch::Contains("parameter"));
+  wrong.pop_back();
+  REQUIRE_THROWS_AS(update_average(wrong, run.model().params(), 0.5, 3), ValueError);
+  NmdConfig bad = c;
+  bad.ema_decay = 1;
+  REQUIRE_THROWS_AS(bad.validate(), UsageError);
 }
 
 TEST_CASE("the foot-speed term needs the data's contacts", "[nmd][pipeline][foot]") {

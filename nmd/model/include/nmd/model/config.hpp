@@ -84,6 +84,12 @@ struct NmdConfig {
   // reconstruction MSE over all D rows too, like every channel); 0: nothing.
   Index contact_channels = 0;
   double w_contact = 0;
+  // Decay of the exponential moving average of the weights (weight averaging,
+  // nmd/train/weight_average.hpp): after every iteration the run keeps
+  // avg = d avg + (1 - d) w beside the trained weights, in the checkpoint's
+  // training state, and `nmd export` ships the average. It does not change
+  // the training itself. 0: no average.
+  double ema_decay = 0;
 
   // ---- optimisation ------------------------------------------------------------------
   double lr = 1e-3;          // Adam, encoders + main decoder

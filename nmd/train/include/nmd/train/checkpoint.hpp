@@ -2,7 +2,8 @@
 // files (weights with PyTorch names, the normalisation statistics, the
 // configuration, the skeleton and feature layout, the label vocabularies), and
 // optionally everything needed to resume its training exactly (Adam moments
-// and steps, the StepLR epoch, the generators, the position in the schedule).
+// and steps, the StepLR epoch, the generators, the position in the schedule,
+// the weight average).
 // One safetensors file (docs/formats.md, the schema in core/checkpoint_schema.hpp);
 // written atomically.
 // Dimensions: D features.
@@ -38,6 +39,9 @@ struct TrainState {
   std::uint64_t seed = 0;
   std::string command_line;
   std::int64_t ranks = 1;  // processes of the run that wrote it (metadata train.ranks)
+  // The weight average (NmdConfig::ema_decay > 0; weight_average.hpp), one
+  // tensor per Nmd::params() in that order; empty without one.
+  std::vector<Matrix> average;
 };
 
 // Writes model weights, data and config (and the training state when given),

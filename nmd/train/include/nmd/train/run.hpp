@@ -76,6 +76,7 @@ struct EpochSummary {
   std::int64_t epoch = 0;      // 0-based
   IterationLosses mean;        // mean of each term over the epoch's iterations
   double validation_rec = -1;  // MSE(G_M(mu, z_s), M) on the validation split, -1 without one
+  double validation_rec_average = -1;  // the same with the weight average; -1 without one
   double seconds = 0;
 };
 
@@ -111,6 +112,9 @@ class TrainingRun {
   const std::vector<int>& content_partners() const { return content_partners_; }
   // MSE of G_M(mu(E_C(M)), E_S(M)) against M over the validation batches.
   double validation_loss();
+  // The same with the weight average in place of the trained weights (-1
+  // without an average or validation batches).
+  double validation_loss_average();
   void save(const std::string& path);
 
  private:
