@@ -44,11 +44,11 @@ int cmd_export(int argc, char** argv) {
     if (average) averaged.emplace(m.model->params(), m.state->average);
     save_checkpoint(files[1], *m.model, m.data, nullptr);
   }
-  spdlog::info("{} -> {} (model only, {}{})", files[0], files[1],
-               average ? cat("the weight average of decay ", m.model->config().ema_decay)
-                       : std::string("the trained weights"),
-               m.state ? cat("; dropped the training state of ", m.state->iterations, " iterations")
-                       : "");
+  spdlog::info(
+      "{} -> {} (model only, {}{})", files[0], files[1],
+      average ? cat("the weight average of decay ", m.model->config().ema_decay)
+              : std::string("the trained weights"),
+      m.state ? cat("; dropped the training state of ", m.state->iterations, " iterations") : "");
   return 0;
 }
 

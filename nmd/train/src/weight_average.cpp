@@ -11,8 +11,8 @@ namespace {
 
 void check_matches(const std::vector<Matrix>& average, const std::vector<ag::Param*>& params) {
   if (average.size() != params.size())
-    throw ValueError(cat("weight average: ", average.size(), " tensors for ", params.size(),
-                         " parameters"));
+    throw ValueError(
+        cat("weight average: ", average.size(), " tensors for ", params.size(), " parameters"));
   for (std::size_t i = 0; i < params.size(); ++i)
     if (average[i].rows() != params[i]->rows() || average[i].cols() != params[i]->cols())
       throw ValueError(cat("weight average: tensor ", i, " is ", average[i].rows(), " x ",
