@@ -205,7 +205,8 @@ int main(int argc, char** argv) {
   // The stream's foot lock (infer/foot_lock_stream.hpp), timed per frame
   // behind the same stream. Its content is a standing pose (frame 0 held,
   // the root still): every foot joint is planted on every frame, so both
-  // legs run their IK every frame, the lock's worst case.
+  // legs run their IK every frame, the lock's worst case. With the root
+  // lowered (push's out_root, nmd_stream_push_locked_root), as recommended.
   Stats lock_frame, locked_stream;
   Index lock_locked = 0, lock_timed = 0;
   const bool has_lock = model.has_rig();
@@ -223,7 +224,8 @@ int main(int argc, char** argv) {
       const auto t0 = Clock::now();
       stream.push_frame(content.data() + t * D, styled.data());
       const auto t1 = Clock::now();
-      lock.push(root, content.data(), styled.data(), styled.data());
+      float lowered[3];
+      lock.push(root, content.data(), styled.data(), styled.data(), nullptr, lowered);
       const auto t2 = Clock::now();
       if (t < T) continue;
       lock_us.push_back(micros(t1, t2));

@@ -131,6 +131,17 @@ NMD_C_API int nmd_stream_push(nmd_stream* stream, const float* frame, float* out
  * plain pushes, nmd_stream_reset first). */
 NMD_C_API int nmd_stream_push_locked(nmd_stream* stream, const float* frame,
                                      const float* root_position, float* out, int32_t* stylised);
+/* nmd_stream_push_locked with the root lowered first, as nmd_foot_lock_root
+ * lowers a whole clip's (nmd transfer's default lock), made causal: by the
+ * decoded feet's float over the content's planted height, in an exponential
+ * average over 6 frames, so the lock grounds the feet without straightening
+ * the decoded legs. root_out (3 floats, a world position) receives the root
+ * of the output frame t - delay to play it on; before the stream's first
+ * locked frame (the warm-up pass-through) it is left as it is. The same
+ * rules as nmd_stream_push_locked (push every frame of a stream one way). */
+NMD_C_API int nmd_stream_push_locked_root(nmd_stream* stream, const float* frame,
+                                          const float* root_position, float* out, float* root_out,
+                                          int32_t* stylised);
 /* Forgets the frames pushed so far (a cut); keeps the style. */
 NMD_C_API int nmd_stream_reset(nmd_stream* stream);
 /* The stream's delay in frames, or -1 for a null stream. */

@@ -62,6 +62,45 @@ int finish_model(nmd_model* m, const nmd::infer::Status& s, nmd_model** out) noe
   return NMD_OK;
 }
 
+// nmd_stream_push_locked and nmd_stream_push_locked_root: root_out null keeps
+// the caller's root (the content's), else receives the lowered one.
+int stream_push_locked(const char* name, nmd_stream* stream, const float* frame,
+                       const float* root_position, float* out, float* root_out,
+                       int32_t* stylised) noexcept {
+  using nmd::infer::Code;
+  if (stylised != nullptr) *stylised = 0;
+  if (stream == nullptr) return failed(Code::kInvalidArgument, name, "stream is null");
+  if (frame == nullptr || root_position == nullptr || out == nullptr)
+    return failed(Code::kInvalidArgument, name, "null argument");
+  nmd::infer::FootLockStream& lock = stream->lock;
+  if (!lock.ready())
+    return failed(Code::kNotReady, name, "this checkpoint has no rig; re-save it with nmd export");
+  if (lock.frames() != stream->stream.frames())
+    return failed(Code::kNotReady, name,
+                  "frames were pushed without the lock since the last reset (nmd_stream_reset "
+                  "first)");
+  // The lock takes the root's local translation (its BVH position channels);
+  // the caller gives the world position: t = R_above^-1 (p - t_above).
+  const nmd::infer::Rig& rig = lock.rig();
+  const Eigen::Vector3f p(root_position[0], root_position[1], root_position[2]);
+  const Eigen::Vector3f t = rig.above_rotation.conjugate() * (p - rig.above_translation);
+  bool done = false;
+  int code = report(stream->stream.push_frame(frame, out, &done));
+  if (code != NMD_OK) return code;
+  bool locked = false;
+  // The stream's output is frame t - delay; before the lock's lookahead fills
+  // it is the warm-up pass-through, left as it is (and root_out too).
+  Eigen::Vector3f lowered;
+  code = report(lock.push(t.data(), frame, out, out, &locked,
+                          root_out != nullptr ? lowered.data() : nullptr));
+  if (code == NMD_OK && locked && root_out != nullptr) {
+    const Eigen::Vector3f world = rig.above_rotation * lowered + rig.above_translation;
+    std::copy(world.data(), world.data() + 3, root_out);
+  }
+  if (stylised != nullptr) *stylised = done ? 1 : 0;
+  return code;
+}
+
 }  // namespace
 
 extern "C" {
@@ -291,35 +330,15 @@ int nmd_stream_push(nmd_stream* stream, const float* frame, float* out, int32_t*
 
 int nmd_stream_push_locked(nmd_stream* stream, const float* frame, const float* root_position,
                            float* out, int32_t* stylised) {
-  using nmd::infer::Code;
-  using nmd::infer::Status;
-  if (stylised != nullptr) *stylised = 0;
-  if (stream == nullptr) return invalid("nmd_stream_push_locked: stream is null");
-  if (frame == nullptr || root_position == nullptr || out == nullptr)
-    return invalid("nmd_stream_push_locked: null argument");
-  nmd::infer::FootLockStream& lock = stream->lock;
-  if (!lock.ready())
-    return report(Status::failure(Code::kNotReady,
-                                  "nmd_stream_push_locked: this checkpoint has no rig; re-save "
-                                  "it with nmd export"));
-  if (lock.frames() != stream->stream.frames())
-    return report(Status::failure(Code::kNotReady,
-                                  "nmd_stream_push_locked: frames were pushed without the lock "
-                                  "since the last reset (nmd_stream_reset first)"));
-  // The lock takes the root's local translation (its BVH position channels);
-  // the caller gives the world position: t = R_above^-1 (p - t_above).
-  const nmd::infer::Rig& rig = lock.rig();
-  const Eigen::Vector3f p(root_position[0], root_position[1], root_position[2]);
-  const Eigen::Vector3f t = rig.above_rotation.conjugate() * (p - rig.above_translation);
-  bool done = false;
-  int code = report(stream->stream.push_frame(frame, out, &done));
-  if (code != NMD_OK) return code;
-  bool locked = false;
-  // The stream's output is frame t - delay; before the lock's lookahead fills
-  // it is the warm-up pass-through, left as it is.
-  code = report(lock.push(t.data(), frame, out, out, &locked));
-  if (stylised != nullptr) *stylised = done ? 1 : 0;
-  return code;
+  return stream_push_locked("nmd_stream_push_locked", stream, frame, root_position, out, nullptr,
+                            stylised);
+}
+
+int nmd_stream_push_locked_root(nmd_stream* stream, const float* frame, const float* root_position,
+                                float* out, float* root_out, int32_t* stylised) {
+  if (root_out == nullptr) return invalid("nmd_stream_push_locked_root: null argument");
+  return stream_push_locked("nmd_stream_push_locked_root", stream, frame, root_position, out,
+                            root_out, stylised);
 }
 
 int nmd_stream_reset(nmd_stream* stream) {

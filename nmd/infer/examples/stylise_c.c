@@ -138,13 +138,16 @@ int main(int argc, char** argv) {
            content_frames, has_rig ? ", feet locked" : "", nmd_stream_delay(stream),
            stylised_frames, stream_frames);
   /* The same stream again, its feet locked frame by frame: the root's world
-   * position goes in with each frame (the output's root is the input's,
-   * delay frames back). */
+   * position goes in with each frame, and the root to play the output frame
+   * on (the input's, delay frames back, lowered so the decoded legs reach the
+   * ground) comes out. */
   ok = ok && check(nmd_stream_reset(stream), "nmd_stream_reset");
-  for (int f = 0; ok && has_rig && f < stream_frames; ++f)
-    ok = check(nmd_stream_push_locked(stream, content + (size_t)f * (size_t)D, root + 3 * f,
-                                      out + (size_t)f * (size_t)D, NULL),
-               "nmd_stream_push_locked");
+  for (int f = 0; ok && has_rig && f < stream_frames; ++f) {
+    float root_out[3] = {0, 0, 0};
+    ok = check(nmd_stream_push_locked_root(stream, content + (size_t)f * (size_t)D, root + 3 * f,
+                                           out + (size_t)f * (size_t)D, root_out, NULL),
+               "nmd_stream_push_locked_root");
+  }
   if (ok && has_rig && !all_unit(out, stream_frames, J)) {
     fprintf(stderr, "nmd_example_c: the locked stream's output is wrong\n");
     ok = 0;

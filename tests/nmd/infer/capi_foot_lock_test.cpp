@@ -80,6 +80,23 @@ double max_quat_diff(const MatrixD& a, const MatrixD& b) {
   return worst;
 }
 
+// The root mean square of the legs' local rotation change (degrees) from a to
+// b over every frame and hip, knee and ankle: how much a lock turned the legs.
+double leg_turn_rms(const RigD& rig, const MatrixD& a, const MatrixD& b) {
+  double sum = 0;
+  int n = 0;
+  for (Index f = 0; f < a.cols(); ++f)
+    for (const auto& leg : rig.legs)
+      for (int j : {leg.upper, leg.lower, leg.foot}) {
+        const Eigen::Quaterniond qa(a(4 * j, f), a(4 * j + 1, f), a(4 * j + 2, f), a(4 * j + 3, f));
+        const Eigen::Quaterniond qb(b(4 * j, f), b(4 * j + 1, f), b(4 * j + 2, f), b(4 * j + 3, f));
+        const double angle = qa.normalized().angularDistance(qb.normalized());
+        sum += angle * angle;
+        ++n;
+      }
+  return std::sqrt(sum / std::max(n, 1)) * 180 / 3.14159265358979323846;
+}
+
 }  // namespace
 
 TEST_CASE("nmd_foot_lock plants the feet and agrees with nmd transfer",
@@ -236,28 +253,39 @@ TEST_CASE("nmd_stream_push_locked plants a stream's feet, as nmd_foot_lock does 
   MatrixT<float> root(3, F);
   for (Index f = 0; f < F; ++f) root.col(f) = pose.position(f, layout.rotating[0]).cast<float>();
 
-  // The same stream pushed plainly and locked.
-  nmd_stream *plain = nullptr, *locked = nullptr;
+  // The same stream pushed plainly, locked, and locked on the lowered root.
+  nmd_stream *plain = nullptr, *locked = nullptr, *grounded = nullptr;
   REQUIRE(nmd_stream_create(c.m, 0, -1, &plain) == NMD_OK);
   REQUIRE(nmd_stream_create(c.m, 0, -1, &locked) == NMD_OK);
+  REQUIRE(nmd_stream_create(c.m, 0, -1, &grounded) == NMD_OK);
   REQUIRE(nmd_stream_set_style(plain, code.data()) == NMD_OK);
   REQUIRE(nmd_stream_set_style(locked, code.data()) == NMD_OK);
+  REQUIRE(nmd_stream_set_style(grounded, code.data()) == NMD_OK);
   const Index delay = nmd_stream_delay(locked);
-  MatrixT<float> a(D, F - delay), b(D, F - delay);
+  MatrixT<float> a(D, F - delay), b(D, F - delay), g(D, F - delay), g_root(3, F - delay);
   Index first = -1;  // the first stylised output frame
   for (Index t = 0; t < F; ++t) {
-    int32_t sa = 0, sb = 0;
-    std::vector<float> fa(static_cast<std::size_t>(D)), fb(fa.size());
+    int32_t sa = 0, sb = 0, sg = 0;
+    std::vector<float> fa(static_cast<std::size_t>(D)), fb(fa.size()), fg(fa.size());
+    float root_out[3] = {-1, -1, -1};
     REQUIRE(nmd_stream_push(plain, x.col(t).data(), fa.data(), &sa) == NMD_OK);
     const int rc =
         nmd_stream_push_locked(locked, x.col(t).data(), root.col(t).data(), fb.data(), &sb);
     INFO(nmd_last_error());
     REQUIRE(rc == NMD_OK);
+    REQUIRE(nmd_stream_push_locked_root(grounded, x.col(t).data(), root.col(t).data(), fg.data(),
+                                        root_out, &sg) == NMD_OK);
     REQUIRE(sa == sb);
-    if (t < delay) continue;
+    REQUIRE(sa == sg);
+    if (t < delay) {
+      CHECK(root_out[0] == -1);  // no output frame yet: left as it was
+      continue;
+    }
     if (sa && first < 0) first = t - delay;
     a.col(t - delay) = Eigen::Map<const Eigen::VectorXf>(fa.data(), D);
     b.col(t - delay) = Eigen::Map<const Eigen::VectorXf>(fb.data(), D);
+    g.col(t - delay) = Eigen::Map<const Eigen::VectorXf>(fg.data(), D);
+    for (int k = 0; k < 3; ++k) g_root(k, t - delay) = root_out[k];
   }
   REQUIRE(first >= 0);
   const Index n = F - delay - first;
@@ -273,6 +301,31 @@ TEST_CASE("nmd_stream_push_locked plants a stream's feet, as nmd_foot_lock does 
       "stylised frames): planted speed %.2f -> %.2f cm/s\n",
       static_cast<long long>(delay), static_cast<long long>(n), before, after);
   CHECK(after < 0.25 * before);
+
+  // On the lowered root: only the root's height moves (world Y is up), the
+  // feet are as planted, and the decoded legs are turned less to plant them.
+  const MatrixT<float> content_root = root.leftCols(F - delay);
+  CHECK((g_root.row(0) - content_root.row(0)).cwiseAbs().maxCoeff() < 1e-3f);
+  CHECK((g_root.row(2) - content_root.row(2)).cwiseAbs().maxCoeff() < 1e-3f);
+  const Eigen::RowVectorXf drop = (content_root.row(1) - g_root.row(1)).segment(first, n);
+  const double grounded_speed =
+      planted_speed(rig, root_local, xd, g.cast<double>().middleCols(first, n), content.frame_time);
+  const double turn_content = leg_turn_rms(rig, a.cast<double>().middleCols(first, n),
+                                           b.cast<double>().middleCols(first, n));
+  const double turn_ground = leg_turn_rms(rig, a.cast<double>().middleCols(first, n),
+                                          g.cast<double>().middleCols(first, n));
+  std::printf(
+      "nmd_stream_push_locked_root, the same stream: root lowered %.2f to %.2f cm, planted speed "
+      "%.2f cm/s, legs turned %.1f deg rms (on the content's root: %.1f)\n",
+      drop.minCoeff(), drop.maxCoeff(), grounded_speed, turn_ground, turn_content);
+  CHECK(drop.maxCoeff() < 10);
+  CHECK(drop.minCoeff() > -10);
+  CHECK(grounded_speed < 0.25 * before);
+  CHECK(turn_ground < turn_content);
+  std::vector<float> unused(static_cast<std::size_t>(D));
+  CHECK(nmd_stream_push_locked_root(grounded, x.col(0).data(), root.col(0).data(), unused.data(),
+                                    nullptr, nullptr) == NMD_ERROR_INVALID_ARGUMENT);
+  nmd_stream_destroy(grounded);
 
   // Plain pushes and locked ones do not mix until a reset.
   int32_t st = 0;

@@ -350,6 +350,32 @@ MatrixD stream_lock(const Walk& w, const MatrixD& content, const MatrixD& output
   return out;
 }
 
+// stream_lock with the root lowered (FootLockStreamT::push's out_root): the
+// locked frames, and the output roots in `roots` (3 x the same frames).
+MatrixD stream_lock_lowered(const Walk& w, const MatrixD& content, const MatrixD& output,
+                            Index lookahead, MatrixD& roots) {
+  infer::FootLockStreamT<double> fl;
+  REQUIRE(fl.init(w.rig, lookahead, w.motion.frame_time));
+  const Index F = output.cols();
+  MatrixD out(output.rows(), F - lookahead);
+  roots.resize(3, F - lookahead);
+  Eigen::VectorXd frame(output.rows());
+  double root[3];
+  for (Index t = 0; t < F; ++t) {
+    const Index e = t - lookahead;
+    bool locked = false;
+    const Status s = fl.push(w.root.col(t).data(), content.col(t).data(),
+                             e >= 0 ? output.col(e).data() : nullptr, frame.data(), &locked, root);
+    INFO(s.message);
+    REQUIRE(s);
+    REQUIRE(locked == (e >= 0));
+    if (e < 0) continue;
+    out.col(e) = frame;
+    for (int a = 0; a < 3; ++a) roots(a, e) = root[a];
+  }
+  return out;
+}
+
 // The first `frames` frames of a walk (the stream's emitted part).
 Walk head(const Walk& w, Index frames) {
   Walk h = w;
@@ -513,6 +539,57 @@ TEST_CASE("grounding the root keeps a real walk's root, and lowers it under bent
   CHECK_FALSE(fl.ground_root(w.root.data(), w.features.data(), bent.data(), F + 1,
                              w.motion.frame_time, root.data()));
   CHECK_FALSE(fl.ground_root(w.root.data(), w.features.data(), bent.data(), F, 0.0, root.data()));
+}
+
+TEST_CASE("the stream's root lowering keeps a real walk's root, and lowers it under bent knees",
+          "[infer][foot_lock][ground_root][stream]") {
+  const Walk w = walk("walk_elderly_001");
+  const Index lookahead = 15;
+  MatrixD roots;
+  // Against itself: nothing floats, nothing moves.
+  const MatrixD self = stream_lock_lowered(w, w.features, w.features, lookahead, roots);
+  const Index E = self.cols();
+  CHECK((roots - w.root.leftCols(E)).cwiseAbs().maxCoeff() < 1e-9);
+  CHECK((self - stream_lock(w, w.features, w.features, lookahead)).cwiseAbs().maxCoeff() < 1e-12);
+
+  // Knees bent by 0.25 rad: lowered about as the whole clip's ground_root lowers it.
+  const MatrixD bent = bend_knees(w, 0.25);
+  const MatrixD on_ground = stream_lock_lowered(w, w.features, bent, lookahead, roots);
+  const MatrixD on_content = stream_lock(w, w.features, bent, lookahead);
+  const Index F = w.features.cols();
+  infer::FootLockT<double> whole;
+  REQUIRE(whole.init(w.rig, F));
+  MatrixD whole_root(3, F);
+  REQUIRE(whole.ground_root(w.root.data(), w.features.data(), bent.data(), F, w.motion.frame_time,
+                            whole_root.data()));
+  const Eigen::RowVectorXd drop = w.root.row(1).leftCols(E) - roots.row(1);  // Y is up
+  const Eigen::RowVectorXd whole_drop = w.root.row(1).leftCols(E) - whole_root.row(1).leftCols(E);
+  // After the average's first second (30 frames: 5 time constants) the two agree.
+  const Index settled = 30;
+  // The average lags the centred one by about its time constant (6 frames),
+  // on a drop that varies by about 1.5 cm over a stride: about 1 cm at most.
+  const Eigen::RowVectorXd gap = (drop - whole_drop).tail(E - settled).cwiseAbs();
+  const double apart = gap.mean();
+  CHECK((roots.row(0) - w.root.row(0).leftCols(E)).cwiseAbs().maxCoeff() == 0);
+  CHECK((roots.row(2) - w.root.row(2).leftCols(E)).cwiseAbs().maxCoeff() == 0);
+  CHECK(drop.tail(E - settled).minCoeff() > 0.5);
+  CHECK(apart < 0.5);
+  CHECK(gap.maxCoeff() < 2.0);
+  // The legs turn less on the lowered root than on the content's, and the feet stay planted.
+  const Walk h = head(w, E);
+  const double turn_content = leg_turn(h, bent.leftCols(E), on_content).largest;
+  const double turn_ground = leg_turn(h, bent.leftCols(E), on_ground).largest;
+  // Horizontally the lowered root is the content's (only its height moves).
+  const Planted after = planted(h, h.features, on_ground);
+  std::printf(
+      "stream foot lock of a walk with bent knees: root lowered %.2f to %.2f cm after the first "
+      "second (whole-clip ground_root %.2f cm away on average, %.2f at most), legs turned up to "
+      "%.1f deg on the content's "
+      "root, %.1f deg on the lowered root; planted feet at %.2f cm/s\n",
+      drop.tail(E - settled).minCoeff(), drop.tail(E - settled).maxCoeff(), apart, gap.maxCoeff(),
+      turn_content * 180 / kPi, turn_ground * 180 / kPi, after.speed);
+  CHECK(turn_ground < 0.5 * turn_content);
+  CHECK(after.speed < 4);
 }
 
 TEST_CASE("the mean anchor turns a drifting standing take's legs less than the landing anchor",

@@ -152,6 +152,13 @@ NoAllocReport run_without_allocation(const std::vector<unsigned char>& checkpoin
           stream_lock.push(root.data() + 3 * t, content.data() + t * D, frame.data(), frame.data()),
           Code::kOk);
     }
+    // And with the root lowered (out_root).
+    stream_lock.reset();
+    float lowered[3];
+    for (Index t = 0; t < 40; ++t)
+      expect(stream_lock.push(root.data() + 3 * t, content.data() + t * D, frame.data(),
+                              frame.data(), nullptr, lowered),
+             Code::kOk);
     stream_lock.reset();
     expect(stream_lock.push(root.data(), bad.data(), frame.data(), frame.data()),
            Code::kNumericError);

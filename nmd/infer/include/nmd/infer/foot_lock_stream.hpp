@@ -25,6 +25,12 @@
 //        smoothstep weights as in the whole-clip lock (the ramp before s is
 //        shorter when the lookahead is: delay >= blend + 1 gives it whole);
 //   -> the leg solver both locks share (detail::lock_leg).
+// With out_root (push), the output frame's root is lowered first, as the
+// whole-clip lock's ground_root lowers it (nmd transfer's default), made
+// causal: the decoded feet's float over the content's planted height, in an
+// exponential average of blend + 1 frames instead of the centred average of
+// 2 blend + 1 (which needs the output's next frames), held while no foot is
+// planted; the pins stay on the content's root, the IK runs on the lowered one.
 // The whole-clip lock places an anchor knowing the output's whole stance;
 // this one knows the content's, which is why its result differs from
 // whole-clip locking (docs/grounding.md gives both on the same pairs).
@@ -85,9 +91,12 @@ class FootLockStreamT {
   // locked into out (D; may be `output`). Before the lookahead has filled
   // (t < lookahead) there is no output frame yet: `output` is not read and
   // *locked (optional) is false. The output frame's root is the content's,
-  // lookahead frames back (the caller keeps it, as with a Stream's frames).
-  Status push(const S* root, const S* content, const S* output, S* out,
-              bool* locked = nullptr) noexcept {
+  // lookahead frames back (the caller keeps it, as with a Stream's frames),
+  // unless out_root (3 floats, optional) is given: it then receives the
+  // output frame's root translation lowered so the decoded legs reach the
+  // ground unstraightened (lower_root), and the legs are locked on it.
+  Status push(const S* root, const S* content, const S* output, S* out, bool* locked = nullptr,
+              S* out_root = nullptr) noexcept {
     if (locked != nullptr) *locked = false;
     if (!ready_) return Status::failure(Code::kNotReady, "the foot lock is not initialised");
     if (root == nullptr || content == nullptr)
@@ -116,6 +125,7 @@ class FootLockStreamT {
     if (out != output) std::copy(output, output + D, out);
     const S* e_root = &root_[static_cast<std::size_t>(3 * slot(e))];
     detail::forward_kinematics(rig_, e_root, out, G_.data(), P_.data());
+    if (out_root != nullptr) lower_root(e, e_root, out_root);
     for (std::size_t l = 0; l < rig_.legs.size(); ++l) {
       detail::FootTarget<S> pins[2];
       for (int k = 0; k < 2; ++k) pins[k] = pin(2 * l + static_cast<std::size_t>(k), e, t);
@@ -135,6 +145,7 @@ class FootLockStreamT {
     frames_ = 0;
     miss_ = 0;
     locked_frames_ = 0;
+    root_drop_ = 0;
     for (Track& k : track_) k = Track{};
     std::fill(contact_.begin(), contact_.end(), static_cast<unsigned char>(0));
   }
@@ -148,6 +159,9 @@ class FootLockStreamT {
   // its pin, and the number of such frames.
   double largest_miss() const noexcept { return miss_; }
   Index locked_frames() const noexcept { return locked_frames_; }
+  // How far the last push with out_root lowered the root (length units, along
+  // the up axis; negative: raised).
+  double root_drop() const noexcept { return static_cast<double>(root_drop_); }
   // Bytes of the lock's buffers.
   std::size_t memory_bytes() const noexcept {
     return sizeof(Vec3) * (content_.size() + content_hip_.size() + P_.size()) +
@@ -194,6 +208,38 @@ class FootLockStreamT {
         track_[track].floor = std::min(track_[track].floor, p[rig_.up]);
       }
     }
+  }
+
+  // Output frame e's root lowered (FootLockT::ground_root, causally): with
+  // P_ the output's FK on the content's root,
+  //   d(e) = mean over the tracks planted at e of (P_up(e) - c_up(e)),
+  //   drop(e) = drop(e - 1) + (d(e) - drop(e - 1)) / (blend + 1),
+  // drop(e) = drop(e - 1) on a frame with no planted track, drop(-1) = 0 (the
+  // stream's first frames are its warm-up pass-through, whose feet are the
+  // content's: d = 0). The root's channels move by above_rotation^-1
+  // (-drop e_up), so the root and every joint move by -drop e_up in the
+  // world: P_ is shifted, the rotations are unchanged.
+  void lower_root(Index e, const S* e_root, S* out_root) noexcept {
+    const int up = rig_.up;
+    S sum = 0;
+    int planted = 0;
+    for (std::size_t l = 0; l < rig_.legs.size(); ++l) {
+      const int js[2] = {rig_.legs[l].foot, rig_.legs[l].toe};
+      for (int k = 0; k < 2; ++k) {
+        const std::size_t track = 2 * l + static_cast<std::size_t>(k);
+        if (!contact_[at(track, e)]) continue;
+        sum += P_[static_cast<std::size_t>(js[k])][up] - content_[at(track, e)][up];
+        ++planted;
+      }
+    }
+    if (planted > 0)
+      root_drop_ +=
+          (sum / static_cast<S>(planted) - root_drop_) / static_cast<S>(options_.blend + 1);
+    Vec3 e_up = Vec3::Zero();
+    e_up[up] = 1;
+    const Vec3 down = rig_.above_rotation.conjugate() * e_up;
+    for (int a = 0; a < 3; ++a) out_root[a] = e_root[a] - root_drop_ * down[a];
+    for (Vec3& p : P_) p[up] -= root_drop_;
   }
 
   // The contact label of frame f, once frame f + 1 is in (contacts::label's
@@ -337,6 +383,7 @@ class FootLockStreamT {
   FootLockOptions options_;
   Index lookahead_ = 1, ring_ = 3, frames_ = 0, locked_frames_ = 0;
   double frame_time_ = 1.0 / 30.0, miss_ = 0;
+  S root_drop_ = 0;                     // lower_root's drop(e)
   std::vector<Quat> G_;                 // J: world rotations of one frame
   std::vector<Vec3> P_;                 // J: world positions of one frame
   std::vector<Vec3> content_;           // tracks x ring: the content's foot joints
