@@ -124,10 +124,16 @@ void markdown_grounding(std::ostringstream& out, const EvalReport& r) {
     out << " " << opt_fixed(g.lean_side_abs, 2) << " | " << opt_fixed(g.lean_forward_abs, 2)
         << " | " << g.turn_pairs << " | " << opt_fixed(g.turn_error_max, 1) << " |\n";
   }
-  const char* loco[] = {"skate_planted", "skate_floor", "height_planted", "pace_content"};
+  // The sway too: a gait sways, a standing take's pelvis hardly moves, so
+  // over all pairs the ratio is dominated by the still takes' small
+  // denominators (docs/evaluation.md, "Grounding metrics").
+  const char* loco[] = {"skate_planted",  "skate_floor", "height_planted",
+                        "pace_content",   "sway_side",   "sway_forward"};
   out << "\nWalk/run pairs only (content clip walk, run, walk-turn-*):\n\n| row | pairs |";
   for (const char* n : loco) out << " " << n << " |";
-  out << "\n|---|---:|---:|---:|---:|---:|\n";
+  out << "\n|---|---:|";
+  for (std::size_t i = 0; i < std::size(loco); ++i) out << "---:|";
+  out << "\n";
   for (const RowResult& row : r.rows) {
     const GroundingSummary& g = row.grounding;
     if (g.pairs == 0) continue;
