@@ -97,6 +97,15 @@ TrainingData synthetic_data(const NmdConfig& c) {
   return d;
 }
 
+// A run that depends on its seed alone: one thread, no periodic checkpoints.
+TrainOptions exact_options(std::uint64_t seed) {
+  TrainOptions o;
+  o.seed = seed;
+  o.threads = 1;
+  o.checkpoint_minutes = 0;
+  return o;
+}
+
 std::vector<Matrix> values_of(Nmd& m) {
   std::vector<Matrix> v;
   for (ag::Param* p : m.params()) v.push_back(p->value);
@@ -177,10 +186,7 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
   c.confusable_contents = GENERATE(false, true);
   // And with a weight average, which the checkpoint carries beside the weights.
   c.ema_decay = GENERATE(0.0, 0.9);
-  TrainOptions o;
-  o.seed = 3;
-  o.threads = 1;
-  o.checkpoint_minutes = 0;
+  TrainOptions o = exact_options(3);
 
   o.out = temp_path("whole.safetensors");
   TrainingRun whole(synthetic_data(c), c, o);
@@ -232,11 +238,8 @@ TEST_CASE("an interrupted and resumed run equals an uninterrupted one", "[nmd][p
 TEST_CASE("the weight average follows its recurrence, and validation and export read it",
           "[nmd][pipeline][average]") {
   NmdConfig c = tiny_config(xia().data.layout.dim());
-  c.ema_decay = 0.5;  // below the warm-up's (1 + t) / (10 + t) from t = 8 on
-  TrainOptions o;
-  o.seed = 5;
-  o.threads = 1;
-  o.checkpoint_minutes = 0;
+  c.ema_decay = 0.5;  // the warm-up's (1 + t) / (10 + t) until t = 8, then 0.5
+  TrainOptions o = exact_options(5);
   o.out = temp_path("average.safetensors");
   TrainingRun run(synthetic_data(c), c, o);
   // The recurrence in double, from the weights after every iteration:
