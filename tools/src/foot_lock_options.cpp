@@ -23,7 +23,11 @@ void add_foot_lock_options(cxxopts::Options& options) {
       "foot-lock-anchor",
       "where a stance is pinned: 'mean' (where it moves the decoded foot least over the "
       "stance) or 'landing' (where the decoded foot lands)",
-      cxxopts::value<std::string>()->default_value("mean"));
+      cxxopts::value<std::string>()->default_value("mean"))(
+      "side-lean",
+      "the pelvis' mean sideways lean: 'content' (the content clip's, the root turned about "
+      "the forward axis before the lock) or 'model' (as decoded)",
+      cxxopts::value<std::string>()->default_value("model"));
 }
 
 void read_foot_lock_options(const cxxopts::ParseResult& a, TransferOptions& options) {
@@ -33,6 +37,10 @@ void read_foot_lock_options(const cxxopts::ParseResult& a, TransferOptions& opti
   const std::string anchor = a["foot-lock-anchor"].as<std::string>();
   if (anchor != "mean" && anchor != "landing")
     throw UsageError(cat("--foot-lock-anchor must be 'mean' or 'landing', got '", anchor, "'"));
+  const std::string lean = a["side-lean"].as<std::string>();
+  if (lean != "content" && lean != "model")
+    throw UsageError(cat("--side-lean must be 'content' or 'model', got '", lean, "'"));
+  options.keep_side_lean = lean == "content";
   options.foot_lock = a.count("no-foot-lock") == 0;
   options.foot_lock_height = a.count("foot-lock-planar") == 0;
   options.foot_lock_root = root == "lowered";

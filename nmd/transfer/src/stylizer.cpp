@@ -8,6 +8,7 @@
 
 #include "nmd/core/error.hpp"
 #include "nmd/infer/foot_lock.hpp"
+#include "nmd/infer/side_lean.hpp"
 #include "nmd/infer/style.hpp"
 #include "nmd/infer/window.hpp"
 #include "nmd/io/feature_convention.hpp"
@@ -298,18 +299,27 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
     root += shift;
   }
   MatrixD yq = yd.topRows(Q);
+  // The content clip's skeleton (its offsets, its constant channels from
+  // frame 0), for the side lean and the foot lock.
+  RigD rig;
+  if (options.foot_lock || options.keep_side_lean) {
+    const Timed t(in(&TransferTimings::rig));
+    try {
+      rig = make_rig(layout, content30.skeleton, content30.frame(0));
+    } catch (const ValueError& e) {
+      throw ValueError(
+          cat(what, ": foot lock: ", e.what(), " (--no-foot-lock --side-lean model turns it off)"));
+    }
+  }
+  if (options.keep_side_lean) {
+    const Timed t(in(&TransferTimings::foot_lock));
+    check(infer::keep_side_lean(rig, xq.data(), yq.data(), xq.cols(), yq.data()), what);
+  }
   if (options.foot_lock) {
-    // The content clip's contacts and skeleton (its offsets, its constant
-    // channels from frame 0), its root trajectory, which the output keeps.
+    // The content clip's contacts, its root trajectory, which the output keeps.
     infer::FootLockT<double>* lock = nullptr;
     {
       const Timed t(in(&TransferTimings::rig));
-      RigD rig;
-      try {
-        rig = make_rig(layout, content30.skeleton, content30.frame(0));
-      } catch (const ValueError& e) {
-        throw ValueError(cat(what, ": foot lock: ", e.what(), " (--no-foot-lock turns it off)"));
-      }
       infer::FootLockOptions lock_options;
       lock_options.pin_height = options.foot_lock_height;
       lock_options.anchor_mean = options.foot_lock_anchor_mean;

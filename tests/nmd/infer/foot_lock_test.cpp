@@ -12,6 +12,7 @@
 #include "nmd/core/foot_contacts.hpp"
 #include "nmd/infer/foot_lock.hpp"
 #include "nmd/infer/foot_lock_stream.hpp"
+#include "nmd/infer/side_lean.hpp"
 #include "nmd/io/bvh.hpp"
 #include "nmd/io/features.hpp"
 #include "nmd/io/kinematics.hpp"
@@ -618,4 +619,98 @@ TEST_CASE("the mean anchor turns a drifting standing take's legs less than the l
   CHECK(turn_mean < 0.8 * turn_landing);
   CHECK(pm.speed < 2);
   CHECK(pl.speed < 2);
+}
+
+namespace {
+
+// The pelvis' side and forward tilt per frame (radians) as nmd eval reads
+// them, from the joints' world positions: u = Spine - Hips, r the ground hip
+// line UpperLeg_R - UpperLeg_L (either order: the lean's sign only), fwd = Y x r.
+void pelvis_tilts(const Walk& w, const MatrixD& features, Eigen::RowVectorXd& side,
+                  Eigen::RowVectorXd& forward) {
+  int spine = -1;
+  for (int j = 1; j < static_cast<int>(w.rig.joints()); ++j)
+    if (w.rig.parents[static_cast<std::size_t>(j)] == 0 && j != w.rig.legs[0].upper &&
+        j != w.rig.legs[1].upper && spine < 0)
+      spine = j;
+  REQUIRE(spine > 0);
+  const MatrixD hips = joint_track(w, features, 0), top = joint_track(w, features, spine);
+  const MatrixD left = joint_track(w, features, w.rig.legs[0].upper);
+  const MatrixD right = joint_track(w, features, w.rig.legs[1].upper);
+  const Index F = features.cols();
+  side.resize(F);
+  forward.resize(F);
+  for (Index f = 0; f < F; ++f) {
+    const Vec3 u = top.col(f) - hips.col(f);
+    Vec3 r = right.col(f) - left.col(f);
+    r.y() = 0;
+    r.normalize();
+    const Vec3 fwd = Vec3::UnitY().cross(r);
+    side(f) = std::atan2(u.dot(r), u.y());
+    forward(f) = std::atan2(u.dot(fwd), u.y());
+  }
+}
+
+}  // namespace
+
+TEST_CASE("keeping the content's side lean takes a constant lean out and keeps the sway",
+          "[infer][side_lean]") {
+  const Walk w = walk("walk_normal_001");
+  const Index F = w.features.cols(), D = w.features.rows();
+  // Against itself nothing moves.
+  MatrixD out(D, F);
+  double delta = 1;
+  REQUIRE(
+      infer::keep_side_lean(w.rig, w.features.data(), w.features.data(), F, out.data(), &delta));
+  CHECK(std::abs(delta) < 1e-12);
+  CHECK((out - w.features).cwiseAbs().maxCoeff() < 1e-12);
+
+  // The walk leaned 3 degrees to one side, with a sway of 1 degree on top:
+  // the root turned about each frame's forward axis, in the world.
+  Eigen::RowVectorXd side, forward, side_leaned, forward_leaned, side_out, forward_out;
+  pelvis_tilts(w, w.features, side, forward);
+  MatrixD leaned = w.features;
+  const Quat base = w.rig.above_rotation * w.rig.pre[0];
+  const MatrixD left = joint_track(w, w.features, w.rig.legs[0].upper);
+  const MatrixD right = joint_track(w, w.features, w.rig.legs[1].upper);
+  for (Index f = 0; f < F; ++f) {
+    Vec3 r = right.col(f) - left.col(f);
+    r.y() = 0;
+    const Vec3 fwd = Vec3::UnitY().cross(r.normalized());
+    const double angle = (3.0 + std::sin(0.3 * static_cast<double>(f))) * kPi / 180;
+    const Quat q0(leaned(0, f), leaned(1, f), leaned(2, f), leaned(3, f));
+    const Quat q = base.conjugate() * Quat(Eigen::AngleAxisd(angle, fwd)) * base * q0;
+    leaned.col(f).head<4>() << q.w(), q.x(), q.y(), q.z();
+  }
+  pelvis_tilts(w, leaned, side_leaned, forward_leaned);
+  const double lean_before = (side_leaned - side).mean() * 180 / kPi;
+  REQUIRE(std::abs(lean_before) > 2.5);  // the construction leans (either way)
+
+  REQUIRE(infer::keep_side_lean(w.rig, w.features.data(), leaned.data(), F, out.data(), &delta));
+  pelvis_tilts(w, out, side_out, forward_out);
+  const double lean_after = (side_out - side).mean() * 180 / kPi;
+  const Eigen::RowVectorXd sway_leaned = side_leaned - side, sway_out = side_out - side;
+  const double sway_change =
+      ((sway_out.array() - sway_out.mean()) - (sway_leaned.array() - sway_leaned.mean()))
+          .abs()
+          .maxCoeff() *
+      180 / kPi;
+  const double forward_change = (forward_out - forward_leaned).cwiseAbs().maxCoeff() * 180 / kPi;
+  std::printf(
+      "side lean kept from the content: a walk leaned %.2f deg comes out at %.4f deg (removed "
+      "%.2f), its sway about the mean changed by %.4f deg at most, its forward tilt by %.4f\n",
+      lean_before, lean_after, delta * 180 / kPi, sway_change, forward_change);
+  CHECK(std::abs(lean_after) < 1e-3);
+  CHECK(sway_change < 0.01);
+  CHECK(forward_change < 0.05);
+  // Only the root's rotation changes.
+  CHECK((out.bottomRows(D - 4) - leaned.bottomRows(D - 4)).cwiseAbs().maxCoeff() == 0);
+
+  // Bad arguments are refused.
+  CHECK_FALSE(infer::keep_side_lean(w.rig, w.features.data(), leaned.data(), 0, out.data()));
+  CHECK_FALSE(infer::keep_side_lean<double>(w.rig, nullptr, leaned.data(), F, out.data()));
+  MatrixD bad = leaned;
+  bad(5, 3) = std::nan("");
+  CHECK(infer::keep_side_lean(w.rig, w.features.data(), bad.data(), F, out.data()).code ==
+        Code::kNumericError);
 }

@@ -15,6 +15,7 @@
 #include "nmd/infer/foot_lock_stream.hpp"
 #include "nmd/infer/model.hpp"
 #include "nmd/infer/session.hpp"
+#include "nmd/infer/side_lean.hpp"
 #include "nmd/infer/status.hpp"
 #include "nmd/infer/stream.hpp"
 #include "nmd/infer/stream_batch.hpp"

@@ -74,6 +74,10 @@ struct TransferOptions {
   // (FootLockOptions::anchor_mean, `--foot-lock-anchor mean`, the default);
   // off, at the output's landing spot (`--foot-lock-anchor landing`).
   bool foot_lock_anchor_mean = true;
+  // Before the lock, turn the root so that the output's mean sideways lean
+  // of the pelvis is the content clip's (infer/side_lean.hpp, `--side-lean
+  // content`); off (`--side-lean model`), the decoded lean.
+  bool keep_side_lean = false;
   // The output's root path and heading from the model (`nmd transfer --root
   // model`, a checkpoint with root channels): the decoded yaw rate and planar
   // velocity integrated from the content's first frame (integrate_root,
