@@ -206,33 +206,41 @@ int main(int argc, char** argv) {
   // behind the same stream. Its content is a standing pose (frame 0 held,
   // the root still): every foot joint is planted on every frame, so both
   // legs run their IK every frame, the lock's worst case. With the root
-  // lowered (push's out_root, nmd_stream_push_locked_root), as recommended.
-  Stats lock_frame, locked_stream;
+  // lowered (push's out_root, nmd_stream_push_locked_root), as recommended;
+  // beside it, on a copy of each frame, a second lock on the content's root
+  // (nmd_stream_push_locked), so the lowering's cost is a ratio of one run.
+  Stats lock_frame, locked_stream, lock_content_root;
   Index lock_locked = 0, lock_timed = 0;
   const bool has_lock = model.has_rig();
   if (has_lock) {
-    nmd::infer::FootLockStream lock;
-    if (!lock.init(model.rig(), stream.delay(), 1.0 / 30.0)) {
+    nmd::infer::FootLockStream lock, lock_kept;
+    if (!lock.init(model.rig(), stream.delay(), 1.0 / 30.0) ||
+        !lock_kept.init(model.rig(), stream.delay(), 1.0 / 30.0)) {
       std::fprintf(stderr, "nmd_bench_infer: foot lock init failed\n");
       return 1;
     }
     const float root[3] = {0.0f, 90.0f, 0.0f};
-    std::vector<float> styled(static_cast<std::size_t>(D));
+    std::vector<float> styled(static_cast<std::size_t>(D)), copy(styled.size());
     stream.reset();
-    std::vector<double> lock_us, both_us;
+    std::vector<double> lock_us, both_us, kept_us;
     for (Index t = 0; t < stream_frames; ++t) {
       const auto t0 = Clock::now();
       stream.push_frame(content.data() + t * D, styled.data());
+      copy = styled;
       const auto t1 = Clock::now();
       float lowered[3];
       lock.push(root, content.data(), styled.data(), styled.data(), nullptr, lowered);
       const auto t2 = Clock::now();
+      lock_kept.push(root, content.data(), copy.data(), copy.data());
+      const auto t3 = Clock::now();
       if (t < T) continue;
       lock_us.push_back(micros(t1, t2));
-      both_us.push_back(micros(t0, t2));
+      both_us.push_back(micros(t0, t1) + micros(t1, t2));
+      kept_us.push_back(micros(t2, t3));
     }
     lock_frame = stats(lock_us);
     locked_stream = stats(both_us);
+    lock_content_root = stats(kept_us);
     lock_locked = lock.locked_frames();
     lock_timed = stream_frames - stream.delay();  // the frames the lock emitted
   }
@@ -300,6 +308,7 @@ int main(int argc, char** argv) {
         "\"session_bytes\": %zu, \"stream_bytes\": %zu, \"lock_frame_median_us\": %.3f, "
         "\"lock_frame_p99_us\": %.3f, \"lock_frame_max_us\": %.3f, "
         "\"locked_stream_frame_median_us\": %.3f, \"locked_stream_frame_p99_us\": %.3f, "
+        "\"lock_content_root_frame_median_us\": %.3f, "
         "\"burst_frame_median_us\": %.3f, \"burst_frame_amortised_us\": %.3f, "
         "\"burst_window_frame_us\": %.3f, \"burst_other_frame_us\": %.3f, "
         "\"burst_frame_p99_us\": %.3f, \"burst_frame_max_us\": %.3f, "
@@ -313,10 +322,10 @@ int main(int argc, char** argv) {
         static_cast<long long>(T), static_cast<long long>(stream.hop()),
         static_cast<long long>(stream.delay()), model.weight_bytes(), session.memory_bytes(),
         stream.memory_bytes(), lock_frame.median, lock_frame.p99, lock_frame.max,
-        locked_stream.median, locked_stream.p99, burst_frame.median, burst_amortised.median,
-        burst_win.median, burst_plain.median, burst_frame.p99, burst_frame.max, even_frame.median,
-        even_amortised.median, even_frame.p99, even_frame.max, product_isa(), phase, even_phase,
-        burst_phase);
+        locked_stream.median, locked_stream.p99, lock_content_root.median, burst_frame.median,
+        burst_amortised.median, burst_win.median, burst_plain.median, burst_frame.p99,
+        burst_frame.max, even_frame.median, even_amortised.median, even_frame.p99, even_frame.max,
+        product_isa(), phase, even_phase, burst_phase);
     for (std::size_t k = 0; k < batches.size(); ++k) {
       const BatchRun& b = batches[k];
       std::printf(
@@ -359,9 +368,10 @@ int main(int argc, char** argv) {
     std::printf(
         "  stream foot lock (both legs locked on every frame, %lld of %lld ankle-frames fully): "
         "per frame median %.2f us, p99 %.2f us, max %.1f us; stream + lock median %.2f us, p99 "
-        "%.1f us\n",
+        "%.1f us; the same lock on the content's root (no lowering) median %.2f us, p99 %.2f us\n",
         static_cast<long long>(lock_locked), static_cast<long long>(2 * lock_timed),
-        lock_frame.median, lock_frame.p99, lock_frame.max, locked_stream.median, locked_stream.p99);
+        lock_frame.median, lock_frame.p99, lock_frame.max, locked_stream.median, locked_stream.p99,
+        lock_content_root.median, lock_content_root.p99);
   for (const BatchRun& b : batches)
     std::printf(
         "  stream batch of %3lld characters: per push median %9.1f us, p99 %9.1f us, max %9.1f "
