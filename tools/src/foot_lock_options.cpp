@@ -25,8 +25,10 @@ void add_foot_lock_options(cxxopts::Options& options) {
       "stance) or 'landing' (where the decoded foot lands)",
       cxxopts::value<std::string>()->default_value("mean"))(
       "side-lean",
-      "the pelvis' mean sideways lean: 'content' (the content clip's, the root turned about "
-      "the forward axis before the lock) or 'model' (as decoded)",
+      "the pelvis' mean sideways lean: 'content' (the content clip's, the whole body turned "
+      "about the root's forward axis before the lock), 'pelvis' (the content clip's, the pelvis "
+      "alone turned: the spine and upper legs keep their world rotations) or 'model' (as "
+      "decoded)",
       cxxopts::value<std::string>()->default_value("model"));
 }
 
@@ -38,9 +40,10 @@ void read_foot_lock_options(const cxxopts::ParseResult& a, TransferOptions& opti
   if (anchor != "mean" && anchor != "landing")
     throw UsageError(cat("--foot-lock-anchor must be 'mean' or 'landing', got '", anchor, "'"));
   const std::string lean = a["side-lean"].as<std::string>();
-  if (lean != "content" && lean != "model")
-    throw UsageError(cat("--side-lean must be 'content' or 'model', got '", lean, "'"));
-  options.keep_side_lean = lean == "content";
+  if (lean != "content" && lean != "pelvis" && lean != "model")
+    throw UsageError(cat("--side-lean must be 'content', 'pelvis' or 'model', got '", lean, "'"));
+  options.keep_side_lean = lean != "model";
+  options.side_lean_pelvis_only = lean == "pelvis";
   options.foot_lock = a.count("no-foot-lock") == 0;
   options.foot_lock_height = a.count("foot-lock-planar") == 0;
   options.foot_lock_root = root == "lowered";

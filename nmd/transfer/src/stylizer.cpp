@@ -313,7 +313,9 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
   }
   if (options.keep_side_lean) {
     const Timed t(in(&TransferTimings::foot_lock));
-    check(infer::keep_side_lean(rig, xq.data(), yq.data(), xq.cols(), yq.data()), what);
+    check(infer::keep_side_lean<double>(rig, xq.data(), yq.data(), xq.cols(), yq.data(), nullptr,
+                                        options.side_lean_pelvis_only),
+          what);
   }
   if (options.foot_lock) {
     // The content clip's contacts, its root trajectory, which the output keeps.

@@ -706,6 +706,29 @@ TEST_CASE("keeping the content's side lean takes a constant lean out and keeps t
   // Only the root's rotation changes.
   CHECK((out.bottomRows(D - 4) - leaned.bottomRows(D - 4)).cwiseAbs().maxCoeff() == 0);
 
+  // Pelvis only: the same lean taken out, and the root's children (spine,
+  // upper legs) keep their world rotations.
+  MatrixD pelvis(D, F);
+  REQUIRE(infer::keep_side_lean(w.rig, w.features.data(), leaned.data(), F, pelvis.data(), &delta,
+                                true));
+  Eigen::RowVectorXd side_pelvis, forward_pelvis;
+  pelvis_tilts(w, pelvis, side_pelvis, forward_pelvis);
+  CHECK(std::abs((side_pelvis - side).mean()) * 180 / kPi < 1e-3);
+  double turned = 0;  // the largest change of a root child's world rotation, radians
+  std::vector<Quat> Ga(static_cast<std::size_t>(w.rig.joints())), Gb(Ga.size());
+  std::vector<Vec3> Pa(Ga.size()), Pb(Ga.size());
+  for (Index f = 0; f < F; ++f) {
+    infer::detail::forward_kinematics(w.rig, w.root.col(f).data(), leaned.col(f).data(), Ga.data(),
+                                      Pa.data());
+    infer::detail::forward_kinematics(w.rig, w.root.col(f).data(), pelvis.col(f).data(), Gb.data(),
+                                      Pb.data());
+    for (Index c = 1; c < w.rig.joints(); ++c)
+      if (w.rig.parents[static_cast<std::size_t>(c)] == 0)
+        turned = std::max(turned, Ga[static_cast<std::size_t>(c)].angularDistance(
+                                      Gb[static_cast<std::size_t>(c)]));
+  }
+  CHECK(turned < 1e-9);
+
   // Bad arguments are refused.
   CHECK_FALSE(infer::keep_side_lean(w.rig, w.features.data(), leaned.data(), 0, out.data()));
   CHECK_FALSE(infer::keep_side_lean<double>(w.rig, nullptr, leaned.data(), F, out.data()));

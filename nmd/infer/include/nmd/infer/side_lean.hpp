@@ -24,6 +24,10 @@
 // root's position with the pelvis, and the foot lock after it (foot_lock.hpp)
 // plants the feet. The legs' order does not matter (swapped, s and delta
 // change sign together with fwd).
+// With pelvis_only the root's children (the spine, the upper legs) keep their
+// world rotations: q_c' = pre_c^-1 (G'^-1 G) pre_c q_c, so that G_c' =
+// G' pre_c q_c' = G pre_c q_c and only the pelvis itself tilts (the upper
+// body and the legs are moved, not turned).
 //
 // Header-only like the rest of nmd::infer; noexcept and allocation-free.
 // Dimensions: J rotating joints, D = 4 J, F frames; quaternions (w, x, y, z).
@@ -37,12 +41,13 @@ namespace nmd::infer {
 
 // out (frames x D) = `output` with the root's rotation turned so that its
 // mean side tilt is `content`'s (frames x D each; out may be `output`).
-// *delta (optional) receives the side lean removed, in radians. Fails on a
+// *delta (optional) receives the side lean removed, in radians; pelvis_only:
+// the root's children keep their world rotations (above). Fails on a
 // rig without two legs or a spine joint (a child of the root that is not a
 // leg's upper joint), on null pointers, non-finite input or frames < 1.
 template <class S>
 Status keep_side_lean(const RigT<S>& rig, const S* content, const S* output, Index frames, S* out,
-                      S* delta = nullptr) noexcept {
+                      S* delta = nullptr, bool pelvis_only = false) noexcept {
   using Vec3 = typename RigT<S>::Vec3;
   using Quat = typename RigT<S>::Quat;
   if (const Status s = rig.check(); !s) return s;
@@ -97,15 +102,28 @@ Status keep_side_lean(const RigT<S>& rig, const S* content, const S* output, Ind
     if (r.squaredNorm() == 0) continue;
     const Vec3 fwd = e_up.cross(r);
     const Quat turn(Eigen::AngleAxis<S>(-d, fwd));
-    const Quat next = (base.conjugate() * turn * base * Quat(q[0], q[1], q[2], q[3])).normalized();
-    // The same hemisphere as the decoded quaternion (the features' sign
-    // convention is continuity within a clip: the turn is small).
-    const S sign =
-        next.w() * q[0] + next.x() * q[1] + next.y() * q[2] + next.z() * q[3] < 0 ? -1 : 1;
-    q[0] = sign * next.w();
-    q[1] = sign * next.x();
-    q[2] = sign * next.y();
-    q[3] = sign * next.z();
+    const Quat q0 = Quat(q[0], q[1], q[2], q[3]).normalized();
+    const Quat next = (base.conjugate() * turn * base * q0).normalized();
+    // Written in the same hemisphere as the decoded quaternion (the features'
+    // sign convention is continuity within a clip: the turn is small).
+    auto put = [](const Quat& x, S* to) {
+      const S sign = x.w() * to[0] + x.x() * to[1] + x.y() * to[2] + x.z() * to[3] < 0 ? -1 : 1;
+      to[0] = sign * x.w();
+      to[1] = sign * x.x();
+      to[2] = sign * x.y();
+      to[3] = sign * x.z();
+    };
+    put(next, q);
+    if (!pelvis_only) continue;
+    const Quat undo = next.conjugate() * q0;  // G'^-1 G: base cancels
+    for (Index c = 1; c < rig.joints(); ++c) {
+      if (rig.parents[static_cast<std::size_t>(c)] != 0) continue;
+      const Quat& pre = rig.pre[static_cast<std::size_t>(c)];
+      S* qc = q + 4 * c;
+      put((pre.conjugate() * undo * pre * Quat(qc[0], qc[1], qc[2], qc[3]).normalized())
+              .normalized(),
+          qc);
+    }
   }
   return Status::success();
 }

@@ -78,6 +78,9 @@ struct TransferOptions {
   // of the pelvis is the content clip's (infer/side_lean.hpp, `--side-lean
   // content`); off (`--side-lean model`), the decoded lean.
   bool keep_side_lean = false;
+  // With keep_side_lean: only the pelvis tilts, the spine and the upper legs
+  // keep their world rotations (`--side-lean pelvis`).
+  bool side_lean_pelvis_only = false;
   // The output's root path and heading from the model (`nmd transfer --root
   // model`, a checkpoint with root channels): the decoded yaw rate and planar
   // velocity integrated from the content's first frame (integrate_root,
