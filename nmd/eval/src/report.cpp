@@ -127,8 +127,8 @@ void markdown_grounding(std::ostringstream& out, const EvalReport& r) {
   // The sway too: a gait sways, a standing take's pelvis hardly moves, so
   // over all pairs the ratio is dominated by the still takes' small
   // denominators (docs/evaluation.md, "Grounding metrics").
-  const char* loco[] = {"skate_planted",  "skate_floor", "height_planted",
-                        "pace_content",   "sway_side",   "sway_forward"};
+  const char* loco[] = {"skate_planted", "skate_floor", "height_planted",
+                        "pace_content",  "sway_side",   "sway_forward"};
   out << "\nWalk/run pairs only (content clip walk, run, walk-turn-*):\n\n| row | pairs |";
   for (const char* n : loco) out << " " << n << " |";
   out << "\n|---|---:|";

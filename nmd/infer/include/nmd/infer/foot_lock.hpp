@@ -128,6 +128,19 @@ void forward_kinematics(const RigT<S>& rig, const S* root_translation, const S* 
   }
 }
 
+// The step of the root's translation channels that moves the root by one
+// unit up in the world: the channels are turned by the static transform
+// above the root (world = above_rotation x + above_translation), so it is
+// above_rotation^-1 e_up, the up channel alone when nothing above the root
+// turns it (Bandai-Namco's joint_Root). Lowering the root by d moves its
+// channels by -d times this.
+template <class S>
+typename RigT<S>::Vec3 root_channels_up(const RigT<S>& rig) noexcept {
+  typename RigT<S>::Vec3 e_up = RigT<S>::Vec3::Zero();
+  e_up[rig.up] = 1;
+  return rig.above_rotation.conjugate() * e_up;
+}
+
 template <class S>
 S clamp_unit(S x) noexcept {
   return std::min(S(1), std::max(S(-1), x));
@@ -539,13 +552,8 @@ class FootLockT {
     }
     if (root_out != root_translation)
       std::copy(root_translation, root_translation + 3 * frames, root_out);
-    // d is along the world's up axis; the root's channels are turned by the
-    // static transform above it (world = above_rotation x + ...), so the
-    // channels move by above_rotation^-1 (-d e_up): the up channel alone
-    // when nothing above the root turns it (Bandai-Namco's joint_Root).
-    Vec3 e_up = Vec3::Zero();
-    e_up[up] = 1;
-    const Vec3 down = rig_.above_rotation.conjugate() * e_up;
+    // d is along the world's up axis (detail::root_channels_up).
+    const Vec3 down = detail::root_channels_up(rig_);
     for (Index f = 0; f < frames; ++f)
       for (int a = 0; a < 3; ++a)
         root_out[3 * f + a] -= smooth[static_cast<std::size_t>(f)] * down[a];

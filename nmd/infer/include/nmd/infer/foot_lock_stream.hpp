@@ -80,6 +80,7 @@ class FootLockStreamT {
     root_.assign(3 * R, S(0));
     track_.assign(tracks, Track{});
     detail::leg_reach(rig, options.reach_epsilon, reach_);
+    root_up_ = detail::root_channels_up(rig);
     ready_ = true;
     reset();
     return Status::success();
@@ -216,9 +217,9 @@ class FootLockStreamT {
   //   drop(e) = drop(e - 1) + (d(e) - drop(e - 1)) / (blend + 1),
   // drop(e) = drop(e - 1) on a frame with no planted track, drop(-1) = 0 (the
   // stream's first frames are its warm-up pass-through, whose feet are the
-  // content's: d = 0). The root's channels move by above_rotation^-1
-  // (-drop e_up), so the root and every joint move by -drop e_up in the
-  // world: P_ is shifted, the rotations are unchanged.
+  // content's: d = 0). The root's channels move by -drop root_up_
+  // (detail::root_channels_up), so the root and every joint move by
+  // -drop e_up in the world: P_ is shifted, the rotations are unchanged.
   void lower_root(Index e, const S* e_root, S* out_root) noexcept {
     const int up = rig_.up;
     S sum = 0;
@@ -235,10 +236,7 @@ class FootLockStreamT {
     if (planted > 0)
       root_drop_ +=
           (sum / static_cast<S>(planted) - root_drop_) / static_cast<S>(options_.blend + 1);
-    Vec3 e_up = Vec3::Zero();
-    e_up[up] = 1;
-    const Vec3 down = rig_.above_rotation.conjugate() * e_up;
-    for (int a = 0; a < 3; ++a) out_root[a] = e_root[a] - root_drop_ * down[a];
+    for (int a = 0; a < 3; ++a) out_root[a] = e_root[a] - root_drop_ * root_up_[a];
     for (Vec3& p : P_) p[up] -= root_drop_;
   }
 
@@ -384,6 +382,7 @@ class FootLockStreamT {
   Index lookahead_ = 1, ring_ = 3, frames_ = 0, locked_frames_ = 0;
   double frame_time_ = 1.0 / 30.0, miss_ = 0;
   S root_drop_ = 0;                     // lower_root's drop(e)
+  Vec3 root_up_ = Vec3::Zero();         // detail::root_channels_up(rig_)
   std::vector<Quat> G_;                 // J: world rotations of one frame
   std::vector<Vec3> P_;                 // J: world positions of one frame
   std::vector<Vec3> content_;           // tracks x ring: the content's foot joints

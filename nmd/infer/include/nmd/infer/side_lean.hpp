@@ -94,6 +94,15 @@ Status keep_side_lean(const RigT<S>& rig, const S* content, const S* output, Ind
   if (delta != nullptr) *delta = d;
   Vec3 e_up = Vec3::Zero();
   e_up[up] = 1;
+  // x written over `to` in its hemisphere (the features' sign convention is
+  // continuity within a clip: the turn is small).
+  auto put = [](const Quat& x, S* to) {
+    const S sign = x.w() * to[0] + x.x() * to[1] + x.y() * to[2] + x.z() * to[3] < 0 ? -1 : 1;
+    to[0] = sign * x.w();
+    to[1] = sign * x.x();
+    to[2] = sign * x.y();
+    to[3] = sign * x.z();
+  };
   for (Index f = 0; f < frames; ++f) {
     if (out != output) std::copy(output + f * D, output + (f + 1) * D, out + f * D);
     S* q = out + f * D;
@@ -104,15 +113,6 @@ Status keep_side_lean(const RigT<S>& rig, const S* content, const S* output, Ind
     const Quat turn(Eigen::AngleAxis<S>(-d, fwd));
     const Quat q0 = Quat(q[0], q[1], q[2], q[3]).normalized();
     const Quat next = (base.conjugate() * turn * base * q0).normalized();
-    // Written in the same hemisphere as the decoded quaternion (the features'
-    // sign convention is continuity within a clip: the turn is small).
-    auto put = [](const Quat& x, S* to) {
-      const S sign = x.w() * to[0] + x.x() * to[1] + x.y() * to[2] + x.z() * to[3] < 0 ? -1 : 1;
-      to[0] = sign * x.w();
-      to[1] = sign * x.x();
-      to[2] = sign * x.y();
-      to[3] = sign * x.z();
-    };
     put(next, q);
     if (!pelvis_only) continue;
     const Quat undo = next.conjugate() * q0;  // G'^-1 G: base cancels
