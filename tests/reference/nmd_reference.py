@@ -39,6 +39,7 @@ class NmdConfig:
     w_vel: float = 0.0                # weight of the velocity (frame-difference) MSE
     kl_per_window: bool = False       # the KL summed over a window's n codes
     w_swap: float = 0.0               # weight of the swapped-code term
+    swap_keep: float = 1.0            # weight of its keep-the-content part
     w_style_adv: float = 0.0          # weight of the style adversary's confusion term
     style_classes: int = 0            # K styles of the style classifier D (0: no D)
     w_foot: float = 0.0               # weight of the foot-speed term (foot_velocity_loss)
@@ -261,10 +262,10 @@ def swap_partners(styles, contents):
     return torch.tensor(out, dtype=torch.long)
 
 
-def swap_loss(model, batch, mu, zc, zs, partners, n):
+def swap_loss(model, batch, mu, zc, zs, partners, n, keep=1.0):
     """L_swap: decode a's content code with b(a)'s style code, re-encode; keep the
-    content (cos with mu), take the style (cos with z_s[b]), and decode the
-    re-encoded content with a's own style back to a (MSE)."""
+    content (cos with mu, weighed by keep), take the style (cos with z_s[b]), and
+    decode the re-encoded content with a's own style back to a (MSE)."""
     frames = batch.shape[0]
     zs_taken = zs[partners]
     y = model.main_decoder(torch.cat([zc, zs_taken.repeat(n, 1)], dim=1), frames)
@@ -274,7 +275,7 @@ def swap_loss(model, batch, mu, zc, zs, partners, n):
     taken = F.cosine_similarity(s_y, zs_taken, dim=1)
     cycle = F.mse_loss(model.main_decoder(torch.cat([mu_y, zs.repeat(n, 1)], dim=1), frames),
                        batch)
-    return (1 - kept).mean() + (1 - taken).mean() + cycle
+    return keep * (1 - kept).mean() + (1 - taken).mean() + cycle
 
 
 def _grads(params_by_name, names):
@@ -350,7 +351,8 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_sty
         out["contact"] = contact.detach()
     if cfg.w_swap > 0:
         swap = swap_loss(model, batch, mu, zc, zs, swap_partners(trip["styles"].tolist(),
-                                                                 trip["contents"].tolist()), n)
+                                                                 trip["contents"].tolist()), n,
+                         cfg.swap_keep)
         total = total + cfg.w_swap * swap
     if cfg.w_style_adv > 0:
         # Cross-entropy of D's softmax against the uniform distribution over the K styles.

@@ -224,6 +224,7 @@ std::string config_summary(const std::string& path) {
                                "w_vel",
                                "kl_per_window",
                                "w_swap",
+                               "swap_keep",
                                "w_foot",
                                "w_style_adv",
                                "confusable_contents",

@@ -117,6 +117,11 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "window of another style, then ask the re-encoded result to keep the content, take the "
       "style and decode back to the window (an iteration costs about twice as much)",
       cxxopts::value<double>()->default_value("0"))(
+      "swap-keep",
+      "with --w-swap: weight of its keep-the-content part (the re-encoded result's content "
+      "code against the window's own, which carries the window's style too); 0 leaves the "
+      "content to the cycle back to the window",
+      cxxopts::value<double>()->default_value("1"))(
       "w-style-adv",
       "weight of the style adversary's confusion term: a linear classifier learns the style "
       "from the content code in its own phase, and the content encoder is trained to leave it "
@@ -191,6 +196,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.w_vel = a["w-vel"].as<double>();
   c.model.kl_per_window = a.count("kl-per-window") != 0;
   c.model.w_swap = a["w-swap"].as<double>();
+  c.model.swap_keep = a["swap-keep"].as<double>();
   c.model.w_style_adv = a["w-style-adv"].as<double>();
   c.model.w_foot = a["w-foot"].as<double>();
   c.model.confusable_contents = a.count("confusable-contents") != 0;
@@ -259,6 +265,7 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   same("content-temperature", had.content_temperature, g.content_temperature);
   same("w-vel", had.w_vel, g.w_vel);
   same("w-swap", had.w_swap, g.w_swap);
+  same("swap-keep", had.swap_keep, g.swap_keep);
   same("w-style-adv", had.w_style_adv, g.w_style_adv);
   same("w-foot", had.w_foot, g.w_foot);
   c.model.w_foot = had.w_foot;  // the resumed run's term decides whether contacts load

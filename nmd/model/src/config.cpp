@@ -50,6 +50,8 @@ void NmdConfig::validate() const {
           "only with the supervised contrastive loss (content_temperature > 0)");
   require(std::isfinite(w_vel) && w_vel >= 0, "w_vel", w_vel, "a finite weight >= 0");
   require(std::isfinite(w_swap) && w_swap >= 0, "w_swap", w_swap, "a finite weight >= 0");
+  require(std::isfinite(swap_keep) && swap_keep >= 0, "swap_keep", swap_keep,
+          "a finite weight >= 0");
   require(std::isfinite(w_style_adv) && w_style_adv >= 0, "w_style_adv", w_style_adv,
           "a finite weight >= 0");
   require(std::isfinite(w_foot) && w_foot >= 0, "w_foot", w_foot, "a finite weight >= 0");

@@ -139,12 +139,19 @@ ag::Var TrainStep::swap_loss(ag::Var x, ag::Var mu, ag::Var z_c, ag::Var z_s,
   const ag::Var y = model_.decode_main(z_c, z_s_taken);  // D x (T B), the swapped decode
   const ag::Var mu_y = model_.encode_content(y, b).mu;   // C x (n B)
   const ag::Var s_y = model_.encode_style(y, b);         // S x B
-  const ag::Var kept = ag::cosine_similarity_cols(model_.flatten_segments(mu_y),
-                                                  model_.flatten_segments(mu));  // 1 x B
-  const ag::Var taken = ag::cosine_similarity_cols(s_y, z_s_taken);              // 1 x B
-  const ag::Var cycle = ag::mse(model_.decode_main(mu_y, z_s), x);  // back to a, a's own style
-  // mean_a (1 - kept_a) + mean_a (1 - taken_a) = 2 - mean_a (kept_a + taken_a)
-  return ag::add(ag::add_scalar(ag::scale(ag::mean_all(ag::add(kept, taken)), -1), 2), cycle);
+  const ag::Var taken = ag::cosine_similarity_cols(s_y, z_s_taken);  // 1 x B
+  const ag::Var cycle = ag::mse(model_.decode_main(mu_y, z_s), x);   // back to a, a's own style
+  // mean_a (1 - taken_a) + cycle
+  ag::Var loss = ag::add(ag::add_scalar(ag::scale(ag::mean_all(taken), -1), 1), cycle);
+  const double keep = model_.config().swap_keep;
+  if (keep > 0) {
+    const ag::Var kept = ag::cosine_similarity_cols(model_.flatten_segments(mu_y),
+                                                    model_.flatten_segments(mu));  // 1 x B
+    // + keep mean_a (1 - kept_a) = keep - keep mean_a kept_a
+    const Scalar k = static_cast<Scalar>(keep);
+    loss = ag::add(loss, ag::add_scalar(ag::scale(ag::mean_all(kept), -k), k));
+  }
+  return loss;
 }
 
 void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Triplets& triplets,

@@ -60,6 +60,7 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.kl_per_window = fl("kl_per_window") != 0;
   c.content_cross_style = fl("content_cross_style") != 0;
   c.w_swap = fl("w_swap");
+  c.swap_keep = fl("swap_keep");
   c.w_style_adv = fl("w_style_adv");
   c.style_classes = ix("style_classes");
   c.w_foot = fl("w_foot");
@@ -287,6 +288,13 @@ TEST_CASE("the cross-style supervised contrastive L_cont matches PyTorch", "[nmd
 TEST_CASE("the swapped-code term matches PyTorch, with the supervised contrastive L_cont",
           "[nmd][train_step][swap]") {
   const Worst w = run_case("step_tiny_swap.txt", 1);
+  INFO("worst relative error of losses, norms, gradients " << w.rel);
+  CHECK(w.rel < kTol);
+}
+
+TEST_CASE("the swapped-code term with its keep-the-content part weighed down matches PyTorch",
+          "[nmd][train_step][swap]") {
+  const Worst w = run_case("step_tiny_swap_keep.txt", 1);
   INFO("worst relative error of losses, norms, gradients " << w.rel);
   CHECK(w.rel < kTol);
 }

@@ -338,6 +338,8 @@ TEST_CASE("checkpoint metadata is parsed strictly and sizes are bounded",
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).hidden == 64);
   // A checkpoint written before a lever has no key for it: the lever is off.
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).w_swap == 0);
+  // ... or the swapped-code term as it was before --swap-keep: whole.
+  REQUIRE(config_from_metadata({{"config.hidden", "64"}}).swap_keep == 1);
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).w_style_adv == 0);
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).style_classes == 0);
   REQUIRE(config_from_metadata({{"config.hidden", "64"}}).w_foot == 0);
@@ -346,7 +348,11 @@ TEST_CASE("checkpoint metadata is parsed strictly and sizes are bounded",
   REQUIRE(config_from_metadata(config_to_metadata(feet)).w_foot == 0.125);
   NmdConfig swapped;
   swapped.w_swap = 0.25;
+  swapped.swap_keep = 0;
   REQUIRE(config_from_metadata(config_to_metadata(swapped)).w_swap == 0.25);
+  REQUIRE(config_from_metadata(config_to_metadata(swapped)).swap_keep == 0);
+  swapped.swap_keep = -0.5;
+  REQUIRE_THROWS_AS(swapped.validate(), nmd::UsageError);
   NmdConfig adversary;
   adversary.w_style_adv = 0.5;
   adversary.style_classes = 7;

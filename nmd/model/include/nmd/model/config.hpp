@@ -54,6 +54,11 @@ struct NmdConfig {
   // content, take the style, and decode back to the window with its own style
   // code. 0: G_M sees matched codes only.
   double w_swap = 0;
+  // Weight, inside the swapped-code term, of its first part: the re-encoded
+  // result keeping the window's own content code (1 - cos(mu', mu)). That
+  // code carries the window's style too, so keeping it pulls the result back
+  // to the old style; 0 leaves the content to the cycle back to the window.
+  double swap_keep = 1;
   // Weight of the style adversary's confusion term (train_step.hpp): a linear
   // style classifier D reads each window's flattened content means, is
   // trained in its own phase to name the window's style, and the coupled

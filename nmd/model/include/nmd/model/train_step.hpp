@@ -9,7 +9,7 @@
 //     KL weighed per window); L_swap, with b(a) a's partner of another style
 //     (swap_partners) and y = G_M(z_c, z_s[b]) the swapped decode, mean over
 //     windows a of
-//       (1 - cos(mu'_a, mu_a)) + (1 - cos(s'_a, z_s[b(a)]))
+//       swap_keep (1 - cos(mu'_a, mu_a)) + (1 - cos(s'_a, z_s[b(a)]))
 //     plus MSE(G_M(mu', z_s), M), where mu' = E_C(y).mu and s' = E_S(y) (the
 //     content codes compared as one vector per window);
 //     L_foot, the foot-speed term (foot_kinematics.hpp, foot_velocity_loss):
