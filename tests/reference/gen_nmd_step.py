@@ -16,7 +16,8 @@ codes, the supervised contrastive L_cont, the velocity term and the KL per
 window), step_tiny_cross_style.txt (4 codes, that L_cont with its positives in
 other styles only), step_tiny_swap.txt (4 codes, the swapped-code term with the
 supervised contrastive L_cont), step_tiny_swap_keep.txt (the same with its
-keep-the-content part weighed 0.25, --swap-keep), step_tiny_style_adv.txt (4 codes, the style
+keep-the-content part weighed 0.25, --swap-keep), step_tiny_swap_fixed.txt (the
+swap with its re-encoders fixed, --swap-fixed-encoders), step_tiny_style_adv.txt (4 codes, the style
 adversary's phase and confusion term, with the supervised contrastive L_cont),
 step_tiny_foot.txt (the foot-speed term: a two-legged skeleton over the 3
 rotating joints, its statistics, and each iteration's contacts, with 4 codes
@@ -51,7 +52,7 @@ CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "trip
                "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
                "use_neutral_decoder", "use_clustering", "content_segments",
                "content_temperature", "w_vel", "kl_per_window", "content_cross_style", "w_swap",
-               "swap_keep", "w_style_adv", "style_classes", "w_foot", "contact_channels", "w_contact"]
+               "swap_keep", "swap_fixed_encoders", "w_style_adv", "style_classes", "w_foot", "contact_channels", "w_contact"]
 
 
 def tiny_foot_skeleton(cfg, gen):
@@ -174,6 +175,9 @@ def main():
         # Its keep-the-content part weighed down (docs/training.md, --swap-keep).
         "step_tiny_swap_keep": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
                                           w_swap=0.5, swap_keep=0.25), 1, False),
+        # Its re-encoders fixed judges (--swap-fixed-encoders).
+        "step_tiny_swap_fixed": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
+                                           w_swap=0.5, swap_fixed_encoders=True), 1, False),
         # The style adversary D (its phase and the confusion term), K = the 2 styles.
         "step_tiny_style_adv": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
                                           w_style_adv=0.5, style_classes=2), 1, False),

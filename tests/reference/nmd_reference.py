@@ -8,6 +8,7 @@ is D x (T*B) with step t in columns [t*B, (t+1)*B) (to_columns / from_columns).
 The module tree is built so that model.state_dict() keys are the checkpoint
 names: content_encoder.lstm.weight_ih_l0, ..., neutral_decoder.out.bias.
 """
+import copy
 import dataclasses
 
 import torch
@@ -40,6 +41,7 @@ class NmdConfig:
     kl_per_window: bool = False       # the KL summed over a window's n codes
     w_swap: float = 0.0               # weight of the swapped-code term
     swap_keep: float = 1.0            # weight of its keep-the-content part
+    swap_fixed_encoders: bool = False  # its re-encoders take no gradient from it
     w_style_adv: float = 0.0          # weight of the style adversary's confusion term
     style_classes: int = 0            # K styles of the style classifier D (0: no D)
     w_foot: float = 0.0               # weight of the foot-speed term (foot_velocity_loss)
@@ -262,15 +264,30 @@ def swap_partners(styles, contents):
     return torch.tensor(out, dtype=torch.long)
 
 
-def swap_loss(model, batch, mu, zc, zs, partners, n, keep=1.0):
-    """L_swap: decode a's content code with b(a)'s style code, re-encode; keep the
+def fixed(module):
+    """A copy of module whose weights take no gradient, so that none reaches the
+    module's own from what the copy computes (its input's still does). A copy,
+    not torch.nn.utils.stateless.functional_call: nn.LSTM keeps references to its
+    original weights, which that call does not replace."""
+    frozen = copy.deepcopy(module)
+    for p in frozen.parameters():
+        p.requires_grad_(False)
+    return frozen
+
+
+def swap_loss(model, batch, mu, zc, zs, partners, n, keep=1.0, fixed_encoders=False):
+    """L_swap: decode a's content code with b(a)'s style code, re-encode (with
+    fixed_encoders, by encoders whose weights take no gradient from it); keep the
     content (cos with mu, weighed by keep), take the style (cos with z_s[b]), and
     decode the re-encoded content with a's own style back to a (MSE)."""
     frames = batch.shape[0]
     zs_taken = zs[partners]
     y = model.main_decoder(torch.cat([zc, zs_taken.repeat(n, 1)], dim=1), frames)
-    mu_y, _ = model.content_encoder(y)
-    s_y = model.style_encoder(y)
+    content_encoder, style_encoder = model.content_encoder, model.style_encoder
+    if fixed_encoders:
+        content_encoder, style_encoder = fixed(content_encoder), fixed(style_encoder)
+    mu_y, _ = content_encoder(y)
+    s_y = style_encoder(y)
     kept = F.cosine_similarity(flatten_segments(mu_y, n), flatten_segments(mu, n), dim=1)
     taken = F.cosine_similarity(s_y, zs_taken, dim=1)
     cycle = F.mse_loss(model.main_decoder(torch.cat([mu_y, zs.repeat(n, 1)], dim=1), frames),
@@ -352,7 +369,7 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_sty
     if cfg.w_swap > 0:
         swap = swap_loss(model, batch, mu, zc, zs, swap_partners(trip["styles"].tolist(),
                                                                  trip["contents"].tolist()), n,
-                         cfg.swap_keep)
+                         cfg.swap_keep, cfg.swap_fixed_encoders)
         total = total + cfg.w_swap * swap
     if cfg.w_style_adv > 0:
         # Cross-entropy of D's softmax against the uniform distribution over the K styles.

@@ -225,6 +225,7 @@ std::string config_summary(const std::string& path) {
                                "kl_per_window",
                                "w_swap",
                                "swap_keep",
+                               "swap_fixed_encoders",
                                "w_foot",
                                "w_style_adv",
                                "confusable_contents",

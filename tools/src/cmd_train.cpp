@@ -122,6 +122,9 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "code against the window's own, which carries the window's style too); 0 leaves the "
       "content to the cycle back to the window",
       cxxopts::value<double>()->default_value("1"))(
+      "swap-fixed-encoders",
+      "with --w-swap: the encoders that re-encode the swapped decode take no gradient from the "
+      "term (fixed judges), so the decode itself must take the style")(
       "w-style-adv",
       "weight of the style adversary's confusion term: a linear classifier learns the style "
       "from the content code in its own phase, and the content encoder is trained to leave it "
@@ -197,6 +200,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.kl_per_window = a.count("kl-per-window") != 0;
   c.model.w_swap = a["w-swap"].as<double>();
   c.model.swap_keep = a["swap-keep"].as<double>();
+  c.model.swap_fixed_encoders = a.count("swap-fixed-encoders") != 0;
   c.model.w_style_adv = a["w-style-adv"].as<double>();
   c.model.w_foot = a["w-foot"].as<double>();
   c.model.confusable_contents = a.count("confusable-contents") != 0;
@@ -274,6 +278,10 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   if (c.given_option("content-cross-style") && !had.content_cross_style)
     throw UsageError(cat("--content-cross-style: the resumed checkpoint ", c.resume,
                          " takes every same-content window as a positive; start a new run "
+                         "without --resume"));
+  if (c.given_option("swap-fixed-encoders") && !had.swap_fixed_encoders)
+    throw UsageError(cat("--swap-fixed-encoders: the resumed checkpoint ", c.resume,
+                         " trains the encoders on the swapped-code term; start a new run "
                          "without --resume"));
   if (c.given_option("confusable-contents") && !had.confusable_contents)
     throw UsageError(cat("--confusable-contents: the resumed checkpoint ", c.resume,

@@ -52,6 +52,8 @@ void NmdConfig::validate() const {
   require(std::isfinite(w_swap) && w_swap >= 0, "w_swap", w_swap, "a finite weight >= 0");
   require(std::isfinite(swap_keep) && swap_keep >= 0, "swap_keep", swap_keep,
           "a finite weight >= 0");
+  require(!swap_fixed_encoders || w_swap > 0, "swap_fixed_encoders", swap_fixed_encoders,
+          "only with the swapped-code term (w_swap > 0)");
   require(std::isfinite(w_style_adv) && w_style_adv >= 0, "w_style_adv", w_style_adv,
           "a finite weight >= 0");
   require(std::isfinite(w_foot) && w_foot >= 0, "w_foot", w_foot, "a finite weight >= 0");

@@ -172,6 +172,10 @@ std::vector<ag::Param*> Nmd::coupled_params() {
   return joined(content_encoder_.params(), style_encoder_.params(), main_decoder_.params());
 }
 
+std::vector<ag::Param*> Nmd::encoder_params() {
+  return joined(content_encoder_.params(), style_encoder_.params());
+}
+
 ag::Param& Nmd::param(const std::string& name) {
   for (ag::Param* p : params())
     if (p->name == name) return *p;

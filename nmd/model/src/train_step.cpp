@@ -55,6 +55,28 @@ class PhaseGroups {
   const std::vector<ag::Param*>& freeze_;
 };
 
+// Freezes parameters for the nodes built in its scope: the tape decides at a
+// param node's creation whether gradient flows into it (Tape::param), so the
+// same weights can be trainable on one path of a tape and fixed on another.
+class FrozenParams {
+ public:
+  explicit FrozenParams(const std::vector<ag::Param*>& params) : params_(params) {
+    for (ag::Param* p : params_) {
+      was_.push_back(p->requires_grad);
+      p->requires_grad = false;
+    }
+  }
+  ~FrozenParams() {
+    for (std::size_t i = 0; i < params_.size(); ++i) params_[i]->requires_grad = was_[i];
+  }
+  FrozenParams(const FrozenParams&) = delete;
+  FrozenParams& operator=(const FrozenParams&) = delete;
+
+ private:
+  const std::vector<ag::Param*>& params_;
+  std::vector<bool> was_;
+};
+
 }  // namespace
 
 TrainStep::TrainStep(Nmd& model)
@@ -65,6 +87,7 @@ TrainStep::TrainStep(Nmd& model)
       not_neutral_(joined(coupled_, style_)),
       not_coupled_(joined(neutral_, style_)),
       not_style_(joined(neutral_, coupled_)),
+      encoders_(model.encoder_params()),
       adam_(groups(model), adam_options(model.config())),
       scheduler_(adam_, model.config().step_epochs(), model.config().lr_gamma) {}
 
@@ -137,8 +160,15 @@ ag::Var TrainStep::swap_loss(ag::Var x, ag::Var mu, ag::Var z_c, ag::Var z_s,
   swap_ = swap_partners(triplets.styles, triplets.contents, triplets.parts);
   const ag::Var z_s_taken = gather_cols(z_s, swap_);     // S x B, z_s[b(a)]
   const ag::Var y = model_.decode_main(z_c, z_s_taken);  // D x (T B), the swapped decode
-  const ag::Var mu_y = model_.encode_content(y, b).mu;   // C x (n B)
-  const ag::Var s_y = model_.encode_style(y, b);         // S x B
+  ag::Var mu_y, s_y;
+  {
+    // Fixed judges: the encoders' weights on these nodes take no gradient, so
+    // the term cannot be met by teaching E_S to read z_s[b] into a decode that
+    // keeps a's style; the decode itself must change.
+    const FrozenParams judges(model_.config().swap_fixed_encoders ? encoders_ : no_params_);
+    mu_y = model_.encode_content(y, b).mu;  // C x (n B)
+    s_y = model_.encode_style(y, b);        // S x B
+  }
   const ag::Var taken = ag::cosine_similarity_cols(s_y, z_s_taken);  // 1 x B
   const ag::Var cycle = ag::mse(model_.decode_main(mu_y, z_s), x);   // back to a, a's own style
   // mean_a (1 - taken_a) + cycle

@@ -83,6 +83,7 @@ const std::vector<ConfigField>& config_fields() {
       field("kl_per_window", &NmdConfig::kl_per_window),
       field("w_swap", &NmdConfig::w_swap),
       field("swap_keep", &NmdConfig::swap_keep),
+      field("swap_fixed_encoders", &NmdConfig::swap_fixed_encoders),
       field("w_style_adv", &NmdConfig::w_style_adv),
       field("style_classes", &NmdConfig::style_classes),
       field("w_foot", &NmdConfig::w_foot),

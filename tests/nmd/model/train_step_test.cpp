@@ -61,6 +61,7 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.content_cross_style = fl("content_cross_style") != 0;
   c.w_swap = fl("w_swap");
   c.swap_keep = fl("swap_keep");
+  c.swap_fixed_encoders = fl("swap_fixed_encoders") != 0;
   c.w_style_adv = fl("w_style_adv");
   c.style_classes = ix("style_classes");
   c.w_foot = fl("w_foot");
@@ -295,6 +296,13 @@ TEST_CASE("the swapped-code term matches PyTorch, with the supervised contrastiv
 TEST_CASE("the swapped-code term with its keep-the-content part weighed down matches PyTorch",
           "[nmd][train_step][swap]") {
   const Worst w = run_case("step_tiny_swap_keep.txt", 1);
+  INFO("worst relative error of losses, norms, gradients " << w.rel);
+  CHECK(w.rel < kTol);
+}
+
+TEST_CASE("the swapped-code term with its re-encoders fixed matches PyTorch",
+          "[nmd][train_step][swap]") {
+  const Worst w = run_case("step_tiny_swap_fixed.txt", 1);
   INFO("worst relative error of losses, norms, gradients " << w.rel);
   CHECK(w.rel < kTol);
 }

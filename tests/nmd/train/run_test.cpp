@@ -349,8 +349,14 @@ TEST_CASE("checkpoint metadata is parsed strictly and sizes are bounded",
   NmdConfig swapped;
   swapped.w_swap = 0.25;
   swapped.swap_keep = 0;
+  swapped.swap_fixed_encoders = true;
   REQUIRE(config_from_metadata(config_to_metadata(swapped)).w_swap == 0.25);
   REQUIRE(config_from_metadata(config_to_metadata(swapped)).swap_keep == 0);
+  REQUIRE(config_from_metadata(config_to_metadata(swapped)).swap_fixed_encoders);
+  REQUIRE_FALSE(config_from_metadata({{"config.hidden", "64"}}).swap_fixed_encoders);
+  NmdConfig unswapped;
+  unswapped.swap_fixed_encoders = true;  // without the term it would judge nothing
+  REQUIRE_THROWS_AS(unswapped.validate(), nmd::UsageError);
   swapped.swap_keep = -0.5;
   REQUIRE_THROWS_AS(swapped.validate(), nmd::UsageError);
   NmdConfig adversary;

@@ -59,6 +59,11 @@ struct NmdConfig {
   // code carries the window's style too, so keeping it pulls the result back
   // to the old style; 0 leaves the content to the cycle back to the window.
   double swap_keep = 1;
+  // In the swapped-code term, the encoders that re-encode the swapped decode
+  // are fixed judges: their weights take no gradient from the term (the decode
+  // and the first encoding still do). Otherwise E_S can meet "take the style"
+  // by learning to read z_s[b] into a decode that kept the old style.
+  bool swap_fixed_encoders = false;
   // Weight of the style adversary's confusion term (train_step.hpp): a linear
   // style classifier D reads each window's flattened content means, is
   // trained in its own phase to name the window's style, and the coupled

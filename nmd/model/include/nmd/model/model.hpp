@@ -84,6 +84,8 @@ class Nmd {
   // G_N (the neutral phase's group) and E_C + E_S + G_M (the coupled phase's group).
   std::vector<ag::Param*> neutral_params() { return neutral_decoder_.params(); }
   std::vector<ag::Param*> coupled_params();
+  // E_C + E_S (what the swapped-code term may hold fixed, config.hpp).
+  std::vector<ag::Param*> encoder_params();
   // D's weight and bias (the style phase's group); empty without a classifier.
   std::vector<ag::Param*> style_params();
   // The parameter of that name; throws ValueError naming it if there is none.

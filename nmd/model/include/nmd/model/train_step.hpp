@@ -11,7 +11,10 @@
 //     windows a of
 //       swap_keep (1 - cos(mu'_a, mu_a)) + (1 - cos(s'_a, z_s[b(a)]))
 //     plus MSE(G_M(mu', z_s), M), where mu' = E_C(y).mu and s' = E_S(y) (the
-//     content codes compared as one vector per window);
+//     content codes compared as one vector per window; with
+//     swap_fixed_encoders, E_C and E_S in mu' and s' are constants: L_swap's
+//     gradient reaches y and through it G_M and the first encoding, not the
+//     weights of the encoders that judge y);
 //     L_foot, the foot-speed term (foot_kinematics.hpp, foot_velocity_loss):
 //     with v(p) the per-frame velocity of a foot joint's root-frame position
 //     p = FK(features), the mean over the pairs of frames on which the TARGET
@@ -121,6 +124,8 @@ class TrainStep {
   std::vector<ag::Param*> neutral_, coupled_, style_;
   // What each phase freezes: every parameter outside its group.
   std::vector<ag::Param*> not_neutral_, not_coupled_, not_style_;
+  std::vector<ag::Param*> encoders_;  // E_C + E_S: the swapped decode's fixed judges
+  const std::vector<ag::Param*> no_params_;
   ag::Tape tape_;
   ag::Adam adam_;
   ag::StepLR scheduler_;
