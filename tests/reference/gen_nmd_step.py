@@ -19,6 +19,7 @@ supervised contrastive L_cont), step_tiny_swap_keep.txt (the same with its
 keep-the-content part weighed 0.25, --swap-keep), step_tiny_swap_fixed.txt (the
 swap with its re-encoders fixed, --swap-fixed-encoders), step_tiny_style_adv.txt (4 codes, the style
 adversary's phase and confusion term, with the supervised contrastive L_cont),
+step_tiny_style_adv_steps.txt (the same with three steps of D per iteration),
 step_tiny_foot.txt (the foot-speed term: a two-legged skeleton over the 3
 rotating joints, its statistics, and each iteration's contacts, with 4 codes
 and the supervised contrastive L_cont; two iterations and the Adam steps).
@@ -52,7 +53,8 @@ CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "trip
                "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
                "use_neutral_decoder", "use_clustering", "content_segments",
                "content_temperature", "w_vel", "kl_per_window", "content_cross_style", "w_swap",
-               "swap_keep", "swap_fixed_encoders", "w_style_adv", "style_classes", "w_foot", "contact_channels", "w_contact"]
+               "swap_keep", "swap_fixed_encoders", "w_style_adv",
+               "style_adv_steps", "style_classes", "w_foot", "contact_channels", "w_contact"]
 
 
 def tiny_foot_skeleton(cfg, gen):
@@ -181,6 +183,10 @@ def main():
         # The style adversary D (its phase and the confusion term), K = the 2 styles.
         "step_tiny_style_adv": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
                                           w_style_adv=0.5, style_classes=2), 1, False),
+        # D with three steps per iteration (--style-adv-steps).
+        "step_tiny_style_adv_steps": (NmdConfig(**TINY, content_segments=4,
+                                                content_temperature=0.5, w_style_adv=0.5,
+                                                style_classes=2, style_adv_steps=3), 1, False),
         # The contact rows' own MSE: the last 3 of the 12 features are contacts.
         "step_tiny_contacts": (NmdConfig(**TINY, content_segments=4, contact_channels=3,
                                          w_contact=2.5), 1, False),

@@ -43,6 +43,7 @@ class NmdConfig:
     swap_keep: float = 1.0            # weight of its keep-the-content part
     swap_fixed_encoders: bool = False  # its re-encoders take no gradient from it
     w_style_adv: float = 0.0          # weight of the style adversary's confusion term
+    style_adv_steps: int = 1          # D's steps per iteration on the same means
     style_classes: int = 0            # K styles of the style classifier D (0: no D)
     w_foot: float = 0.0               # weight of the foot-speed term (foot_velocity_loss)
     contact_channels: int = 0         # the last rows of the D features are 0/1 contacts
@@ -334,13 +335,14 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_sty
         with torch.no_grad():
             mu, _ = model.content_encoder(batch)
             flat = flatten_segments(mu, n)  # (B, n*C)
-        opt_style.zero_grad(set_to_none=False)
-        loss_clf = F.cross_entropy(model.style_classifier(flat), trip["styles"])
-        loss_clf.backward()
-        out["grads"].update(_grads(named, style_names))
-        out["norm_style"] = nn.utils.clip_grad_norm_(model.style_params(), cfg.clip_norm)
-        opt_style.step()
-        out["style_clf"] = loss_clf.detach()
+        for _ in range(cfg.style_adv_steps):  # the last step's figures are kept
+            opt_style.zero_grad(set_to_none=False)
+            loss_clf = F.cross_entropy(model.style_classifier(flat), trip["styles"])
+            loss_clf.backward()
+            out["grads"].update(_grads(named, style_names))
+            out["norm_style"] = nn.utils.clip_grad_norm_(model.style_params(), cfg.clip_norm)
+            opt_style.step()
+            out["style_clf"] = loss_clf.detach()
 
     # Phase 2: encoders and G_M; G_N (and D) frozen after their update.
     for p in model.neutral_params() + model.style_params():

@@ -228,6 +228,7 @@ std::string config_summary(const std::string& path) {
                                "swap_fixed_encoders",
                                "w_foot",
                                "w_style_adv",
+                               "style_adv_steps",
                                "confusable_contents",
                                "ema_decay"};
   const std::map<std::string, std::string> meta = io::Checkpoint::load(path).all_metadata();

@@ -130,6 +130,10 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "from the content code in its own phase, and the content encoder is trained to leave it "
       "at chance (the cross-entropy of its prediction against uniform styles)",
       cxxopts::value<double>()->default_value("0"))(
+      "style-adv-steps",
+      "with --w-style-adv: the classifier's steps per iteration, on the same batch, before "
+      "the content encoder is trained against it",
+      cxxopts::value<long>()->default_value("1"))(
       "w-foot",
       "weight of the foot-speed term: on the frames where the training window's foot is "
       "planted, the squared error of the decoded foot's root-frame velocity (forward "
@@ -202,6 +206,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.swap_keep = a["swap-keep"].as<double>();
   c.model.swap_fixed_encoders = a.count("swap-fixed-encoders") != 0;
   c.model.w_style_adv = a["w-style-adv"].as<double>();
+  c.model.style_adv_steps = a["style-adv-steps"].as<long>();
   c.model.w_foot = a["w-foot"].as<double>();
   c.model.confusable_contents = a.count("confusable-contents") != 0;
   c.model.w_contact = a["w-contact"].as<double>();
@@ -271,6 +276,7 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   same("w-swap", had.w_swap, g.w_swap);
   same("swap-keep", had.swap_keep, g.swap_keep);
   same("w-style-adv", had.w_style_adv, g.w_style_adv);
+  same("style-adv-steps", had.style_adv_steps, g.style_adv_steps);
   same("w-foot", had.w_foot, g.w_foot);
   c.model.w_foot = had.w_foot;  // the resumed run's term decides whether contacts load
   same("w-contact", had.w_contact, g.w_contact);

@@ -59,6 +59,8 @@ void NmdConfig::validate() const {
   require(std::isfinite(w_foot) && w_foot >= 0, "w_foot", w_foot, "a finite weight >= 0");
   require(style_classes == 0 || (style_classes >= 2 && style_classes <= 4096), "style_classes",
           style_classes, "0 (no style classifier) or in [2, 4096]");
+  require(style_adv_steps >= 1 && style_adv_steps <= 1000, "style_adv_steps", style_adv_steps,
+          "in [1, 1000]");
   require(w_style_adv == 0 || style_classes >= 2, "w_style_adv", w_style_adv,
           "needs style_classes >= 2 (the styles the classifier tells apart)");
   require(contact_channels >= 0 && contact_channels <= features, "contact_channels",

@@ -118,27 +118,32 @@ void TrainStep::style_phase(const Matrix& batch, const Triplets& triplets, Itera
   const NmdConfig& c = model_.config();
   const Index b = batch.cols() / c.frames, k = c.style_classes;
   const PhaseGroups phase(style_, not_style_);
-  tape_.clear();
-  ag::Var flat;
-  if (c.use_neutral_decoder) {  // the neutral phase has just computed them
-    flat = tape_.constant(flat_means_);
-  } else {
+  if (!c.use_neutral_decoder) {  // otherwise the neutral phase has just computed them
+    tape_.clear();
     const ag::NoGradGuard no_grad(tape_);
     const ag::Var x = tape_.constant(batch);
-    flat = model_.flatten_segments(model_.encode_content(x, b).mu);
+    flat_means_ = model_.flatten_segments(model_.encode_content(x, b).mu).value();
   }
   // CE = -1/B sum_b log p(y_b | b): log_softmax . W with W(y_b, b) = -1/B.
   Matrix target = Matrix::Zero(k, b);
   for (Index j = 0; j < b; ++j)
     target(triplets.styles[static_cast<std::size_t>(j)], j) =
         static_cast<Scalar>(-1.0 / static_cast<double>(b));
-  const ag::Var loss =
-      ag::dot(ag::log_softmax_cols(model_.classify_style(flat)), tape_.constant(target));
-  out.style_clf = loss.item();
-  tape_.backward(loss);
-  if (reducer_ != nullptr) reducer_->average_gradients(style_);
-  out.norm_style = ag::clip_grad_norm(style_, c.clip_norm, /*error_if_nonfinite=*/true);
-  adam_.step();  // the rest is frozen: only D moves
+  // style_adv_steps steps on the same means; the last one's loss and norm are
+  // reported, and its clipped gradient stays in D's parameters.
+  for (Index step = 0; step < c.style_adv_steps; ++step) {
+    if (step > 0)
+      for (ag::Param* p : style_) p->zero_grad();
+    tape_.clear();
+    const ag::Var flat = tape_.constant(flat_means_);
+    const ag::Var loss =
+        ag::dot(ag::log_softmax_cols(model_.classify_style(flat)), tape_.constant(target));
+    out.style_clf = loss.item();
+    tape_.backward(loss);
+    if (reducer_ != nullptr) reducer_->average_gradients(style_);
+    out.norm_style = ag::clip_grad_norm(style_, c.clip_norm, /*error_if_nonfinite=*/true);
+    adam_.step();  // the rest is frozen: only D moves
+  }
 }
 
 // min(L_neutral', tau). Alone, the clamp of this process's loss. Data parallel,

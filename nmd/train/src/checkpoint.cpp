@@ -85,6 +85,7 @@ const std::vector<ConfigField>& config_fields() {
       field("swap_keep", &NmdConfig::swap_keep),
       field("swap_fixed_encoders", &NmdConfig::swap_fixed_encoders),
       field("w_style_adv", &NmdConfig::w_style_adv),
+      field("style_adv_steps", &NmdConfig::style_adv_steps),
       field("style_classes", &NmdConfig::style_classes),
       field("w_foot", &NmdConfig::w_foot),
       field("confusable_contents", &NmdConfig::confusable_contents),

@@ -63,6 +63,7 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.swap_keep = fl("swap_keep");
   c.swap_fixed_encoders = fl("swap_fixed_encoders") != 0;
   c.w_style_adv = fl("w_style_adv");
+  c.style_adv_steps = ix("style_adv_steps");
   c.style_classes = ix("style_classes");
   c.w_foot = fl("w_foot");
   c.contact_channels = ix("contact_channels");
@@ -359,6 +360,13 @@ TEST_CASE("the swapped-code term needs the batch's style labels", "[nmd][train_s
 TEST_CASE("the style adversary matches PyTorch: its phase and the confusion term",
           "[nmd][train_step][style_adv]") {
   const Worst w = run_case("step_tiny_style_adv.txt", 1);
+  INFO("worst relative error of losses, norms, gradients " << w.rel);
+  CHECK(w.rel < kTol);
+}
+
+TEST_CASE("the style adversary with three steps of D per iteration matches PyTorch",
+          "[nmd][train_step][style_adv]") {
+  const Worst w = run_case("step_tiny_style_adv_steps.txt", 1);
   INFO("worst relative error of losses, norms, gradients " << w.rel);
   CHECK(w.rel < kTol);
 }

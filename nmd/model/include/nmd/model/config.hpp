@@ -71,6 +71,10 @@ struct NmdConfig {
   // uniform distribution over the styles, so that E_C drops what tells the
   // style apart (and only that). 0: no classifier.
   double w_style_adv = 0;
+  // Adam steps of D per iteration in its phase, each on the same batch's
+  // content means. One step (at lr_neutral) left D at chance all along: E_C
+  // hides the style from the D of the moment faster than D learns to read it.
+  Index style_adv_steps = 1;
   // Weight of the foot-speed term (train_step.hpp, foot_kinematics.hpp): on the
   // frames where the target window's foot joint is planted, the squared error of
   // the decoded foot's root-frame velocity against the target's, through

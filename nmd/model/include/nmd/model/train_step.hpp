@@ -26,7 +26,8 @@
 // classifier D (model.hpp, classify_style) reads the flattened content means
 // f = flatten_segments(mu) of E_C (constants of the phase) and is trained
 // alone on L_clf = CE(D(f), the windows' style labels) (clip, Adam step at
-// lr_neutral, its own group); the coupled phase, D frozen, then adds
+// lr_neutral, its own group; style_adv_steps such steps on the same f, the
+// last one's L_clf and norm reported); the coupled phase, D frozen, then adds
 //     w_style_adv L_conf,  L_conf = -mean_b 1/K sum_k log softmax(D(f))_k,
 // the cross-entropy of D's prediction against the uniform distribution over
 // the K styles, lowest when D cannot tell the style from the content code.
