@@ -17,7 +17,9 @@ window), step_tiny_cross_style.txt (4 codes, that L_cont with its positives in
 other styles only), step_tiny_swap.txt (4 codes, the swapped-code term with the
 supervised contrastive L_cont), step_tiny_swap_keep.txt (the same with its
 keep-the-content part weighed 0.25, --swap-keep), step_tiny_swap_fixed.txt (the
-swap with its re-encoders fixed, --swap-fixed-encoders), step_tiny_style_adv.txt (4 codes, the style
+swap with its re-encoders fixed, --swap-fixed-encoders), step_tiny_style_partner.txt
+(each window decoded with the style code of a same-style window, with the
+velocity term, --rec-style-partner), step_tiny_style_adv.txt (4 codes, the style
 adversary's phase and confusion term, with the supervised contrastive L_cont),
 step_tiny_style_adv_steps.txt (the same with three steps of D per iteration),
 step_tiny_foot.txt (the foot-speed term: a two-legged skeleton over the 3
@@ -53,7 +55,7 @@ CONFIG_KEYS = ["features", "frames", "hidden", "content_dim", "style_dim", "trip
                "lambda_adv", "tau", "beta", "lr", "lr_neutral", "clip_norm",
                "use_neutral_decoder", "use_clustering", "content_segments",
                "content_temperature", "w_vel", "kl_per_window", "content_cross_style", "w_swap",
-               "swap_keep", "swap_fixed_encoders", "w_style_adv",
+               "swap_keep", "swap_fixed_encoders", "rec_style_partner", "w_style_adv",
                "style_adv_steps", "style_classes", "w_foot", "contact_channels", "w_contact"]
 
 
@@ -177,6 +179,11 @@ def main():
         # Its keep-the-content part weighed down (docs/training.md, --swap-keep).
         "step_tiny_swap_keep": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
                                           w_swap=0.5, swap_keep=0.25), 1, False),
+        # Each window reconstructed with a same-style window's style code, with the
+        # velocity term on the same decode (--rec-style-partner).
+        "step_tiny_style_partner": (NmdConfig(**TINY, content_segments=4,
+                                              content_temperature=0.5, w_vel=0.7,
+                                              rec_style_partner=True), 1, False),
         # Its re-encoders fixed judges (--swap-fixed-encoders).
         "step_tiny_swap_fixed": (NmdConfig(**TINY, content_segments=4, content_temperature=0.5,
                                            w_swap=0.5, swap_fixed_encoders=True), 1, False),

@@ -42,6 +42,7 @@ class NmdConfig:
     w_swap: float = 0.0               # weight of the swapped-code term
     swap_keep: float = 1.0            # weight of its keep-the-content part
     swap_fixed_encoders: bool = False  # its re-encoders take no gradient from it
+    rec_style_partner: bool = False   # decode each window with a same-style window's code
     w_style_adv: float = 0.0          # weight of the style adversary's confusion term
     style_adv_steps: int = 1          # D's steps per iteration on the same means
     style_classes: int = 0            # K styles of the style classifier D (0: no D)
@@ -276,6 +277,13 @@ def fixed(module):
     return frozen
 
 
+def style_partners(styles, contents):
+    """The style partner of every batch member (as nmd::style_partners, one part):
+    swap_partners with the labels' roles exchanged, the same style and the next
+    content, at the same place within its cell."""
+    return swap_partners(contents, styles)
+
+
 def swap_loss(model, batch, mu, zc, zs, partners, n, keep=1.0, fixed_encoders=False):
     """L_swap: decode a's content code with b(a)'s style code, re-encode (with
     fixed_encoders, by encoders whose weights take no gradient from it); keep the
@@ -351,7 +359,10 @@ def train_iteration(model, opt_neutral, opt_rest, batch, eps, trip, cfg, opt_sty
     mu, logvar = model.content_encoder(batch)
     zc = mu + eps * torch.exp(0.5 * logvar)
     zs = model.style_encoder(batch)
-    decoded = model.main_decoder(torch.cat([zc, zs.repeat(n, 1)], dim=1), frames)
+    zs_decoded = zs
+    if cfg.rec_style_partner:  # a's decode takes the style code of p(a): its style, another content
+        zs_decoded = zs[style_partners(trip["styles"].tolist(), trip["contents"].tolist())]
+    decoded = model.main_decoder(torch.cat([zc, zs_decoded.repeat(n, 1)], dim=1), frames)
     rec = F.mse_loss(decoded, batch)
     kl = kl_normal(mu, logvar)
     total = rec + cfg.w_kl * (n if cfg.kl_per_window else 1) * kl

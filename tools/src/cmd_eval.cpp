@@ -226,6 +226,7 @@ std::string config_summary(const std::string& path) {
                                "w_swap",
                                "swap_keep",
                                "swap_fixed_encoders",
+                               "rec_style_partner",
                                "w_foot",
                                "w_style_adv",
                                "style_adv_steps",

@@ -125,6 +125,9 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
       "swap-fixed-encoders",
       "with --w-swap: the encoders that re-encode the swapped decode take no gradient from the "
       "term (fixed judges), so the decode itself must take the style")(
+      "rec-style-partner",
+      "reconstruct each window with the style code of another window of its style and another "
+      "content, not its own (which is made from its motion)")(
       "w-style-adv",
       "weight of the style adversary's confusion term: a linear classifier learns the style "
       "from the content code in its own phase, and the content encoder is trained to leave it "
@@ -205,6 +208,7 @@ bool parse_args(int argc, char** argv, TrainConfig& c) {
   c.model.w_swap = a["w-swap"].as<double>();
   c.model.swap_keep = a["swap-keep"].as<double>();
   c.model.swap_fixed_encoders = a.count("swap-fixed-encoders") != 0;
+  c.model.rec_style_partner = a.count("rec-style-partner") != 0;
   c.model.w_style_adv = a["w-style-adv"].as<double>();
   c.model.style_adv_steps = a["style-adv-steps"].as<long>();
   c.model.w_foot = a["w-foot"].as<double>();
@@ -288,6 +292,10 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   if (c.given_option("swap-fixed-encoders") && !had.swap_fixed_encoders)
     throw UsageError(cat("--swap-fixed-encoders: the resumed checkpoint ", c.resume,
                          " trains the encoders on the swapped-code term; start a new run "
+                         "without --resume"));
+  if (c.given_option("rec-style-partner") && !had.rec_style_partner)
+    throw UsageError(cat("--rec-style-partner: the resumed checkpoint ", c.resume,
+                         " reconstructs each window with its own style code; start a new run "
                          "without --resume"));
   if (c.given_option("confusable-contents") && !had.confusable_contents)
     throw UsageError(cat("--confusable-contents: the resumed checkpoint ", c.resume,

@@ -70,46 +70,67 @@ Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& c
   return t;
 }
 
-std::vector<int> swap_partners(const std::vector<int>& styles, const std::vector<int>& contents,
-                               Index parts) {
-  if (styles.size() != contents.size())
-    throw ShapeError(cat("swap_partners: ", styles.size(), " style labels vs ", contents.size(),
-                         " content labels"));
-  const auto b = static_cast<Index>(styles.size());
+namespace {
+
+// The partner of every member in the next cell along `change` with the same
+// `keep` label, at the same place within its cell (swap_partners and
+// style_partners, sampler.hpp). `who` names the caller, `changed` / `kept`
+// the labels, `need` what is missing, in the messages.
+std::vector<int> next_cell_partners(const std::vector<int>& change, const std::vector<int>& keep,
+                                    Index parts, const char* who, const char* changed,
+                                    const char* kept, const char* need) {
+  if (change.size() != keep.size())
+    throw ShapeError(cat(who, ": ", change.size(), " ", changed, " labels vs ", keep.size(), " ",
+                         kept, " labels"));
+  const auto b = static_cast<Index>(change.size());
   if (b < 1 || parts < 1 || b % parts != 0)
-    throw ShapeError(cat("swap_partners: a batch of ", b, " in ", parts, " equal parts"));
+    throw ShapeError(cat(who, ": a batch of ", b, " in ", parts, " equal parts"));
   const Index part = b / parts;
   std::vector<int> out(static_cast<std::size_t>(b), -1);
-  std::vector<int> order;  // the part's styles, by their first member
+  std::vector<int> order;  // the part's `change` labels, by their first member
   for (Index g = 0; g < parts; ++g) {
     const Index first = g * part, end = first + part;
-    auto style = [&](Index i) { return styles[static_cast<std::size_t>(i)]; };
-    auto content = [&](Index i) { return contents[static_cast<std::size_t>(i)]; };
+    auto along = [&](Index i) { return change[static_cast<std::size_t>(i)]; };
+    auto held = [&](Index i) { return keep[static_cast<std::size_t>(i)]; };
     order.clear();
     for (Index i = first; i < end; ++i)
-      if (std::find(order.begin(), order.end(), style(i)) == order.end()) order.push_back(style(i));
+      if (std::find(order.begin(), order.end(), along(i)) == order.end()) order.push_back(along(i));
     // The m-th member of cell (s, c) in the part, or -1.
     auto member = [&](int s, int c, Index m) {
       for (Index i = first; i < end; ++i)
-        if (style(i) == s && content(i) == c && m-- == 0) return static_cast<int>(i);
+        if (along(i) == s && held(i) == c && m-- == 0) return static_cast<int>(i);
       return -1;
     };
     for (Index a = first; a < end; ++a) {
       Index m = 0;  // a is the m-th member of its cell
-      for (Index i = first; i < a; ++i) m += style(i) == style(a) && content(i) == content(a);
+      for (Index i = first; i < a; ++i) m += along(i) == along(a) && held(i) == held(a);
       const auto at =
-          static_cast<std::size_t>(std::find(order.begin(), order.end(), style(a)) - order.begin());
+          static_cast<std::size_t>(std::find(order.begin(), order.end(), along(a)) - order.begin());
       for (std::size_t step = 1; step < order.size() && out[static_cast<std::size_t>(a)] < 0;
            ++step)
-        out[static_cast<std::size_t>(a)] = member(order[(at + step) % order.size()], content(a), m);
+        out[static_cast<std::size_t>(a)] = member(order[(at + step) % order.size()], held(a), m);
       if (out[static_cast<std::size_t>(a)] < 0)
-        throw ValueError(cat("swap_partners: member ", a, " (style ", style(a), ", content ",
-                             content(a), ") has no partner of another style and its content in ",
-                             parts > 1 ? cat("part ", g, " of the batch") : "the batch",
-                             " (the swapped-code term needs a grid of at least 2 styles)"));
+        throw ValueError(cat(who, ": member ", a, " (", changed, " ", along(a), ", ", kept, " ",
+                             held(a), ") has no partner of another ", changed, " and its ", kept,
+                             " in ", parts > 1 ? cat("part ", g, " of the batch") : "the batch",
+                             " (", need, ")"));
     }
   }
   return out;
+}
+
+}  // namespace
+
+std::vector<int> swap_partners(const std::vector<int>& styles, const std::vector<int>& contents,
+                               Index parts) {
+  return next_cell_partners(styles, contents, parts, "swap_partners", "style", "content",
+                            "the swapped-code term needs a grid of at least 2 styles");
+}
+
+std::vector<int> style_partners(const std::vector<int>& styles, const std::vector<int>& contents,
+                                Index parts) {
+  return next_cell_partners(contents, styles, parts, "style_partners", "content", "style",
+                            "the partner's style code needs a grid of at least 2 contents");
 }
 
 Triplets slice_triplets(const Triplets& t, Index start, Index count) {

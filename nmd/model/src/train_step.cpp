@@ -199,7 +199,14 @@ void TrainStep::coupled_phase(const Matrix& batch, const Matrix& eps, const Trip
   const ContentCode code = model_.encode_content(x, b);
   const ag::Var z_c = ag::reparameterize(code.mu, code.logvar, tape_.constant(eps));
   const ag::Var z_s = model_.encode_style(x, b);
-  const ag::Var decoded = model_.decode_main(z_c, z_s);
+  ag::Var z_s_decoded = z_s;
+  if (c.rec_style_partner) {
+    // Window a decoded with the style code of p(a), of its style and another
+    // content: the decoder cannot take a's own motion from the style code.
+    style_partner_ = style_partners(triplets.styles, triplets.contents, triplets.parts);
+    z_s_decoded = gather_cols(z_s, style_partner_);
+  }
+  const ag::Var decoded = model_.decode_main(z_c, z_s_decoded);
   const ag::Var rec = ag::mse(decoded, x);
   const ag::Var kl = ag::kl_normal(code.mu, code.logvar);  // mean over the n B codes
   const double kl_weight =
@@ -288,11 +295,11 @@ IterationLosses TrainStep::train_iteration(const Matrix& batch, const Matrix& ep
     throw ShapeError(cat("TrainStep: batch ", shape_str(batch), " and eps ", shape_str(eps),
                          ", expected ", c.features, " x (", c.frames, " * B) and ", c.content_dim,
                          " x (", n, " * B)"));
-  if ((c.use_clustering || c.w_swap > 0) && triplets.batch != b)
+  if ((c.use_clustering || c.w_swap > 0 || c.rec_style_partner) && triplets.batch != b)
     throw ShapeError(cat("TrainStep: triplets for a batch of ", triplets.batch, ", the batch has ",
                          b, " clips"));
-  if (c.w_swap > 0 && (static_cast<Index>(triplets.styles.size()) != b ||
-                       static_cast<Index>(triplets.contents.size()) != b))
+  if ((c.w_swap > 0 || c.rec_style_partner) && (static_cast<Index>(triplets.styles.size()) != b ||
+                                                static_cast<Index>(triplets.contents.size()) != b))
     throw ShapeError(
         cat("TrainStep: the swapped-code term needs a style and a content label per "
             "clip, the triplets have ",

@@ -84,6 +84,7 @@ const std::vector<ConfigField>& config_fields() {
       field("w_swap", &NmdConfig::w_swap),
       field("swap_keep", &NmdConfig::swap_keep),
       field("swap_fixed_encoders", &NmdConfig::swap_fixed_encoders),
+      field("rec_style_partner", &NmdConfig::rec_style_partner),
       field("w_style_adv", &NmdConfig::w_style_adv),
       field("style_adv_steps", &NmdConfig::style_adv_steps),
       field("style_classes", &NmdConfig::style_classes),

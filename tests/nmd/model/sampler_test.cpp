@@ -316,6 +316,42 @@ TEST_CASE("swap partners: labels in any order and degenerate batches", "[nmd][sa
   REQUIRE_THROWS_AS(nmd::swap_partners({0, 1, 0}, {0, 0, 0}, 2), nmd::ShapeError);
 }
 
+TEST_CASE("style partners: the same style, another content, the anchor's part, the next content",
+          "[nmd][sampler][style_partner]") {
+  const Labels l = synthetic_labels();
+  const Index gs = 3, gc = 2, per_cell = 4, batch = gs * gc * per_cell;
+  const Index groups = GENERATE(1, 2, 4);
+  BatchSampler sampler(l.styles, l.contents, grid_config(batch, gs, gc, 2), 8);
+  sampler.set_triplet_groups(groups);
+  const Index part = batch / groups, share = per_cell / groups, block = gc * share;
+  for (int n = 0; n < 20; ++n) {
+    const nmd::Batch b = sampler.next();
+    const std::vector<int> p =
+        nmd::style_partners(b.triplets.styles, b.triplets.contents, b.triplets.parts);
+    REQUIRE(static_cast<Index>(p.size()) == batch);
+    std::set<int> taken;
+    for (Index a = 0; a < batch; ++a) {
+      const auto at = static_cast<std::size_t>(a);
+      const int q = p[at];
+      REQUIRE((q >= 0 && q < static_cast<int>(batch)));
+      const auto qt = static_cast<std::size_t>(q);
+      REQUIRE(b.styles[qt] == b.styles[at]);
+      REQUIRE(b.contents[qt] != b.contents[at]);
+      REQUIRE(q / part == a / part);
+      // On the grid: the same (style, member) place in the next content of the
+      // style's block, cyclically.
+      const Index local = a % part, base = (a / part) * part + (local / block) * block;
+      REQUIRE(q == base + (local % block + share) % block);
+      taken.insert(q);
+    }
+    REQUIRE(taken.size() == static_cast<std::size_t>(batch));  // a permutation
+  }
+  // One content only: no partner, and the message names the member.
+  REQUIRE_THROWS_WITH(nmd::style_partners({0, 1}, {0, 0}),
+                      Catch::Contains("member 0 (content 0, style 0)"));
+  REQUIRE(nmd::style_partners({0, 0, 1, 1}, {0, 1, 0, 1}) == std::vector<int>{1, 0, 3, 2});
+}
+
 TEST_CASE("confusable contents: every drawn content brings its partner, the grid stays whole",
           "[nmd][sampler][confusable]") {
   // A full 4 x 8 grid (every cell 3 windows); partners pair 0-1, 2-3, 4-5 and

@@ -62,6 +62,7 @@ nmd::NmdConfig config_of(const Fixture& f) {
   c.w_swap = fl("w_swap");
   c.swap_keep = fl("swap_keep");
   c.swap_fixed_encoders = fl("swap_fixed_encoders") != 0;
+  c.rec_style_partner = fl("rec_style_partner") != 0;
   c.w_style_adv = fl("w_style_adv");
   c.style_adv_steps = ix("style_adv_steps");
   c.style_classes = ix("style_classes");
@@ -297,6 +298,13 @@ TEST_CASE("the swapped-code term matches PyTorch, with the supervised contrastiv
 TEST_CASE("the swapped-code term with its keep-the-content part weighed down matches PyTorch",
           "[nmd][train_step][swap]") {
   const Worst w = run_case("step_tiny_swap_keep.txt", 1);
+  INFO("worst relative error of losses, norms, gradients " << w.rel);
+  CHECK(w.rel < kTol);
+}
+
+TEST_CASE("the reconstruction with a same-style window's style code matches PyTorch",
+          "[nmd][train_step][style_partner]") {
+  const Worst w = run_case("step_tiny_style_partner.txt", 1);
   INFO("worst relative error of losses, norms, gradients " << w.rel);
   CHECK(w.rel < kTol);
 }

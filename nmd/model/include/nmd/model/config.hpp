@@ -64,6 +64,12 @@ struct NmdConfig {
   // and the first encoding still do). Otherwise E_S can meet "take the style"
   // by learning to read z_s[b] into a decode that kept the old style.
   bool swap_fixed_encoders = false;
+  // The reconstruction (and every term on the decode) decodes window a with
+  // the style code of p(a), a window of the same style and another content
+  // (style_partners, sampler.hpp), not with a's own: a's style code is made
+  // from a's motion and can carry it, which a transfer's style code (from
+  // another clip) cannot.
+  bool rec_style_partner = false;
   // Weight of the style adversary's confusion term (train_step.hpp): a linear
   // style classifier D reads each window's flattened content means, is
   // trained in its own phase to name the window's style, and the coupled

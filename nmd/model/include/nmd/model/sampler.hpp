@@ -66,6 +66,16 @@ Triplets draw_triplets(const std::vector<int>& styles, const std::vector<int>& c
 std::vector<int> swap_partners(const std::vector<int>& styles, const std::vector<int>& contents,
                                Index parts = 1);
 
+// The style partner p(a) of every batch member a, for the lever
+// rec_style_partner (config.hpp): the same rule with the roles of the labels
+// exchanged, a member of the same style and the next content (contents ordered
+// by their first member in each part), at the same place within its cell. On
+// the sampler's grid: the window at the same (style, member) position in the
+// next content. Throws as swap_partners does, ValueError when a member has no
+// partner of another content and its style in its part.
+std::vector<int> style_partners(const std::vector<int>& styles, const std::vector<int>& contents,
+                                Index parts = 1);
+
 // The triplets of the `count` batch members from `start` on, re-indexed from 0
 // (the part of a batch one process of a data-parallel run trains on). Throws
 // ValueError when a partner lies outside the part.

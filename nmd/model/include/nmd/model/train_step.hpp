@@ -2,7 +2,10 @@
 //  1. neutral phase: L_neutral = MSE(G_N(z_c), M) with E_C's sample a constant;
 //     clip G_N's gradients, Adam step on G_N alone (lr_neutral);
 //  2. coupled phase, G_N frozen after its update:
-//     L = MSE(G_M(z_c, z_s), M) + w_kl KL - lambda_adv min(L_neutral', tau)
+//     L = MSE(G_M(z_c, z_s), M)  (with rec_style_partner, z_s[p(a)] for
+//         window a: the style code of another window of its style,
+//         style_partners in sampler.hpp; every term on the decode follows) + w_kl KL - lambda_adv
+//         min(L_neutral', tau)
 //         + beta (L_sty + L_cont) [+ w_vel L_vel] [+ w_swap L_swap]
 //         [+ w_foot L_foot] [+ w_contact L_contact];
 //     (config.hpp's levers: L_cont may be the supervised contrastive loss, the
@@ -130,9 +133,10 @@ class TrainStep {
   ag::Tape tape_;
   ag::Adam adam_;
   ag::StepLR scheduler_;
-  Matrix eps_;             // C x B, drawn by the rng overload
-  std::vector<int> swap_;  // B swapped-code partners, borrowed by the tape until backward
-  Matrix flat_means_;      // (n C) x B, the neutral phase's means for the style phase
+  Matrix eps_;                      // C x B, drawn by the rng overload
+  std::vector<int> swap_;           // B swapped-code partners, borrowed by the tape until backward
+  std::vector<int> style_partner_;  // B style partners (rec_style_partner), likewise
+  Matrix flat_means_;               // (n C) x B, the neutral phase's means for the style phase
   GradientReducer* reducer_ = nullptr;
   const FootSkeleton* foot_ = nullptr;
 };
