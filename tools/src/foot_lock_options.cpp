@@ -6,6 +6,12 @@
 #include "nmd/core/error.hpp"
 
 namespace nmd::tools {
+namespace {
+
+// A stream's delay is a few windows at most; more is a typing error.
+constexpr long kMaxLockLookahead = 1000;
+
+}  // namespace
 
 void add_foot_lock_options(cxxopts::Options& options) {
   options.add_options("foot lock")(
@@ -24,6 +30,10 @@ void add_foot_lock_options(cxxopts::Options& options) {
       "where a stance is pinned: 'mean' (where it moves the decoded foot least over the "
       "stance) or 'landing' (where the decoded foot lands)",
       cxxopts::value<std::string>()->default_value("mean"))(
+      "foot-lock-stream",
+      "lock as a stream does, frame by frame with N content frames of lookahead (a stream's "
+      "delay) and no future output frames; 0: the whole-clip lock",
+      cxxopts::value<long>()->default_value("0"))(
       "side-lean",
       "the pelvis' mean sideways lean: 'content' (the content clip's, the whole body turned "
       "about the root's forward axis before the lock), 'pelvis' (the content clip's, the pelvis "
@@ -48,8 +58,18 @@ void read_foot_lock_options(const cxxopts::ParseResult& a, TransferOptions& opti
   options.foot_lock_height = a.count("foot-lock-planar") == 0;
   options.foot_lock_root = root == "lowered";
   options.foot_lock_anchor_mean = anchor == "mean";
+  const long stream = a["foot-lock-stream"].as<long>();
+  if (stream < 0 || stream > kMaxLockLookahead)
+    throw UsageError(cat("--foot-lock-stream must be a lookahead of 0 to ", kMaxLockLookahead,
+                         " frames, got ", stream));
+  options.foot_lock_stream = stream;
+  if (stream > 0 && a.count("foot-lock-anchor"))
+    throw UsageError(
+        "--foot-lock-stream anchors each stance from the content's hip path, as a stream does: "
+        "it excludes --foot-lock-anchor");
   if (!options.foot_lock)
-    for (const char* other : {"foot-lock-planar", "foot-lock-root", "foot-lock-anchor"})
+    for (const char* other :
+         {"foot-lock-planar", "foot-lock-root", "foot-lock-anchor", "foot-lock-stream"})
       if (a.count(other))
         throw UsageError(cat("--no-foot-lock and --", other, " exclude each other"));
 }

@@ -1,6 +1,6 @@
 // The foot lock's options of nmd transfer and nmd eval (one list, so that the
 // two commands lock alike and an eval row says how its transfers were made):
-// --no-foot-lock, --foot-lock-planar, --foot-lock-root, --foot-lock-anchor,
+// --no-foot-lock, --foot-lock-planar, --foot-lock-root, --foot-lock-anchor, --foot-lock-stream,
 // and the side lean before the lock, --side-lean (docs/grounding.md, "Foot lock").
 #pragma once
 

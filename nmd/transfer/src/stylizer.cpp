@@ -8,6 +8,7 @@
 
 #include "nmd/core/error.hpp"
 #include "nmd/infer/foot_lock.hpp"
+#include "nmd/infer/foot_lock_stream.hpp"
 #include "nmd/infer/side_lean.hpp"
 #include "nmd/infer/style.hpp"
 #include "nmd/infer/window.hpp"
@@ -204,6 +205,32 @@ infer::FootLockT<double>& Stylizer::foot_lock(const RigD& rig, Index frames,
   return lock_;
 }
 
+void Stylizer::stream_lock(const RigD& rig, const MatrixD& root, const MatrixD& xq, MatrixD& yq,
+                           double frame_time, const TransferOptions& options, MatrixD& shift,
+                           const std::string& what) {
+  infer::FootLockOptions lock_options;
+  lock_options.pin_height = options.foot_lock_height;
+  infer::FootLockStreamT<double> lock;
+  const Index lookahead = options.foot_lock_stream, F = xq.cols();
+  check(lock.init(rig, lookahead, frame_time, lock_options), what);
+  MatrixD lowered = root;
+  double out_root[3];
+  for (Index t = 0; t < F + lookahead; ++t) {
+    // Content frame t (the last one held once the clip has ended), output frame t - N.
+    const Index c = std::min(t, F - 1), e = t - lookahead;
+    double* out = e >= 0 ? yq.col(e).data() : yq.col(0).data();
+    check(lock.push(root.col(c).data(), xq.col(c).data(), out, out, nullptr,
+                    options.foot_lock_root ? out_root : nullptr),
+          what);
+    if (e >= 0 && options.foot_lock_root)
+      for (int a = 0; a < 3; ++a) lowered(a, e) = out_root[a];
+  }
+  if (options.foot_lock_root) {
+    if (shift.size() == 0) shift = MatrixD::Zero(3, root.cols());
+    shift += lowered - root;
+  }
+}
+
 Matrix Stylizer::content_codes(const io::Motion& clip, Index hop, std::vector<Index>* starts,
                                const std::string& what) {
   const infer::ModelConfig& c = model_.weights.config();
@@ -238,6 +265,10 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
     throw UsageError(cat(what,
                          ": --root model needs a checkpoint with root channels (trained with "
                          "nmd train --grounded-channels); this one has none: use --root content"));
+  if (options.foot_lock_stream < 0 || (options.foot_lock_stream > 0 && !options.foot_lock) ||
+      (options.foot_lock_stream > 0 && options.contacts_model))
+    throw UsageError(cat(what, ": the stream's foot lock (lookahead ", options.foot_lock_stream,
+                         ") needs the foot lock on the content's contacts and a lookahead >= 0"));
   if (options.contacts_model && (!options.foot_lock || layout.contact_joints.empty()))
     throw UsageError(cat(what,
                          ": --contacts model needs the foot lock and a checkpoint with contact "
@@ -317,7 +348,10 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
                                         options.side_lean_pelvis_only),
           what);
   }
-  if (options.foot_lock) {
+  if (options.foot_lock && options.foot_lock_stream > 0) {
+    const Timed t(in(&TransferTimings::foot_lock));
+    stream_lock(rig, root, xq, yq, content30.frame_time, options, shift, what);
+  } else if (options.foot_lock) {
     // The content clip's contacts, its root trajectory, which the output keeps.
     infer::FootLockT<double>* lock = nullptr;
     {

@@ -74,6 +74,15 @@ struct TransferOptions {
   // (FootLockOptions::anchor_mean, `--foot-lock-anchor mean`, the default);
   // off, at the output's landing spot (`--foot-lock-anchor landing`).
   bool foot_lock_anchor_mean = true;
+  // > 0: lock as a stream does (infer::FootLockStream, `--foot-lock-stream
+  // N`): frame by frame, each output frame seeing N content frames ahead (a
+  // stream's delay) and none of the output's future, the root lowered
+  // causally with foot_lock_root; the decode stays the whole clip's. The
+  // clip's last content frame is held for the last N pushes. 0: the
+  // whole-clip lock. Not with contacts_model (the stream locks on the
+  // content's contacts) and its anchor is its own (foot_lock_anchor_mean is
+  // not read).
+  Index foot_lock_stream = 0;
   // Before the lock, turn the root so that the output's mean sideways lean
   // of the pelvis is the content clip's (infer/side_lean.hpp, `--side-lean
   // content`); off (`--side-lean model`), the decoded lean.
@@ -149,6 +158,12 @@ class Stylizer {
   // when the rig or the options differ from the last clip's or the clip is
   // longer than any before (apply() keeps nothing from one clip to the next,
   // so a reused lock gives the same result as a fresh one).
+  // The stream's lock over a whole clip (TransferOptions::foot_lock_stream):
+  // root 3 x F and xq, yq D x F at 30 fps; yq locked in place, the lowered
+  // root's change added to shift (3 x F, created when empty).
+  void stream_lock(const RigD& rig, const MatrixD& root, const MatrixD& xq, MatrixD& yq,
+                   double frame_time, const TransferOptions& options, MatrixD& shift,
+                   const std::string& what);
   infer::FootLockT<double>& foot_lock(const RigD& rig, Index frames,
                                       const infer::FootLockOptions& options,
                                       const std::string& what);
