@@ -288,31 +288,19 @@ TEST_CASE("the cross-style supervised contrastive L_cont matches PyTorch", "[nmd
   run_case("step_tiny_cross_style.txt", 1);
 }
 
-TEST_CASE("the swapped-code term matches PyTorch, with the supervised contrastive L_cont",
-          "[nmd][train_step][swap]") {
-  const Worst w = run_case("step_tiny_swap.txt", 1);
-  INFO("worst relative error of losses, norms, gradients " << w.rel);
-  CHECK(w.rel < kTol);
-}
-
-TEST_CASE("the swapped-code term with its keep-the-content part weighed down matches PyTorch",
-          "[nmd][train_step][swap]") {
-  const Worst w = run_case("step_tiny_swap_keep.txt", 1);
-  INFO("worst relative error of losses, norms, gradients " << w.rel);
-  CHECK(w.rel < kTol);
-}
-
-TEST_CASE("the reconstruction with a same-style window's style code matches PyTorch",
-          "[nmd][train_step][style_partner]") {
-  const Worst w = run_case("step_tiny_style_partner.txt", 1);
-  INFO("worst relative error of losses, norms, gradients " << w.rel);
-  CHECK(w.rel < kTol);
-}
-
-TEST_CASE("the swapped-code term with its re-encoders fixed matches PyTorch",
-          "[nmd][train_step][swap]") {
-  const Worst w = run_case("step_tiny_swap_fixed.txt", 1);
-  INFO("worst relative error of losses, norms, gradients " << w.rel);
+// One iteration of each swap, style-partner and style-adversary variant
+// (tests/reference/gen_nmd_step.py says what each fixture trains).
+TEST_CASE("the swap, style-partner and style-adversary variants match PyTorch",
+          "[nmd][train_step][swap][style_adv][style_partner]") {
+  const char* file =
+      GENERATE("step_tiny_swap.txt",        // the swapped-code term, supervised contrastive L_cont
+               "step_tiny_swap_keep.txt",   // its keep-the-content part weighed 0.25
+               "step_tiny_swap_fixed.txt",  // its re-encoders fixed judges
+               "step_tiny_style_partner.txt",     // a same-style window's style code in the decode
+               "step_tiny_style_adv.txt",         // the style adversary's phase and confusion term
+               "step_tiny_style_adv_steps.txt");  // three steps of D per iteration
+  const Worst w = run_case(file, 1);
+  INFO(file << ": worst relative error of losses, norms, gradients " << w.rel);
   CHECK(w.rel < kTol);
 }
 
@@ -363,20 +351,6 @@ TEST_CASE("the swapped-code term needs the batch's style labels", "[nmd][train_s
   t.styles.assign(static_cast<std::size_t>(t.batch), 0);  // one style: no partner
   REQUIRE_THROWS_AS(trainer.train_iteration(f.getf("it1.batch"), f.getf("it1.eps"), t),
                     nmd::ValueError);
-}
-
-TEST_CASE("the style adversary matches PyTorch: its phase and the confusion term",
-          "[nmd][train_step][style_adv]") {
-  const Worst w = run_case("step_tiny_style_adv.txt", 1);
-  INFO("worst relative error of losses, norms, gradients " << w.rel);
-  CHECK(w.rel < kTol);
-}
-
-TEST_CASE("the style adversary with three steps of D per iteration matches PyTorch",
-          "[nmd][train_step][style_adv]") {
-  const Worst w = run_case("step_tiny_style_adv_steps.txt", 1);
-  INFO("worst relative error of losses, norms, gradients " << w.rel);
-  CHECK(w.rel < kTol);
 }
 
 TEST_CASE("the contact rows' own MSE (--w-contact) matches PyTorch", "[nmd][train_step][contact]") {

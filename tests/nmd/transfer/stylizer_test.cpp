@@ -264,48 +264,24 @@ TEST_CASE("the foot lock plants the shipped model's outputs on the content clip'
     CHECK(k.speed < 0.25 * a.speed);
     CHECK(std::abs(k.height - m.height) < 1.0);
     CHECK(kept.values.col(y) == content.values.col(y));
-  }
-}
-
-TEST_CASE("the stream's foot lock over a whole clip plants the feet frame by frame",
-          "[transfer][foot_lock][slow]") {
-  const std::unique_ptr<ClipModel> model =
-      load_clip_model(test::repo_dir() + "/docs/models/nmd-bandai2.safetensors");
-  Stylizer s(*model);
-  const std::pair<const char*, const char*> pairs[] = {
-      {"walk_normal_001", "walk_elderly_001"},
-      {"run_normal_001", "raise-up-left-hand_exhausted_001"},
-  };
-  for (const auto& [content_stem, style_stem] : pairs) {
-    const io::Motion content = io::read_bvh(test::bandai_file(2, content_stem));
-    const io::Motion style = io::read_bvh(test::bandai_file(2, style_stem));
-    TransferOptions off;
-    off.foot_lock = false;
-    const PlantedFigures m = planted_figures(content, content);
-    const PlantedFigures a = planted_figures(content, s.transfer(content, style, off));
+    // The stream's lock (TransferOptions::foot_lock_stream) at the shipped
+    // stream's delay: frame by frame, the root lowered causally, each stance
+    // anchored from the content's hip path, so not the whole-clip result.
     TransferOptions stream;
-    stream.foot_lock_stream = 15;  // the shipped stream's delay
-    const io::Motion locked = s.transfer(content, style, stream);
-    const PlantedFigures b = planted_figures(content, locked);
-    std::printf(
-        "%s as %s, the stream's lock (lookahead 15): speed %.2f cm/s unlocked, %.2f locked; "
-        "height %.2f cm (mocap %.2f)\n",
-        content_stem, style_stem, a.speed, b.speed, b.height, m.height);
-    INFO(content_stem << " as " << style_stem);
-    CHECK(b.speed < 0.35 * a.speed);
-    CHECK(std::abs(b.height - m.height) < 1.0);
-    // The root moves up or down only, causally lowered by a few centimetres.
-    const io::Joint& hips = content.skeleton.joint(model->data.layout.root);
-    const int x = hips.position_column[0], y = hips.position_column[1], z = hips.position_column[2];
-    CHECK(locked.values.col(x) == content.values.col(x));
-    CHECK(locked.values.col(z) == content.values.col(z));
-    const double moved = (locked.values.col(y) - content.values.col(y)).cwiseAbs().maxCoeff();
-    CHECK(moved > 0);
-    CHECK(moved < 10);
-    // Not the whole-clip lock: it anchors from the content's hip path.
-    const io::Motion whole = s.transfer(content, style, TransferOptions{});
-    CHECK((whole.values - locked.values).cwiseAbs().maxCoeff() > 1e-3);
-    // The stream's lock needs the lock, on the content's contacts.
+    stream.foot_lock_stream = 15;
+    const io::Motion streamed = s.transfer(content, style, stream);
+    const PlantedFigures q = planted_figures(content, streamed);
+    std::printf("  the stream's lock (lookahead 15): speed %.2f cm/s, height %.2f cm\n", q.speed,
+                q.height);
+    CHECK(q.speed < 0.35 * a.speed);
+    CHECK(std::abs(q.height - m.height) < 1.0);
+    CHECK(streamed.values.col(x) == content.values.col(x));
+    CHECK(streamed.values.col(z) == content.values.col(z));
+    const double lowered = (streamed.values.col(y) - content.values.col(y)).cwiseAbs().maxCoeff();
+    CHECK(lowered > 0);
+    CHECK(lowered < 10);
+    CHECK((streamed.values - locked.values).cwiseAbs().maxCoeff() > 1e-3);
+    // It needs the lock, on the content's contacts, and a lookahead >= 0.
     TransferOptions bad = stream;
     bad.foot_lock = false;
     CHECK_THROWS_AS(s.transfer(content, style, bad), UsageError);
