@@ -285,31 +285,30 @@ void check_resume_options(TrainConfig& c, const io::Checkpoint& ckpt) {
   c.model.w_foot = had.w_foot;  // the resumed run's term decides whether contacts load
   same("w-contact", had.w_contact, g.w_contact);
   same("ema-decay", had.ema_decay, g.ema_decay);
-  if (c.given_option("content-cross-style") && !had.content_cross_style)
-    throw UsageError(cat("--content-cross-style: the resumed checkpoint ", c.resume,
-                         " takes every same-content window as a positive; start a new run "
-                         "without --resume"));
-  if (c.given_option("swap-fixed-encoders") && !had.swap_fixed_encoders)
-    throw UsageError(cat("--swap-fixed-encoders: the resumed checkpoint ", c.resume,
-                         " trains the encoders on the swapped-code term; start a new run "
-                         "without --resume"));
-  if (c.given_option("rec-style-partner") && !had.rec_style_partner)
-    throw UsageError(cat("--rec-style-partner: the resumed checkpoint ", c.resume,
-                         " reconstructs each window with its own style code; start a new run "
-                         "without --resume"));
-  if (c.given_option("confusable-contents") && !had.confusable_contents)
-    throw UsageError(cat("--confusable-contents: the resumed checkpoint ", c.resume,
-                         " draws its batches' contents independently; start a new run without "
-                         "--resume"));
-  if (c.given_option("kl-per-window") && !had.kl_per_window)
-    throw UsageError(cat("--kl-per-window: the resumed checkpoint ", c.resume,
-                         " weighs the KL per code; start a new run without --resume"));
-  if (c.given_option("no-neutral-decoder") && had.use_neutral_decoder)
-    throw UsageError(cat("--no-neutral-decoder: the resumed checkpoint ", c.resume,
-                         " has a neutral decoder; start a new run without --resume"));
-  if (c.given_option("no-clustering-loss") && had.use_clustering)
-    throw UsageError(cat("--no-clustering-loss: the resumed checkpoint ", c.resume,
-                         " trains with the clustering losses; start a new run without --resume"));
+  // A flag given on --resume must agree with the checkpoint's run: `differs`
+  // is true when it does not, `had_instead` says what the run does instead.
+  struct FlagCheck {
+    const char* option;
+    bool differs;
+    const char* had_instead;
+  };
+  const FlagCheck flags[] = {
+      {"content-cross-style", !had.content_cross_style,
+       "takes every same-content window as a positive"},
+      {"swap-fixed-encoders", !had.swap_fixed_encoders,
+       "trains the encoders on the swapped-code term"},
+      {"rec-style-partner", !had.rec_style_partner,
+       "reconstructs each window with its own style code"},
+      {"confusable-contents", !had.confusable_contents,
+       "draws its batches' contents independently"},
+      {"kl-per-window", !had.kl_per_window, "weighs the KL per code"},
+      {"no-neutral-decoder", had.use_neutral_decoder, "has a neutral decoder"},
+      {"no-clustering-loss", had.use_clustering, "trains with the clustering losses"},
+  };
+  for (const FlagCheck& f : flags)
+    if (c.given_option(f.option) && f.differs)
+      throw UsageError(cat("--", f.option, ": the resumed checkpoint ", c.resume, " ",
+                           f.had_instead, "; start a new run without --resume"));
   if (c.given_option("seed") && ckpt.has("train.counters")) {
     const auto seed = static_cast<std::uint64_t>(ckpt.int64s("train.counters", 5)[4]);
     same("seed", seed, c.run.seed);
