@@ -206,28 +206,20 @@ infer::FootLockT<double>& Stylizer::foot_lock(const RigD& rig, Index frames,
 }
 
 void Stylizer::stream_lock(const RigD& rig, const MatrixD& root, const MatrixD& xq, MatrixD& yq,
-                           double frame_time, const TransferOptions& options, MatrixD& shift,
+                           double frame_time, const TransferOptions& options, MatrixD& lowered,
                            const std::string& what) {
   infer::FootLockOptions lock_options;
   lock_options.pin_height = options.foot_lock_height;
   infer::FootLockStreamT<double> lock;
   const Index lookahead = options.foot_lock_stream, F = xq.cols();
   check(lock.init(rig, lookahead, frame_time, lock_options), what);
-  MatrixD lowered = root;
-  double out_root[3];
   for (Index t = 0; t < F + lookahead; ++t) {
-    // Content frame t (the last one held once the clip has ended), output frame t - N.
-    const Index c = std::min(t, F - 1), e = t - lookahead;
-    double* out = e >= 0 ? yq.col(e).data() : yq.col(0).data();
-    check(lock.push(root.col(c).data(), xq.col(c).data(), out, out, nullptr,
-                    options.foot_lock_root ? out_root : nullptr),
+    // Content frame t (the last one held once the clip has ended), output frame
+    // e = t - N; before e = 0 the lock neither reads nor writes the output.
+    const Index c = std::min(t, F - 1), e = std::max<Index>(t - lookahead, 0);
+    check(lock.push(root.col(c).data(), xq.col(c).data(), yq.col(e).data(), yq.col(e).data(),
+                    nullptr, options.foot_lock_root ? lowered.col(e).data() : nullptr),
           what);
-    if (e >= 0 && options.foot_lock_root)
-      for (int a = 0; a < 3; ++a) lowered(a, e) = out_root[a];
-  }
-  if (options.foot_lock_root) {
-    if (shift.size() == 0) shift = MatrixD::Zero(3, root.cols());
-    shift += lowered - root;
   }
 }
 
@@ -265,8 +257,8 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
     throw UsageError(cat(what,
                          ": --root model needs a checkpoint with root channels (trained with "
                          "nmd train --grounded-channels); this one has none: use --root content"));
-  if (options.foot_lock_stream < 0 || (options.foot_lock_stream > 0 && !options.foot_lock) ||
-      (options.foot_lock_stream > 0 && options.contacts_model))
+  if (options.foot_lock_stream < 0 ||
+      (options.foot_lock_stream > 0 && (!options.foot_lock || options.contacts_model)))
     throw UsageError(cat(what, ": the stream's foot lock (lookahead ", options.foot_lock_stream,
                          ") needs the foot lock on the content's contacts and a lookahead >= 0"));
   if (options.contacts_model && (!options.foot_lock || layout.contact_joints.empty()))
@@ -348,9 +340,11 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
                                         options.side_lean_pelvis_only),
           what);
   }
+  // The root the lock runs on: lowered by it unless --foot-lock-root content.
+  MatrixD lowered = root;
   if (options.foot_lock && options.foot_lock_stream > 0) {
     const Timed t(in(&TransferTimings::foot_lock));
-    stream_lock(rig, root, xq, yq, content30.frame_time, options, shift, what);
+    stream_lock(rig, root, xq, yq, content30.frame_time, options, lowered, what);
   } else if (options.foot_lock) {
     // The content clip's contacts, its root trajectory, which the output keeps.
     infer::FootLockT<double>* lock = nullptr;
@@ -376,18 +370,18 @@ io::Motion Stylizer::transfer(const io::Motion& content, const Vector& style,
           labels[static_cast<std::size_t>(k * F + f)] = yd(layout.contact_row() + k, f) > 0.5;
     }
     const unsigned char* planted = labels.empty() ? nullptr : labels.data();
-    MatrixD lowered = root;
-    if (options.foot_lock_root) {
-      // The lowered root goes into the output through `shift`, as --root model's path does.
+    if (options.foot_lock_root)
       check(lock->ground_root(root.data(), xq.data(), yq.data(), xq.cols(), content30.frame_time,
                               lowered.data(), planted),
             what);
-      if (shift.size() == 0) shift = MatrixD::Zero(3, root.cols());
-      shift += lowered - root;
-    }
     check(lock->apply(root.data(), xq.data(), yq.data(), xq.cols(), content30.frame_time, yq.data(),
                       planted, lowered.data()),
           what);
+  }
+  if (options.foot_lock && options.foot_lock_root) {
+    // The lowered root goes into the output through `shift`, as --root model's path does.
+    if (shift.size() == 0) shift = MatrixD::Zero(3, root.cols());
+    shift += lowered - root;
   }
 
   const Timed t(in(&TransferTimings::convert));

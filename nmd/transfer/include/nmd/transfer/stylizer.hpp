@@ -159,10 +159,10 @@ class Stylizer {
   // longer than any before (apply() keeps nothing from one clip to the next,
   // so a reused lock gives the same result as a fresh one).
   // The stream's lock over a whole clip (TransferOptions::foot_lock_stream):
-  // root 3 x F and xq, yq D x F at 30 fps; yq locked in place, the lowered
-  // root's change added to shift (3 x F, created when empty).
+  // root 3 x F and xq, yq D x F at 30 fps; yq locked in place and, with
+  // foot_lock_root, the lowered root written into `lowered` (3 x F).
   void stream_lock(const RigD& rig, const MatrixD& root, const MatrixD& xq, MatrixD& yq,
-                   double frame_time, const TransferOptions& options, MatrixD& shift,
+                   double frame_time, const TransferOptions& options, MatrixD& lowered,
                    const std::string& what);
   infer::FootLockT<double>& foot_lock(const RigD& rig, Index frames,
                                       const infer::FootLockOptions& options,
