@@ -55,19 +55,21 @@ class PhaseGroups {
   const std::vector<ag::Param*>& freeze_;
 };
 
-// Freezes parameters for the nodes built in its scope: the tape decides at a
-// param node's creation whether gradient flows into it (Tape::param), so the
-// same weights can be trainable on one path of a tape and fixed on another.
+// With `freeze`, freezes parameters for the nodes built in its scope: the tape
+// decides at a param node's creation whether gradient flows into it
+// (Tape::param), so the same weights can be trainable on one path of a tape
+// and fixed on another. Without, it changes nothing.
 class FrozenParams {
  public:
-  explicit FrozenParams(const std::vector<ag::Param*>& params) : params_(params) {
+  FrozenParams(const std::vector<ag::Param*>& params, bool freeze) : params_(params) {
+    if (!freeze) return;
     for (ag::Param* p : params_) {
       was_.push_back(p->requires_grad);
       p->requires_grad = false;
     }
   }
   ~FrozenParams() {
-    for (std::size_t i = 0; i < params_.size(); ++i) params_[i]->requires_grad = was_[i];
+    for (std::size_t i = 0; i < was_.size(); ++i) params_[i]->requires_grad = was_[i];
   }
   FrozenParams(const FrozenParams&) = delete;
   FrozenParams& operator=(const FrozenParams&) = delete;
@@ -170,7 +172,7 @@ ag::Var TrainStep::swap_loss(ag::Var x, ag::Var mu, ag::Var z_c, ag::Var z_s,
     // Fixed judges: the encoders' weights on these nodes take no gradient, so
     // the term cannot be met by teaching E_S to read z_s[b] into a decode that
     // keeps a's style; the decode itself must change.
-    const FrozenParams judges(model_.config().swap_fixed_encoders ? encoders_ : no_params_);
+    const FrozenParams judges(encoders_, model_.config().swap_fixed_encoders);
     mu_y = model_.encode_content(y, b).mu;  // C x (n B)
     s_y = model_.encode_style(y, b);        // S x B
   }
@@ -301,8 +303,9 @@ IterationLosses TrainStep::train_iteration(const Matrix& batch, const Matrix& ep
   if ((c.w_swap > 0 || c.rec_style_partner) && (static_cast<Index>(triplets.styles.size()) != b ||
                                                 static_cast<Index>(triplets.contents.size()) != b))
     throw ShapeError(
-        cat("TrainStep: the swapped-code term needs a style and a content label per "
-            "clip, the triplets have ",
+        cat("TrainStep: ",
+            c.w_swap > 0 ? "the swapped-code term" : "the style partner (rec_style_partner)",
+            " needs a style and a content label per clip, the triplets have ",
             triplets.styles.size(), " and ", triplets.contents.size(), " for ", b, " clips"));
   if (c.w_style_adv > 0) {
     if (static_cast<Index>(triplets.styles.size()) != b)

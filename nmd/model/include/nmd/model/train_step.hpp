@@ -129,7 +129,6 @@ class TrainStep {
   // What each phase freezes: every parameter outside its group.
   std::vector<ag::Param*> not_neutral_, not_coupled_, not_style_;
   std::vector<ag::Param*> encoders_;  // E_C + E_S: the swapped decode's fixed judges
-  const std::vector<ag::Param*> no_params_;
   ag::Tape tape_;
   ag::Adam adam_;
   ag::StepLR scheduler_;
