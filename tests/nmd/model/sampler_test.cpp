@@ -259,42 +259,68 @@ TEST_CASE("a batch that cannot be split into whole grids is refused clearly",
   REQUIRE_THROWS_AS(nmd::check_batch_parts(grid_config(64, 4, 4, 1), 8), nmd::UsageError);
 }
 
-TEST_CASE("swap partners: another style, the same content, the anchor's part, the next style",
-          "[nmd][sampler][swap]") {
+namespace {
+
+// The partners p of a grid batch b of `part`-sized parts: each in range and in
+// its anchor's part, of the anchor's style and another content (same_style)
+// or of another style and the anchor's content (not), at grid_place(a), and a
+// permutation (every window lends its code exactly once).
+template <class Place>
+void check_grid_partners(const nmd::Batch& b, const std::vector<int>& p, Index part,
+                         bool same_style, Place grid_place) {
+  const auto batch = static_cast<Index>(b.styles.size());
+  REQUIRE(static_cast<Index>(p.size()) == batch);
+  std::set<int> lent;
+  for (Index a = 0; a < batch; ++a) {
+    const auto at = static_cast<std::size_t>(a);
+    const int q = p[at];
+    REQUIRE((q >= 0 && q < static_cast<int>(batch)));
+    const auto qt = static_cast<std::size_t>(q);
+    REQUIRE((b.styles[qt] == b.styles[at]) == same_style);
+    REQUIRE((b.contents[qt] == b.contents[at]) == !same_style);
+    REQUIRE(q / part == a / part);  // in the anchor's part
+    REQUIRE(q == grid_place(a));
+    lent.insert(q);
+  }
+  REQUIRE(lent.size() == static_cast<std::size_t>(batch));
+}
+
+}  // namespace
+
+// Swap partners: another style, the same content, the anchor's part, the next
+// style. Style partners: the same style, another content, the anchor's part,
+// the next content. Both on the sampler's grid batches.
+TEST_CASE("swap and style partners on the grid: the anchor's part, the next cell along one label",
+          "[nmd][sampler][swap][style_partner]") {
   const Labels l = synthetic_labels();
   // 3 styles x 2 contents x 4 per cell = 24 clips, in 1, 2 or 4 parts.
   const Index gs = 3, gc = 2, per_cell = 4, batch = gs * gc * per_cell;
   const Index groups = GENERATE(1, 2, 4);
   BatchSampler sampler(l.styles, l.contents, grid_config(batch, gs, gc, 2), 8);
   sampler.set_triplet_groups(groups);
-  const Index part = batch / groups, share = per_cell / groups;
+  const Index part = batch / groups, share = per_cell / groups, block = gc * share;
   for (int n = 0; n < 20; ++n) {
     const nmd::Batch b = sampler.next();
     REQUIRE(b.triplets.styles == b.styles);
     const std::vector<int> p =
         nmd::swap_partners(b.triplets.styles, b.triplets.contents, b.triplets.parts);
-    REQUIRE(static_cast<Index>(p.size()) == batch);
-    std::multiset<int> taken;
-    for (Index a = 0; a < batch; ++a) {
-      const auto at = static_cast<std::size_t>(a);
-      const int q = p[at];
-      REQUIRE((q >= 0 && q < static_cast<int>(batch)));
-      const auto qt = static_cast<std::size_t>(q);
-      REQUIRE(b.styles[qt] != b.styles[at]);
-      REQUIRE(b.contents[qt] == b.contents[at]);
-      REQUIRE(q / part == a / part);  // in the anchor's part
-      // On the grid: the same (content, member) place in the next style, cyclically.
-      const Index local = a % part;
-      REQUIRE(q == (a / part) * part + (local + gc * share) % part);
-      taken.insert(q);
-    }
-    // A permutation: every window lends its style code exactly once.
-    REQUIRE(std::set<int>(taken.begin(), taken.end()).size() == static_cast<std::size_t>(batch));
+    // On the grid: the same (content, member) place in the next style, cyclically.
+    check_grid_partners(b, p, part, false, [&](Index a) {
+      return (a / part) * part + (a % part + gc * share) % part;
+    });
     // A process's slice holds its part's labels and gives the same partners, re-indexed.
     const nmd::Triplets t = nmd::slice_triplets(b.triplets, 0, part);
     REQUIRE(t.styles == std::vector<int>(b.styles.begin(), b.styles.begin() + part));
     const std::vector<int> local = nmd::swap_partners(t.styles, t.contents, t.parts);
     REQUIRE(local == std::vector<int>(p.begin(), p.begin() + part));
+    // On the grid: the same (style, member) place in the next content of the
+    // style's block, cyclically.
+    check_grid_partners(
+        b, nmd::style_partners(b.triplets.styles, b.triplets.contents, b.triplets.parts), part,
+        true, [&](Index a) {
+          const Index in_part = a % part, base = (a / part) * part + (in_part / block) * block;
+          return base + (in_part % block + share) % block;
+        });
   }
 }
 
@@ -316,36 +342,8 @@ TEST_CASE("swap partners: labels in any order and degenerate batches", "[nmd][sa
   REQUIRE_THROWS_AS(nmd::swap_partners({0, 1, 0}, {0, 0, 0}, 2), nmd::ShapeError);
 }
 
-TEST_CASE("style partners: the same style, another content, the anchor's part, the next content",
+TEST_CASE("style partners: labels in any order and degenerate batches",
           "[nmd][sampler][style_partner]") {
-  const Labels l = synthetic_labels();
-  const Index gs = 3, gc = 2, per_cell = 4, batch = gs * gc * per_cell;
-  const Index groups = GENERATE(1, 2, 4);
-  BatchSampler sampler(l.styles, l.contents, grid_config(batch, gs, gc, 2), 8);
-  sampler.set_triplet_groups(groups);
-  const Index part = batch / groups, share = per_cell / groups, block = gc * share;
-  for (int n = 0; n < 20; ++n) {
-    const nmd::Batch b = sampler.next();
-    const std::vector<int> p =
-        nmd::style_partners(b.triplets.styles, b.triplets.contents, b.triplets.parts);
-    REQUIRE(static_cast<Index>(p.size()) == batch);
-    std::set<int> taken;
-    for (Index a = 0; a < batch; ++a) {
-      const auto at = static_cast<std::size_t>(a);
-      const int q = p[at];
-      REQUIRE((q >= 0 && q < static_cast<int>(batch)));
-      const auto qt = static_cast<std::size_t>(q);
-      REQUIRE(b.styles[qt] == b.styles[at]);
-      REQUIRE(b.contents[qt] != b.contents[at]);
-      REQUIRE(q / part == a / part);
-      // On the grid: the same (style, member) place in the next content of the
-      // style's block, cyclically.
-      const Index local = a % part, base = (a / part) * part + (local / block) * block;
-      REQUIRE(q == base + (local % block + share) % block);
-      taken.insert(q);
-    }
-    REQUIRE(taken.size() == static_cast<std::size_t>(batch));  // a permutation
-  }
   // One content only: no partner, and the message names the member.
   REQUIRE_THROWS_WITH(nmd::style_partners({0, 1}, {0, 0}),
                       Catch::Contains("member 0 (content 0, style 0)"));
